@@ -1,0 +1,260 @@
+//! Continuous blocks: Integrator with limits, external reset and external initial condition.
+
+use glide_core::{
+    Block, BlockDoc, BlockError, Cx, Event, Interface, Layout, Outputs, ParamDoc, ParamError, Params, PortDecl,
+    PortDoc, SampleTime, StateMut, Width, ZcDirection,
+};
+
+use crate::expand_width;
+
+/// When an external reset fires.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Reset {
+    /// No reset port.
+    None,
+    /// The reset signal crosses zero upwards.
+    Rising,
+    /// The reset signal crosses zero downwards.
+    Falling,
+    /// Either.
+    Either,
+}
+
+/// `dx/dt = u`, `y = x`, with optional saturation limits, external reset and external initial condition
+/// (Simulink's Integrator block).
+#[derive(Debug, Clone)]
+pub struct Integrator {
+    /// Initial condition (scalar or one per element).
+    pub initial: Vec<f64>,
+    /// Upper limits (`inf` for none).
+    pub upper: Vec<f64>,
+    /// Lower limits (`-inf` for none).
+    pub lower: Vec<f64>,
+    /// External reset.
+    pub reset: Reset,
+    /// Whether the value after a reset comes from the `x0` input port.
+    pub external_ic: bool,
+}
+
+impl Integrator {
+    /// A plain integrator from `x0`.
+    pub fn new(x0: f64) -> Self {
+        Integrator { initial: vec![x0], upper: vec![f64::INFINITY], lower: vec![f64::NEG_INFINITY], reset: Reset::None, external_ic: false }
+    }
+
+    fn has_upper(&self) -> bool {
+        self.upper.iter().any(|v| v.is_finite())
+    }
+
+    fn has_lower(&self) -> bool {
+        self.lower.iter().any(|v| v.is_finite())
+    }
+
+    fn reset_port(&self) -> Option<usize> {
+        (self.reset != Reset::None).then_some(1)
+    }
+
+    fn ic_port(&self) -> Option<usize> {
+        self.external_ic.then_some(1 + usize::from(self.reset != Reset::None))
+    }
+}
+
+#[inline]
+fn at(v: &[f64], i: usize) -> f64 {
+    if v.len() == 1 { v[0] } else { v[i] }
+}
+
+impl Block for Integrator {
+    fn interface(&self) -> Interface {
+        let mut ins = vec![PortDecl::input("u", Width::Inherited, false)];
+        if self.reset != Reset::None {
+            ins.push(PortDecl::input("reset", Width::Inherited, false));
+        }
+        if self.external_ic {
+            ins.push(PortDecl::input("x0", Width::Inherited, false));
+        }
+        Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)])
+            .sample_time(SampleTime::Continuous)
+            .param("initial", self.initial.clone())
+            .param("upper", self.upper.clone())
+            .param("lower", self.lower.clone())
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        let n = w[0];
+        expand_width("`initial`", self.initial.len(), n)?;
+        expand_width("`upper`", self.upper.len(), n)?;
+        expand_width("`lower`", self.lower.len(), n)?;
+        if let Some(p) = self.reset_port() {
+            expand_width("the `reset` input", w[p], n)?;
+        }
+        if let Some(p) = self.ic_port() {
+            expand_width("the `x0` input", w[p], n)?;
+        }
+        let mut zc = Vec::new();
+        if self.has_upper() {
+            zc.extend(std::iter::repeat_n(ZcDirection::Rising, n));
+        }
+        if self.has_lower() {
+            zc.extend(std::iter::repeat_n(ZcDirection::Falling, n));
+        }
+        if let Some(p) = self.reset_port() {
+            let d = match self.reset {
+                Reset::Rising => ZcDirection::Rising,
+                Reset::Falling => ZcDirection::Falling,
+                _ => ZcDirection::Either,
+            };
+            zc.extend(std::iter::repeat_n(d, w[p]));
+        }
+        Ok(Layout::outputs(vec![n]).continuous("x", n).zero_crossings(zc))
+    }
+
+    fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        let (x0, up, lo) = (cx.param(0), cx.param(1), cx.param(2));
+        for (i, x) in s.x.iter_mut().enumerate() {
+            *x = at(x0, i).clamp(at(lo, i), at(up, i).max(at(lo, i)));
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let (up, lo) = (cx.param(1), cx.param(2));
+        let x = cx.x();
+        for (i, yi) in y.port(0).iter_mut().enumerate() {
+            *yi = x[i].min(at(up, i)).max(at(lo, i));
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn derivatives(&self, cx: &Cx<'_>, dx: &mut [f64]) -> Result<(), BlockError> {
+        let u = cx.input(0);
+        let (up, lo) = (cx.param(1), cx.param(2));
+        let x = cx.x();
+        for (i, d) in dx.iter_mut().enumerate() {
+            let ui = u[i];
+            *d = if (x[i] >= at(up, i) && ui > 0.0) || (x[i] <= at(lo, i) && ui < 0.0) { 0.0 } else { ui };
+        }
+        Ok(())
+    }
+
+    fn zero_crossings(&self, cx: &Cx<'_>, z: &mut [f64]) {
+        let x = cx.x();
+        let n = x.len();
+        let mut k = 0;
+        if self.has_upper() {
+            for i in 0..n {
+                z[k] = x[i] - at(cx.param(1), i);
+                k += 1;
+            }
+        }
+        if self.has_lower() {
+            for i in 0..n {
+                z[k] = x[i] - at(cx.param(2), i);
+                k += 1;
+            }
+        }
+        if let Some(p) = self.reset_port() {
+            for &r in cx.input(p) {
+                z[k] = r;
+                k += 1;
+            }
+        }
+    }
+
+    fn event(&self, cx: &Cx<'_>, ev: &Event<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        let n = s.x.len();
+        let (up, lo) = (cx.param(1), cx.param(2));
+        let mut k = 0;
+        let limit = |k: &mut usize, s: &mut StateMut<'_>| {
+            for i in 0..n {
+                if ev.crossings[*k].is_some() {
+                    s.x[i] = s.x[i].clamp(at(lo, i), at(up, i));
+                }
+                *k += 1;
+            }
+        };
+        if self.has_upper() {
+            limit(&mut k, s);
+        }
+        if self.has_lower() {
+            limit(&mut k, s);
+        }
+        if let Some(p) = self.reset_port() {
+            let w = cx.input(p).len();
+            let fired = |i: usize| ev.crossings[k + if w == 1 { 0 } else { i }].is_some();
+            let ic = match self.ic_port() {
+                Some(q) => cx.input(q),
+                None => cx.param(0),
+            };
+            for i in 0..n {
+                if fired(i) {
+                    s.x[i] = at(ic, i).clamp(at(lo, i), at(up, i));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn integrator_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Continuous",
+        summary: "Integrates its input: dx/dt = u, y = x. Optional saturation limits hold the state at a limit \
+                  while the input pushes outward (limit hits are located as zero crossings). An external reset \
+                  (`reset: \"rising\" | \"falling\" | \"either\"`) adds a `reset` port; when that signal crosses \
+                  zero the state is set to `initial`, or to the `x0` input when `ic_source: \"external\"` (at the \
+                  start time `initial` applies).",
+        params: vec![
+            ParamDoc { name: "initial", kind: "number or vector", default: "0", units: "", meaning: "initial condition (tunable)" },
+            ParamDoc { name: "upper", kind: "number or vector", default: "inf", units: "", meaning: "upper saturation limit (tunable; whether a limit exists is fixed at load)" },
+            ParamDoc { name: "lower", kind: "number or vector", default: "-inf", units: "", meaning: "lower saturation limit (tunable)" },
+            ParamDoc { name: "reset", kind: "string", default: "\"none\"", units: "", meaning: "none, rising, falling or either" },
+            ParamDoc { name: "ic_source", kind: "string", default: "\"internal\"", units: "", meaning: "internal or external (adds the x0 port)" },
+        ],
+        inputs: vec![
+            PortDoc { name: "u", width: "n (inherited)", meaning: "the derivative" },
+            PortDoc { name: "reset", width: "1 or n", meaning: "reset trigger (only with `reset`)" },
+            PortDoc { name: "x0", width: "1 or n", meaning: "value after a reset (only with ic_source external)" },
+        ],
+        outputs: vec![PortDoc { name: "y", width: "n", meaning: "the state" }],
+        sample_time: "continuous",
+        feedthrough: "none",
+    }
+}
+
+pub(crate) fn build_integrator(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let initial = p.vector_or("initial", &[0.0])?;
+    let upper = p.vector_or("upper", &[f64::INFINITY])?;
+    let lower = p.vector_or("lower", &[f64::NEG_INFINITY])?;
+    for (n, v) in [("initial", &initial), ("upper", &upper), ("lower", &lower)] {
+        if v.is_empty() || v.iter().any(|x| x.is_nan()) {
+            return Err(ParamError::param(n, p.span(n), "must be one or more numbers"));
+        }
+    }
+    if initial.iter().any(|x| !x.is_finite()) {
+        return Err(ParamError::param("initial", p.span("initial"), "must be finite"));
+    }
+    let n = initial.len().max(upper.len()).max(lower.len());
+    for i in 0..n {
+        if at(&lower, i.min(lower.len() - 1)) > at(&upper, i.min(upper.len() - 1)) {
+            return Err(ParamError::param("lower", p.span("lower"), "must not exceed `upper`"));
+        }
+    }
+    let reset = match p.choice("reset", &["none", "rising", "falling", "either"], "none")? {
+        "rising" => Reset::Rising,
+        "falling" => Reset::Falling,
+        "either" => Reset::Either,
+        _ => Reset::None,
+    };
+    let external_ic = p.choice("ic_source", &["internal", "external"], "internal")? == "external";
+    if external_ic && reset == Reset::None {
+        return Err(ParamError::param(
+            "ic_source",
+            p.span("ic_source"),
+            "an external initial condition is read at resets; set `reset` too",
+        ));
+    }
+    Ok(Box::new(Integrator { initial, upper, lower, reset, external_ic }))
+}

@@ -1,0 +1,61 @@
+//! Glide's block library: sources, math, continuous, discrete and sink blocks, each with its documentation,
+//! registered explicitly into a [`glide_core::Registry`] by [`register`].
+#![deny(missing_docs)]
+
+pub mod continuous;
+pub mod discrete;
+pub mod math;
+pub mod sinks;
+pub mod sources;
+
+use glide_core::{Block, BlockDoc, ParamError, Params, Registry, RegistryError};
+
+/// A block type of this library: its name, documentation and constructor from parameters.
+type Entry = (&'static str, fn() -> BlockDoc, fn(&Params) -> Result<Box<dyn Block>, ParamError>);
+
+fn entries() -> Vec<Entry> {
+    vec![
+        ("Constant", sources::constant_doc, sources::build_constant),
+        ("Step", sources::step_doc, sources::build_step),
+        ("Sine", sources::sine_doc, sources::build_sine),
+        ("Gain", math::gain_doc, math::build_gain),
+        ("Sum", math::sum_doc, math::build_sum),
+        ("Integrator", continuous::integrator_doc, continuous::build_integrator),
+        ("UnitDelay", discrete::unit_delay_doc, discrete::build_unit_delay),
+        ("ZeroOrderHold", discrete::zoh_doc, discrete::build_zoh),
+        ("Scope", sinks::scope_doc, sinks::build_scope),
+    ]
+}
+
+/// Registers every block of the library.
+pub fn register(reg: &mut Registry) -> Result<(), RegistryError> {
+    for (name, doc, build) in entries() {
+        reg.register(name, doc(), build)?;
+    }
+    Ok(())
+}
+
+/// Reads the common `sample_time` parameter.
+pub(crate) fn sample_time(p: &Params, default: glide_core::SampleTime) -> Result<glide_core::SampleTime, ParamError> {
+    p.sample_time_or("sample_time", default)
+}
+
+/// The documentation entry of the common `sample_time` parameter.
+pub(crate) fn sample_time_doc(default: &'static str) -> glide_core::ParamDoc {
+    glide_core::ParamDoc {
+        name: "sample_time",
+        kind: "number or [period, offset]",
+        default,
+        units: "s",
+        meaning: "0 continuous, -1 inherited, inf constant, T or [T, offset] discrete",
+    }
+}
+
+/// Broadcasts a scalar or checks a vector against width `n` (Simulink's scalar expansion).
+pub(crate) fn expand_width(what: &str, len: usize, n: usize) -> Result<(), String> {
+    if len == 1 || len == n {
+        Ok(())
+    } else {
+        Err(format!("{what} has {len} elements but the signal has width {n}; give 1 or {n}"))
+    }
+}

@@ -1,0 +1,203 @@
+//! Math blocks: Gain (scalar, element-wise or matrix) and Sum (sign list, scalar expansion).
+
+use glide_core::{
+    Block, BlockDoc, BlockError, Cx, Interface, Layout, Outputs, ParamDoc, ParamError, ParamValue, Params, PortDecl,
+    PortDoc, SampleTime, Width,
+};
+
+use crate::{expand_width, sample_time, sample_time_doc};
+
+/// `y = k u` with `k` a scalar, a vector (element-wise) or a matrix (`rows × cols`, row-major).
+#[derive(Debug, Clone)]
+pub struct Gain {
+    /// Gain values, row-major for a matrix.
+    pub k: Vec<f64>,
+    /// `Some((rows, cols))` for matrix multiplication.
+    pub matrix: Option<(usize, usize)>,
+    /// Sample time (inherited by default).
+    pub sample_time: SampleTime,
+}
+
+impl Gain {
+    /// A scalar gain.
+    pub fn scalar(k: f64) -> Self {
+        Gain { k: vec![k], matrix: None, sample_time: SampleTime::Inherited }
+    }
+}
+
+impl Block for Gain {
+    fn interface(&self) -> Interface {
+        Interface::new(vec![PortDecl::input("u", Width::Inherited, true)], vec![PortDecl::output("y", Width::Inherited)])
+            .sample_time(self.sample_time)
+            .param("k", self.k.clone())
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        let n = w[0];
+        match self.matrix {
+            Some((r, c)) => {
+                if n != c {
+                    return Err(format!("matrix gain is {r}×{c} but the input has width {n}; it needs width {c}"));
+                }
+                Ok(Layout::outputs(vec![r]))
+            }
+            None if self.k.len() == 1 => Ok(Layout::outputs(vec![n])),
+            None => {
+                if n != 1 && n != self.k.len() {
+                    return Err(format!("element-wise gain has {} elements but the input has width {n}", self.k.len()));
+                }
+                Ok(Layout::outputs(vec![self.k.len()]))
+            }
+        }
+    }
+
+    #[inline]
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let k = cx.param(0);
+        let u = cx.input(0);
+        let y = y.port(0);
+        match self.matrix {
+            Some((_, c)) => {
+                for (i, yi) in y.iter_mut().enumerate() {
+                    *yi = k[i * c..(i + 1) * c].iter().zip(u).map(|(a, b)| a * b).sum();
+                }
+            }
+            None if k.len() == 1 => {
+                let k = k[0];
+                for (yi, ui) in y.iter_mut().zip(u) {
+                    *yi = k * ui;
+                }
+            }
+            None => {
+                for (i, yi) in y.iter_mut().enumerate() {
+                    *yi = k[i] * if u.len() == 1 { u[0] } else { u[i] };
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn gain_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Math",
+        summary: "Multiplies its input by a gain: a scalar, a vector (element-wise) or a matrix given as a list \
+                  of rows (y = K u).",
+        params: vec![
+            ParamDoc { name: "k", kind: "number, vector or matrix", default: "1", units: "", meaning: "the gain (tunable)" },
+            sample_time_doc("-1"),
+        ],
+        inputs: vec![PortDoc { name: "u", width: "n (inherited)", meaning: "input" }],
+        outputs: vec![PortDoc { name: "y", width: "n, len(k), or rows of K", meaning: "k u" }],
+        sample_time: "inherited",
+        feedthrough: "u",
+    }
+}
+
+pub(crate) fn build_gain(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let is_matrix = matches!(p.get("k").map(|v| &v.value), Some(ParamValue::List(rows)) if rows.iter().any(|r| matches!(r.value, ParamValue::List(_))));
+    let (k, matrix) = if is_matrix {
+        let (r, c, data) = p.matrix("k")?.unwrap_or((1, 1, vec![1.0]));
+        (data, Some((r, c)))
+    } else {
+        (p.vector_or("k", &[1.0])?, None)
+    };
+    if k.is_empty() || k.iter().any(|v| !v.is_finite()) {
+        return Err(ParamError::param("k", p.span("k"), "must be one or more finite numbers"));
+    }
+    Ok(Box::new(Gain { k, matrix, sample_time: sample_time(p, SampleTime::Inherited)? }))
+}
+
+/// Adds and subtracts its inputs: `y = Σ s_i u_i` with signs `s_i = ±1`; scalar inputs are expanded.
+#[derive(Debug, Clone)]
+pub struct Sum {
+    /// One sign per input port.
+    pub signs: Vec<f64>,
+    /// Sample time (inherited by default).
+    pub sample_time: SampleTime,
+}
+
+impl Block for Sum {
+    fn interface(&self) -> Interface {
+        let ins = (0..self.signs.len()).map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true)).collect();
+        Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)]).sample_time(self.sample_time)
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        let n = w.iter().copied().max().unwrap_or(1);
+        for (i, &wi) in w.iter().enumerate() {
+            expand_width(&format!("input in{}", i + 1), wi, n)?;
+        }
+        Ok(Layout::outputs(vec![n]))
+    }
+
+    #[inline]
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let y = y.port(0);
+        y.fill(0.0);
+        for (i, &s) in self.signs.iter().enumerate() {
+            let u = cx.input(i);
+            if u.len() == 1 {
+                let v = s * u[0];
+                for yi in y.iter_mut() {
+                    *yi += v;
+                }
+            } else {
+                for (yi, ui) in y.iter_mut().zip(u) {
+                    *yi += s * ui;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn sum_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Math",
+        summary: "Adds or subtracts its inputs. `signs` is a string of `+` and `-`, one per input port \
+                  (`|` is ignored, as in Simulink); ports are named in1, in2, ... Scalar inputs are expanded \
+                  to the width of the others.",
+        params: vec![
+            ParamDoc { name: "signs", kind: "string", default: "\"++\"", units: "", meaning: "one sign per input" },
+            ParamDoc { name: "inputs", kind: "whole number", default: "", units: "", meaning: "alternative to `signs`: that many `+` inputs" },
+            sample_time_doc("-1"),
+        ],
+        inputs: vec![PortDoc { name: "in1, in2, ...", width: "n or 1", meaning: "terms" }],
+        outputs: vec![PortDoc { name: "y", width: "n", meaning: "the sum" }],
+        sample_time: "inherited",
+        feedthrough: "all inputs",
+    }
+}
+
+pub(crate) fn build_sum(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let signs: Vec<f64> = match (p.string("signs")?, p.count_or("inputs", 0)?) {
+        (Some(_), n) if n > 0 => {
+            return Err(ParamError::param("inputs", p.span("inputs"), "give either `signs` or `inputs`, not both"));
+        }
+        (Some(s), _) => {
+            let mut v = Vec::new();
+            for c in s.chars() {
+                match c {
+                    '+' => v.push(1.0),
+                    '-' => v.push(-1.0),
+                    '|' | ' ' => {}
+                    other => {
+                        return Err(ParamError::param(
+                            "signs",
+                            p.span("signs"),
+                            format!("may contain only `+`, `-` and `|`, found `{other}`"),
+                        ));
+                    }
+                }
+            }
+            v
+        }
+        (None, 0) => vec![1.0, 1.0],
+        (None, n) => vec![1.0; n],
+    };
+    if signs.is_empty() {
+        return Err(ParamError::param("signs", p.span("signs"), "needs at least one `+` or `-`"));
+    }
+    Ok(Box::new(Sum { signs, sample_time: sample_time(p, SampleTime::Inherited)? }))
+}

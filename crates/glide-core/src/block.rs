@@ -1,0 +1,418 @@
+//! The FMI-style block interface: what a block declares (ports, parameters, states, sample time, feedthrough)
+//! and the callbacks the engine calls to compute (outputs, derivatives, updates, zero crossings, events).
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+use crate::record::BlockLog;
+use crate::sample::SampleTime;
+
+/// The width of a port or variable: known now, or taken from what the block is connected to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Width {
+    /// Exactly this many elements.
+    Fixed(usize),
+    /// Resolved at compile time by propagation (see [`Block::configure`]).
+    Inherited,
+}
+
+/// One input or output port.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PortDecl {
+    /// Port name, unique among the block's inputs (or outputs).
+    pub name: String,
+    /// Declared width.
+    pub width: Width,
+    /// For inputs: whether the outputs at time `t` depend on this input at time `t`. Ignored for outputs.
+    pub feedthrough: bool,
+}
+
+impl PortDecl {
+    /// An input port.
+    pub fn input(name: &str, width: Width, feedthrough: bool) -> Self {
+        PortDecl { name: name.to_string(), width, feedthrough }
+    }
+
+    /// An output port.
+    pub fn output(name: &str, width: Width) -> Self {
+        PortDecl { name: name.to_string(), width, feedthrough: false }
+    }
+}
+
+/// A numeric parameter exposed to the engine: readable and settable by name on a compiled model and on each
+/// run context (like `fmi2SetReal` on a parameter), read by the block through [`Cx::param`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParamDecl {
+    /// Parameter name, unique within the block.
+    pub name: String,
+    /// Initial value; its length is the parameter's fixed width.
+    pub value: Vec<f64>,
+}
+
+impl ParamDecl {
+    /// A parameter with its initial value.
+    pub fn new(name: &str, value: Vec<f64>) -> Self {
+        ParamDecl { name: name.to_string(), value }
+    }
+}
+
+/// A named state variable with its width.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VarDecl {
+    /// Variable name, e.g. `x`.
+    pub name: String,
+    /// Number of elements.
+    pub width: usize,
+}
+
+impl VarDecl {
+    /// A named variable.
+    pub fn new(name: &str, width: usize) -> Self {
+        VarDecl { name: name.to_string(), width }
+    }
+}
+
+/// Which sign changes of a zero-crossing function are events.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ZcDirection {
+    /// From negative to zero or positive.
+    Rising,
+    /// From positive to zero or negative.
+    Falling,
+    /// Either way.
+    Either,
+}
+
+/// What a block declares before anything is connected.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Interface {
+    /// Input ports, in order.
+    pub inputs: Vec<PortDecl>,
+    /// Output ports, in order.
+    pub outputs: Vec<PortDecl>,
+    /// Numeric parameters held in the run context.
+    pub params: Vec<ParamDecl>,
+    /// When the block runs.
+    pub sample_time: SampleTime,
+    /// Whether the engine logs this block's inputs on the output grid (scopes and other sinks).
+    pub logs_inputs: bool,
+    /// Whether the block schedules time events through [`Block::next_time_event`].
+    pub time_events: bool,
+}
+
+impl Interface {
+    /// An interface with the given ports, no parameters, inherited sample time.
+    pub fn new(inputs: Vec<PortDecl>, outputs: Vec<PortDecl>) -> Self {
+        Interface {
+            inputs,
+            outputs,
+            params: Vec::new(),
+            sample_time: SampleTime::Inherited,
+            logs_inputs: false,
+            time_events: false,
+        }
+    }
+
+    /// Sets the sample time.
+    pub fn sample_time(mut self, st: SampleTime) -> Self {
+        self.sample_time = st;
+        self
+    }
+
+    /// Adds a numeric parameter.
+    pub fn param(mut self, name: &str, value: Vec<f64>) -> Self {
+        self.params.push(ParamDecl::new(name, value));
+        self
+    }
+
+    /// Marks the block as a sink whose inputs are logged.
+    pub fn logging(mut self) -> Self {
+        self.logs_inputs = true;
+        self
+    }
+
+    /// Marks the block as scheduling time events.
+    pub fn with_time_events(mut self) -> Self {
+        self.time_events = true;
+        self
+    }
+}
+
+/// What a block has once its input widths are known.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Layout {
+    /// Width of each output port.
+    pub outputs: Vec<usize>,
+    /// Continuous states (integrated by the solver).
+    pub continuous: Vec<VarDecl>,
+    /// Discrete states (changed only by [`Block::update`] and events).
+    pub discrete: Vec<VarDecl>,
+    /// One entry per zero-crossing function.
+    pub zero_crossings: Vec<ZcDirection>,
+    /// Work memory in `f64`s: block-private data changed only at major steps and events.
+    pub work: usize,
+}
+
+impl Layout {
+    /// A layout with these output widths and nothing else.
+    pub fn outputs(outputs: Vec<usize>) -> Self {
+        Layout { outputs, ..Layout::default() }
+    }
+
+    /// Adds a continuous state.
+    pub fn continuous(mut self, name: &str, width: usize) -> Self {
+        self.continuous.push(VarDecl::new(name, width));
+        self
+    }
+
+    /// Adds a discrete state.
+    pub fn discrete(mut self, name: &str, width: usize) -> Self {
+        self.discrete.push(VarDecl::new(name, width));
+        self
+    }
+
+    /// Adds zero-crossing functions.
+    pub fn zero_crossings(mut self, dirs: impl IntoIterator<Item = ZcDirection>) -> Self {
+        self.zero_crossings.extend(dirs);
+        self
+    }
+
+    /// Sets the work-memory size.
+    pub fn work(mut self, n: usize) -> Self {
+        self.work = n;
+        self
+    }
+
+    /// Total continuous-state width.
+    pub fn n_continuous(&self) -> usize {
+        self.continuous.iter().map(|v| v.width).sum()
+    }
+
+    /// Total discrete-state width.
+    pub fn n_discrete(&self) -> usize {
+        self.discrete.iter().map(|v| v.width).sum()
+    }
+}
+
+/// An error raised by a block while computing; the engine adds the block's name and the time.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct BlockError {
+    /// What went wrong.
+    pub message: String,
+    /// Whether this error means "stop the run successfully" (a Stop block) rather than failure.
+    pub stop: bool,
+}
+
+impl BlockError {
+    /// A failure with a message.
+    pub fn new(message: impl Into<String>) -> Self {
+        BlockError { message: message.into(), stop: false }
+    }
+
+    /// A request to end the run normally (not a failure).
+    pub fn stop(message: impl Into<String>) -> Self {
+        BlockError { message: message.into(), stop: true }
+    }
+}
+
+/// What a block can read while computing: time, its inputs, states, work memory and parameters.
+#[derive(Debug)]
+pub struct Cx<'a> {
+    pub(crate) t: f64,
+    pub(crate) major: bool,
+    pub(crate) hit: bool,
+    pub(crate) u: &'a [f64],
+    pub(crate) u_off: &'a [usize],
+    pub(crate) x: &'a [f64],
+    pub(crate) xd: &'a [f64],
+    pub(crate) work: &'a [f64],
+    pub(crate) p: &'a [f64],
+    pub(crate) p_off: &'a [usize],
+}
+
+impl<'a> Cx<'a> {
+    /// Simulation time.
+    #[inline]
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+
+    /// Whether this is a major time step (a step end the solver accepted, or an event), not a solver stage or
+    /// an interpolated point.
+    #[inline]
+    pub fn is_major(&self) -> bool {
+        self.major
+    }
+
+    /// Whether this call is at one of the block's own sample hits (always true for continuous blocks).
+    #[inline]
+    pub fn is_hit(&self) -> bool {
+        self.hit
+    }
+
+    /// Input port `i`.
+    #[inline]
+    pub fn input(&self, i: usize) -> &'a [f64] {
+        &self.u[self.u_off[i]..self.u_off[i + 1]]
+    }
+
+    /// Number of input ports.
+    #[inline]
+    pub fn n_inputs(&self) -> usize {
+        self.u_off.len() - 1
+    }
+
+    /// Continuous states.
+    #[inline]
+    pub fn x(&self) -> &'a [f64] {
+        self.x
+    }
+
+    /// Discrete states.
+    #[inline]
+    pub fn xd(&self) -> &'a [f64] {
+        self.xd
+    }
+
+    /// Work memory.
+    #[inline]
+    pub fn work(&self) -> &'a [f64] {
+        self.work
+    }
+
+    /// Parameter `i` (in declaration order).
+    #[inline]
+    pub fn param(&self, i: usize) -> &'a [f64] {
+        &self.p[self.p_off[i]..self.p_off[i + 1]]
+    }
+
+    /// First element of parameter `i`.
+    #[inline]
+    pub fn scalar(&self, i: usize) -> f64 {
+        self.p[self.p_off[i]]
+    }
+}
+
+/// Output ports being written.
+#[derive(Debug)]
+pub struct Outputs<'a> {
+    pub(crate) y: &'a mut [f64],
+    pub(crate) off: &'a [usize],
+}
+
+impl Outputs<'_> {
+    /// Output port `i`.
+    #[inline]
+    pub fn port(&mut self, i: usize) -> &mut [f64] {
+        &mut self.y[self.off[i]..self.off[i + 1]]
+    }
+
+    /// All outputs, ports concatenated.
+    #[inline]
+    pub fn all(&mut self) -> &mut [f64] {
+        self.y
+    }
+}
+
+/// States a block may change in `initialize` and `event`. They start as the current values.
+#[derive(Debug)]
+pub struct StateMut<'a> {
+    /// Continuous states.
+    pub x: &'a mut [f64],
+    /// Discrete states.
+    pub xd: &'a mut [f64],
+    /// Work memory.
+    pub work: &'a mut [f64],
+}
+
+/// Why [`Block::event`] is called.
+#[derive(Debug)]
+pub struct Event<'a> {
+    /// The block's time event (from [`Block::next_time_event`]) is due now.
+    pub time_event: bool,
+    /// For each of the block's zero-crossing functions: the direction it crossed in, if it fired.
+    pub crossings: &'a [Option<ZcDirection>],
+}
+
+/// A block: declares its interface, then computes when the engine calls it.
+///
+/// Blocks are immutable during a run (`&self` everywhere, `Send + Sync`); all changing data lives in the run
+/// context and is handed to the callbacks. Default implementations do nothing, so a block implements only
+/// what it has.
+pub trait Block: Send + Sync + fmt::Debug {
+    /// Ports, parameters, sample time and flags. Called once when the diagram is compiled.
+    fn interface(&self) -> Interface;
+
+    /// Output widths, states, zero crossings and work size, once the input widths are known. The default
+    /// gives every `Inherited` output the width of input 0 and declares nothing else.
+    fn configure(&self, input_widths: &[usize]) -> Result<Layout, String> {
+        let iface = self.interface();
+        let mut outs = Vec::with_capacity(iface.outputs.len());
+        for p in &iface.outputs {
+            outs.push(match p.width {
+                Width::Fixed(n) => n,
+                Width::Inherited => *input_widths
+                    .first()
+                    .ok_or_else(|| format!("output `{}` inherits its width but the block has no input", p.name))?,
+            });
+        }
+        Ok(Layout::outputs(outs))
+    }
+
+    /// Sets initial states and work memory (all zero on entry).
+    fn initialize(&self, _cx: &Cx<'_>, _s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        Ok(())
+    }
+
+    /// Computes the outputs at `cx.t()`.
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError>;
+
+    /// Computes the time derivatives of the continuous states.
+    fn derivatives(&self, _cx: &Cx<'_>, _dx: &mut [f64]) -> Result<(), BlockError> {
+        Ok(())
+    }
+
+    /// Discrete update at a sample hit: `xd` holds the current discrete states; write the next ones.
+    fn update(&self, _cx: &Cx<'_>, _xd: &mut [f64]) -> Result<(), BlockError> {
+        Ok(())
+    }
+
+    /// Values of the zero-crossing functions.
+    fn zero_crossings(&self, _cx: &Cx<'_>, _z: &mut [f64]) {}
+
+    /// The next time (`> cx.t()`) at which the block needs an event, if any. Only called when the interface
+    /// sets `time_events`.
+    fn next_time_event(&self, _cx: &Cx<'_>) -> Option<f64> {
+        None
+    }
+
+    /// Handles a time event or zero crossings at `cx.t()`: may reset states and work memory.
+    fn event(&self, _cx: &Cx<'_>, _ev: &Event<'_>, _s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        Ok(())
+    }
+
+    /// Called after every major step (accepted step, sample hit or event) to update work memory, e.g. a
+    /// delay line.
+    fn major_step(&self, _cx: &Cx<'_>, _work: &mut [f64]) -> Result<(), BlockError> {
+        Ok(())
+    }
+
+    /// Called once when a run ends, successfully or not.
+    fn terminate(&self, _cx: &Cx<'_>) {}
+
+    /// Checks a new value of parameter `index` before it is accepted. The default accepts any finite value
+    /// of the declared width (the width is checked by the engine).
+    fn check_param(&self, _index: usize, value: &[f64]) -> Result<(), String> {
+        if let Some(x) = value.iter().find(|x| !x.is_finite()) {
+            return Err(format!("must be finite, got {x}"));
+        }
+        Ok(())
+    }
+
+    /// Writes the block's results (for sinks: its logged inputs) into `dir`, returning the files written.
+    /// Called by the front end after a run, also after a failed one.
+    fn save(&self, _log: &BlockLog<'_>, _dir: &Path) -> Result<Vec<PathBuf>, String> {
+        Ok(Vec::new())
+    }
+}

@@ -1,0 +1,864 @@
+//! Building and compiling a diagram: connections, width propagation, sample-time resolution, execution order
+//! by topological sort over direct-feedthrough edges, algebraic-loop detection, and buffer layout.
+
+use std::fmt;
+
+use petgraph::algo::{tarjan_scc, toposort};
+use petgraph::graph::{DiGraph, NodeIndex};
+
+use crate::block::{Block, Interface, Layout, Width};
+use crate::error::{CompileError, CompileErrorKind as K, Subject};
+use crate::model::{Copy, Model, Rate, Slot, next_model_id};
+use crate::sample::SampleTime;
+
+/// One end of a connection: `block.port[range]`. The port may be omitted when the block has exactly one port
+/// on that side; it may also be given by its 1-based number. The range selects elements `a..b` (`[i]` is
+/// `i..i+1`, `[a:b]` is `a..b`).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Endpoint {
+    /// Block name.
+    pub block: String,
+    /// Port name or 1-based number; `None` for the block's only port.
+    pub port: Option<String>,
+    /// Element range.
+    pub range: Option<(usize, usize)>,
+}
+
+impl Endpoint {
+    /// Parses `block`, `block.port`, `block.port[i]` or `block.port[a:b]`.
+    pub fn parse(s: &str) -> Result<Endpoint, String> {
+        let s = s.trim();
+        let (head, range) = match s.find('[') {
+            Some(i) => {
+                let rest = &s[i + 1..];
+                let inner = rest
+                    .strip_suffix(']')
+                    .ok_or_else(|| format!("`{s}`: an element selection must end with `]`"))?;
+                let num = |t: &str| {
+                    t.trim().parse::<usize>().map_err(|_| format!("`{s}`: `{t}` is not an element index"))
+                };
+                let range = match inner.split_once(':') {
+                    Some((a, b)) => {
+                        let (a, b) = (num(a)?, num(b)?);
+                        if b <= a {
+                            return Err(format!("`{s}`: empty element range {a}:{b}"));
+                        }
+                        (a, b)
+                    }
+                    None => {
+                        let a = num(inner)?;
+                        (a, a + 1)
+                    }
+                };
+                (&s[..i], Some(range))
+            }
+            None => (s, None),
+        };
+        let (block, port) = match head.split_once('.') {
+            Some((b, p)) => (b, Some(p.to_string())),
+            None => (head, None),
+        };
+        if block.is_empty() {
+            return Err(format!("`{s}`: missing block name"));
+        }
+        if port.as_deref() == Some("") {
+            return Err(format!("`{s}`: missing port name after `.`"));
+        }
+        Ok(Endpoint { block: block.to_string(), port, range })
+    }
+}
+
+impl fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.block)?;
+        if let Some(p) = &self.port {
+            write!(f, ".{p}")?;
+        }
+        match self.range {
+            Some((a, b)) if b == a + 1 => write!(f, "[{a}]"),
+            Some((a, b)) => write!(f, "[{a}:{b}]"),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Collects blocks, connections and logged signals; [`DiagramBuilder::compile`] turns them into a [`Model`].
+#[derive(Debug, Default)]
+pub struct DiagramBuilder {
+    blocks: Vec<(String, Box<dyn Block>)>,
+    links: Vec<(Endpoint, Endpoint)>,
+    logs: Vec<Endpoint>,
+}
+
+struct Resolved {
+    src: usize,
+    src_port: usize,
+    dst: usize,
+    dst_port: usize,
+    link: usize,
+}
+
+impl DiagramBuilder {
+    /// An empty builder.
+    pub fn new() -> Self {
+        DiagramBuilder::default()
+    }
+
+    /// Adds a block; returns its index (the [`Subject::Block`] index in errors).
+    pub fn add(&mut self, name: impl Into<String>, block: Box<dyn Block>) -> usize {
+        self.blocks.push((name.into(), block));
+        self.blocks.len() - 1
+    }
+
+    /// Connects an output to an input; returns the connection's index ([`Subject::Link`]).
+    pub fn connect(&mut self, src: Endpoint, dst: Endpoint) -> usize {
+        self.links.push((src, dst));
+        self.links.len() - 1
+    }
+
+    /// Connects two endpoints given as text, e.g. `"gain.y"` → `"sum.in2"`.
+    pub fn connect_str(&mut self, src: &str, dst: &str) -> Result<usize, String> {
+        Ok(self.connect(Endpoint::parse(src)?, Endpoint::parse(dst)?))
+    }
+
+    /// Logs an output signal on the output grid; returns its index ([`Subject::Log`]).
+    pub fn log(&mut self, signal: Endpoint) -> usize {
+        self.logs.push(signal);
+        self.logs.len() - 1
+    }
+
+    /// Compiles the diagram, reporting every problem found.
+    pub fn compile(self) -> Result<Model, Vec<CompileError>> {
+        let mut errs = Vec::new();
+        let n = self.blocks.len();
+        let ifaces: Vec<Interface> = self.blocks.iter().map(|(_, b)| b.interface()).collect();
+
+        // Names.
+        for i in 0..n {
+            if let Some(j) = (0..i).find(|&j| self.blocks[j].0 == self.blocks[i].0) {
+                let mut e = CompileError::new(
+                    K::DuplicateName,
+                    Subject::Block(i),
+                    format!("duplicate block name `{}`", self.blocks[i].0),
+                );
+                e.related.push(Subject::Block(j));
+                errs.push(e);
+            }
+            if let Err(m) = ifaces[i].sample_time.validate() {
+                errs.push(CompileError::new(K::SampleTime, Subject::Block(i), format!("block `{}`: {m}", self.blocks[i].0)));
+            }
+        }
+        let find = |name: &str| self.blocks.iter().position(|(b, _)| b == name);
+
+        // Resolve endpoints.
+        let mut res = Vec::new();
+        for (li, (s, d)) in self.links.iter().enumerate() {
+            let src = self.resolve(&ifaces, s, true, Subject::Link(li), &find);
+            let dst = self.resolve(&ifaces, d, false, Subject::Link(li), &find);
+            match (src, dst) {
+                (Ok((sb, sp)), Ok((db, dp))) => res.push(Resolved { src: sb, src_port: sp, dst: db, dst_port: dp, link: li }),
+                (a, b) => {
+                    errs.extend(a.err());
+                    errs.extend(b.err());
+                }
+            }
+        }
+        let mut logs = Vec::new();
+        for (gi, e) in self.logs.iter().enumerate() {
+            match self.resolve(&ifaces, e, true, Subject::Log(gi), &find) {
+                Ok(r) => logs.push((gi, r)),
+                Err(e) => errs.push(e),
+            }
+        }
+
+        // Group links by destination port.
+        let mut feeds: Vec<Vec<Vec<usize>>> = ifaces.iter().map(|f| vec![Vec::new(); f.inputs.len()]).collect();
+        for (ri, r) in res.iter().enumerate() {
+            feeds[r.dst][r.dst_port].push(ri);
+        }
+        for (b, ports) in feeds.iter().enumerate() {
+            for (p, list) in ports.iter().enumerate() {
+                let bname = &self.blocks[b].0;
+                let pname = &ifaces[b].inputs[p].name;
+                if list.is_empty() {
+                    errs.push(CompileError::new(
+                        K::Unconnected,
+                        Subject::Block(b),
+                        format!("input `{bname}.{pname}` is not connected"),
+                    ));
+                } else if list.len() > 1 && list.iter().any(|&ri| self.links[res[ri].link].1.range.is_none()) {
+                    let mut e = CompileError::new(
+                        K::Unconnected,
+                        Subject::Link(res[list[1]].link),
+                        format!(
+                            "input `{bname}.{pname}` has {} connections; connect several sources only to element ranges such as `{bname}.{pname}[0]`",
+                            list.len()
+                        ),
+                    );
+                    e.related = list.iter().map(|&ri| Subject::Link(res[ri].link)).collect();
+                    errs.push(e);
+                }
+            }
+        }
+        if !errs.is_empty() {
+            return Err(errs);
+        }
+
+        // Width propagation.
+        let mut out_w: Vec<Vec<Option<usize>>> = ifaces
+            .iter()
+            .map(|f| f.outputs.iter().map(|p| if let Width::Fixed(w) = p.width { Some(w) } else { None }).collect())
+            .collect();
+        let mut in_w: Vec<Vec<Option<usize>>> = ifaces.iter().map(|f| vec![None; f.inputs.len()]).collect();
+        let mut layouts: Vec<Option<Layout>> = (0..n).map(|_| None).collect();
+        let mut failed = vec![false; n];
+        loop {
+            let mut progress = false;
+            // Input widths from known source widths.
+            for b in 0..n {
+                for p in 0..ifaces[b].inputs.len() {
+                    if in_w[b][p].is_some() {
+                        continue;
+                    }
+                    let list = &feeds[b][p];
+                    let mut total = 0;
+                    let mut ok = true;
+                    let mut max_end = 0;
+                    for &ri in list {
+                        let r = &res[ri];
+                        let (se, de) = (&self.links[r.link].0, &self.links[r.link].1);
+                        let Some(sw) = out_w[r.src][r.src_port] else {
+                            ok = false;
+                            break;
+                        };
+                        let w = match se.range {
+                            Some((a, bnd)) => {
+                                if bnd > sw {
+                                    errs.push(CompileError::new(
+                                        K::BadConnection,
+                                        Subject::Link(r.link),
+                                        format!("`{se}` selects elements {a}..{bnd} but `{}` has width {sw}", Endpoint { range: None, ..se.clone() }),
+                                    ));
+                                    failed[b] = true;
+                                }
+                                bnd - a
+                            }
+                            None => sw,
+                        };
+                        if let Some((a, bnd)) = de.range {
+                            if bnd - a != w {
+                                errs.push(CompileError::new(
+                                    K::WidthMismatch,
+                                    Subject::Link(r.link),
+                                    format!("width mismatch: `{se}` has width {w} but `{de}` selects {} element(s)", bnd - a),
+                                ));
+                                failed[b] = true;
+                            }
+                            max_end = max_end.max(bnd);
+                        }
+                        total += w;
+                    }
+                    if !ok {
+                        continue;
+                    }
+                    let width = if list.len() == 1 && self.links[res[list[0]].link].1.range.is_none() {
+                        total
+                    } else {
+                        match ifaces[b].inputs[p].width {
+                            Width::Fixed(w) => w,
+                            Width::Inherited => max_end,
+                        }
+                    };
+                    if list.len() > 1 || self.links[res[list[0]].link].1.range.is_some() {
+                        // Coverage of element-wise connections.
+                        let mut cover = vec![0u32; width];
+                        for &ri in list {
+                            if let Some((a, bnd)) = self.links[res[ri].link].1.range {
+                                for c in cover.iter_mut().take(bnd.min(width)).skip(a) {
+                                    *c += 1;
+                                }
+                                if bnd > width {
+                                    errs.push(CompileError::new(
+                                        K::BadConnection,
+                                        Subject::Link(res[ri].link),
+                                        format!("`{}` is outside the port's width {width}", self.links[res[ri].link].1),
+                                    ));
+                                    failed[b] = true;
+                                }
+                            }
+                        }
+                        let bname = &self.blocks[b].0;
+                        let pname = &ifaces[b].inputs[p].name;
+                        if let Some(i) = cover.iter().position(|&c| c == 0) {
+                            errs.push(CompileError::new(
+                                K::Unconnected,
+                                Subject::Block(b),
+                                format!("element {i} of input `{bname}.{pname}` (width {width}) is not connected"),
+                            ));
+                            failed[b] = true;
+                        }
+                        if let Some(i) = cover.iter().position(|&c| c > 1) {
+                            errs.push(CompileError::new(
+                                K::Unconnected,
+                                Subject::Block(b),
+                                format!("element {i} of input `{bname}.{pname}` is connected more than once"),
+                            ));
+                            failed[b] = true;
+                        }
+                    }
+                    if let Width::Fixed(w) = ifaces[b].inputs[p].width {
+                        if w != width && !failed[b] {
+                            let mut e = CompileError::new(
+                                K::WidthMismatch,
+                                Subject::Link(res[list[0]].link),
+                                format!(
+                                    "width mismatch: input `{}.{}` has width {w} but is driven by a signal of width {width}",
+                                    self.blocks[b].0, ifaces[b].inputs[p].name
+                                ),
+                            );
+                            e.related.push(Subject::Block(b));
+                            errs.push(e);
+                            failed[b] = true;
+                        }
+                    }
+                    in_w[b][p] = Some(width);
+                    progress = true;
+                }
+            }
+            // Configure blocks whose inputs are known.
+            for b in 0..n {
+                if layouts[b].is_some() || failed[b] || in_w[b].iter().any(Option::is_none) {
+                    continue;
+                }
+                let widths: Vec<usize> = in_w[b].iter().map(|w| w.unwrap_or(0)).collect();
+                match self.blocks[b].1.configure(&widths) {
+                    Ok(l) => {
+                        if l.outputs.len() != ifaces[b].outputs.len() {
+                            errs.push(CompileError::new(
+                                K::Configure,
+                                Subject::Block(b),
+                                format!(
+                                    "block `{}` reported {} output widths for {} outputs",
+                                    self.blocks[b].0,
+                                    l.outputs.len(),
+                                    ifaces[b].outputs.len()
+                                ),
+                            ));
+                            failed[b] = true;
+                            continue;
+                        }
+                        for (p, &w) in l.outputs.iter().enumerate() {
+                            if let Some(fixed) = out_w[b][p] {
+                                if fixed != w {
+                                    errs.push(CompileError::new(
+                                        K::WidthMismatch,
+                                        Subject::Block(b),
+                                        format!(
+                                            "block `{}` output `{}` is declared with width {fixed} but its inputs make it {w}",
+                                            self.blocks[b].0, ifaces[b].outputs[p].name
+                                        ),
+                                    ));
+                                    failed[b] = true;
+                                }
+                            }
+                            out_w[b][p] = Some(w);
+                        }
+                        layouts[b] = Some(l);
+                        progress = true;
+                    }
+                    Err(m) => {
+                        errs.push(CompileError::new(K::Configure, Subject::Block(b), format!("block `{}`: {m}", self.blocks[b].0)));
+                        failed[b] = true;
+                    }
+                }
+            }
+            if !progress {
+                break;
+            }
+        }
+        let unresolved: Vec<usize> = (0..n).filter(|&b| layouts[b].is_none() && !failed[b]).collect();
+        if !unresolved.is_empty() {
+            let names: Vec<&str> = unresolved.iter().map(|&b| self.blocks[b].0.as_str()).collect();
+            let mut e = CompileError::new(
+                K::UnresolvedWidth,
+                Subject::Block(unresolved[0]),
+                format!(
+                    "cannot determine the signal widths of {}: they depend on each other in a loop; give one of them an explicit width (e.g. an initial condition of the right length)",
+                    names.join(", ")
+                ),
+            );
+            e.related = unresolved.iter().map(|&b| Subject::Block(b)).collect();
+            errs.push(e);
+        }
+        if !errs.is_empty() {
+            return Err(errs);
+        }
+        let layouts: Vec<Layout> = layouts.into_iter().map(|l| l.unwrap_or_default()).collect();
+
+        // Sample times.
+        let rates_of = resolve_rates(&self.blocks, &ifaces, &layouts, &res, &mut errs);
+        let Some((block_rate, rates)) = rates_of else { return Err(errs) };
+
+        // Execution order over direct-feedthrough edges.
+        let mut g: DiGraph<usize, usize> = DiGraph::with_capacity(n, res.len());
+        let nodes: Vec<NodeIndex> = (0..n).map(|i| g.add_node(i)).collect();
+        for (ri, r) in res.iter().enumerate() {
+            if ifaces[r.dst].inputs[r.dst_port].feedthrough && block_rate[r.dst] != Rate::Constant {
+                g.add_edge(nodes[r.src], nodes[r.dst], ri);
+            }
+        }
+        let order: Vec<usize> = match toposort(&g, None) {
+            Ok(o) => o.into_iter().map(|ni| g[ni]).collect(),
+            Err(_) => {
+                for scc in tarjan_scc(&g) {
+                    let in_scc = |ni: NodeIndex| scc.contains(&ni);
+                    let self_loop = scc.len() == 1 && g.contains_edge(scc[0], scc[0]);
+                    if scc.len() < 2 && !self_loop {
+                        continue;
+                    }
+                    let mut blocks: Vec<usize> = scc.iter().map(|&ni| g[ni]).collect();
+                    blocks.sort_unstable();
+                    let mut links: Vec<usize> = g
+                        .edge_indices()
+                        .filter(|&e| {
+                            let (a, b) = g.edge_endpoints(e).expect("edge exists");
+                            in_scc(a) && in_scc(b)
+                        })
+                        .map(|e| g[e])
+                        .collect();
+                    links.sort_unstable();
+                    let path: Vec<String> = links
+                        .iter()
+                        .map(|&ri| {
+                            let r = &res[ri];
+                            format!(
+                                "{}.{} -> {}.{}",
+                                self.blocks[r.src].0,
+                                ifaces[r.src].outputs[r.src_port].name,
+                                self.blocks[r.dst].0,
+                                ifaces[r.dst].inputs[r.dst_port].name
+                            )
+                        })
+                        .collect();
+                    let names: Vec<&str> = blocks.iter().map(|&b| self.blocks[b].0.as_str()).collect();
+                    let mut e = CompileError::new(
+                        K::AlgebraicLoop,
+                        Subject::Block(blocks[0]),
+                        format!(
+                            "algebraic loop through blocks {} (every input on the loop has direct feedthrough): {}",
+                            names.join(", "),
+                            path.join(", ")
+                        ),
+                    );
+                    e.related = links.iter().map(|&ri| Subject::Link(res[ri].link)).collect();
+                    e.related.extend(blocks.iter().map(|&b| Subject::Block(b)));
+                    errs.push(e);
+                }
+                return Err(errs);
+            }
+        };
+
+        // Buffer layout.
+        let mut offsets = Vec::new();
+        let mut slots = Vec::with_capacity(n);
+        let (mut ny, mut nu, mut nx, mut nxd, mut nw, mut nz, mut np) = (0, 0, 0, 0, 0, 0, 0);
+        let mut params = Vec::new();
+        let mut zc_dirs = Vec::new();
+        let mut y_base = Vec::with_capacity(n);
+        let mut y_offs: Vec<Vec<usize>> = Vec::with_capacity(n);
+        for (b, l) in layouts.iter().enumerate() {
+            y_base.push(ny);
+            let mut o = vec![0];
+            for &w in &l.outputs {
+                o.push(o.last().copied().unwrap_or(0) + w);
+            }
+            ny += o.last().copied().unwrap_or(0);
+            y_offs.push(o);
+            let _ = b;
+        }
+        let mut copies: Vec<Copy> = Vec::new();
+        let mut max_local = 0;
+        for (b, ((name, block), (iface, layout))) in
+            self.blocks.into_iter().zip(ifaces.into_iter().zip(layouts)).enumerate()
+        {
+            let input_widths: Vec<usize> = in_w[b].iter().map(|w| w.unwrap_or(0)).collect();
+            let u_start = nu;
+            let u_off_start = offsets.len();
+            offsets.push(0);
+            let mut acc = 0;
+            let g_start = copies.len();
+            for (p, &w) in input_widths.iter().enumerate() {
+                let mut list: Vec<&Resolved> = feeds[b][p].iter().map(|&ri| &res[ri]).collect();
+                list.sort_by_key(|r| self.links[r.link].1.range.map_or(0, |r| r.0));
+                for r in list {
+                    let (se, de) = (&self.links[r.link].0, &self.links[r.link].1);
+                    let (sa, sb) = se.range.unwrap_or((0, out_w[r.src][r.src_port].unwrap_or(0)));
+                    let da = de.range.map_or(0, |r| r.0);
+                    let c = Copy {
+                        dst: u_start + acc + da,
+                        src: y_base[r.src] + y_offs[r.src][r.src_port] + sa,
+                        len: sb - sa,
+                    };
+                    let n_here = copies.len() - g_start;
+                    match copies.last_mut() {
+                        Some(last) if n_here > 0 && last.dst + last.len == c.dst && last.src + last.len == c.src => {
+                            last.len += c.len
+                        }
+                        _ => copies.push(c),
+                    }
+                }
+                acc += w;
+                offsets.push(acc);
+            }
+            nu += acc;
+            let y_off_start = offsets.len();
+            offsets.extend_from_slice(&y_offs[b]);
+            let p_start = np;
+            let p_off_start = offsets.len();
+            offsets.push(0);
+            for d in &iface.params {
+                params.extend_from_slice(&d.value);
+                np += d.value.len();
+                offsets.push(np - p_start);
+            }
+            let (cx, cd, cw, cz) = (layout.n_continuous(), layout.n_discrete(), layout.work, layout.zero_crossings.len());
+            max_local = max_local.max(cx).max(cd).max(cw);
+            zc_dirs.extend_from_slice(&layout.zero_crossings);
+            let y = y_base[b]..y_base[b] + y_offs[b].last().copied().unwrap_or(0);
+            slots.push(Slot {
+                name,
+                block,
+                iface,
+                rate: block_rate[b],
+                u: u_start..nu,
+                u_off: u_off_start..y_off_start,
+                y,
+                y_off: y_off_start..p_off_start,
+                p: p_start..np,
+                p_off: p_off_start..offsets.len(),
+                x: nx..nx + cx,
+                xd: nxd..nxd + cd,
+                work: nw..nw + cw,
+                zc: nz..nz + cz,
+                gather: g_start..copies.len(),
+                input_widths,
+                layout,
+            });
+            nx += cx;
+            nxd += cd;
+            nw += cw;
+            nz += cz;
+        }
+
+        // Logging plan.
+        let mut log_names = Vec::new();
+        let mut log_src = Vec::new();
+        let mut log_groups = Vec::new();
+        let signal_name = |slots: &[Slot], b: usize, p: usize, k: usize| {
+            format!("{}.{}[{k}]", slots[b].name, slots[b].iface.outputs[p].name)
+        };
+        for b in 0..n {
+            if !slots[b].iface.logs_inputs {
+                continue;
+            }
+            let start = log_names.len();
+            for p in 0..slots[b].iface.inputs.len() {
+                let mut list: Vec<&Resolved> = feeds[b][p].iter().map(|&ri| &res[ri]).collect();
+                list.sort_by_key(|r| self.links[r.link].1.range.map_or(0, |r| r.0));
+                for r in list {
+                    let se = &self.links[r.link].0;
+                    let (sa, sb) = se.range.unwrap_or((0, out_w[r.src][r.src_port].unwrap_or(0)));
+                    for k in sa..sb {
+                        log_names.push(signal_name(&slots, r.src, r.src_port, k));
+                        log_src.push(slots[r.src].y.start + y_offs[r.src][r.src_port] + k);
+                    }
+                }
+            }
+            log_groups.push((slots[b].name.clone(), Some(b), start..log_names.len()));
+        }
+        if !logs.is_empty() {
+            let start = log_names.len();
+            for (gi, (b, p)) in &logs {
+                let w = out_w[*b][*p].unwrap_or(0);
+                let (sa, sb) = self.logs[*gi].range.unwrap_or((0, w));
+                if sb > w {
+                    errs.push(CompileError::new(
+                        K::BadConnection,
+                        Subject::Log(*gi),
+                        format!("`{}` selects elements {sa}..{sb} but the signal has width {w}", self.logs[*gi]),
+                    ));
+                    continue;
+                }
+                for k in sa..sb {
+                    log_names.push(signal_name(&slots, *b, *p, k));
+                    log_src.push(slots[*b].y.start + y_offs[*b][*p] + k);
+                }
+            }
+            log_groups.push(("log".to_string(), None, start..log_names.len()));
+        }
+        if !errs.is_empty() {
+            return Err(errs);
+        }
+
+        let by_order = |f: &dyn Fn(&Slot) -> bool| order.iter().copied().filter(|&b| f(&slots[b])).collect::<Vec<_>>();
+        let cont_order = by_order(&|s| s.rate == Rate::Continuous);
+        let const_order = by_order(&|s| s.rate == Rate::Constant);
+        let update_blocks = by_order(&|s| matches!(s.rate, Rate::Discrete(_)) && !s.xd.is_empty());
+        let with_x = by_order(&|s| !s.x.is_empty());
+        let with_zc = by_order(&|s| !s.zc.is_empty());
+        let with_te = by_order(&|s| s.iface.time_events);
+        let with_work = by_order(&|s| !s.work.is_empty());
+        Ok(Model {
+            id: next_model_id(),
+            slots,
+            offsets,
+            copies,
+            order,
+            cont_order,
+            const_order,
+            rates,
+            update_blocks,
+            with_x,
+            with_zc,
+            with_te,
+            with_work,
+            n_x: nx,
+            n_xd: nxd,
+            n_y: ny,
+            n_u: nu,
+            n_work: nw,
+            n_zc: nz,
+            max_local,
+            params,
+            zc_dirs,
+            log_names,
+            log_src,
+            log_groups,
+        })
+    }
+
+    fn resolve(
+        &self,
+        ifaces: &[Interface],
+        e: &Endpoint,
+        output: bool,
+        subject: Subject,
+        find: &dyn Fn(&str) -> Option<usize>,
+    ) -> Result<(usize, usize), CompileError> {
+        let side = if output { "output" } else { "input" };
+        let b = find(&e.block).ok_or_else(|| {
+            let known: Vec<&str> = self.blocks.iter().map(|(n, _)| n.as_str()).collect();
+            let nearest = known
+                .iter()
+                .map(|k| (crate::registry::edit_distance(k, &e.block), *k))
+                .filter(|(d, _)| *d <= 2)
+                .min_by_key(|(d, _)| *d)
+                .map(|(_, k)| format!(" (did you mean `{k}`?)"))
+                .unwrap_or_default();
+            CompileError::new(K::UnknownBlock, subject, format!("`{e}` names no block `{}`{nearest}", e.block))
+        })?;
+        let ports = if output { &ifaces[b].outputs } else { &ifaces[b].inputs };
+        let names = || {
+            if ports.is_empty() {
+                format!("block `{}` has no {side}s", e.block)
+            } else {
+                format!("{side}s of `{}`: {}", e.block, ports.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "))
+            }
+        };
+        let p = match &e.port {
+            None if ports.len() == 1 => 0,
+            None => {
+                return Err(CompileError::new(
+                    K::BadConnection,
+                    subject,
+                    format!("`{e}` must name a port: {}", names()),
+                ));
+            }
+            Some(p) => match ports.iter().position(|d| &d.name == p) {
+                Some(i) => i,
+                None => match p.parse::<usize>() {
+                    Ok(k) if k >= 1 && k <= ports.len() => k - 1,
+                    _ => {
+                        return Err(CompileError::new(
+                            K::BadConnection,
+                            subject,
+                            format!("`{e}`: no {side} port `{p}`; {}", names()),
+                        ));
+                    }
+                },
+            },
+        };
+        Ok((b, p))
+    }
+}
+
+fn resolve_rates(
+    blocks: &[(String, Box<dyn Block>)],
+    ifaces: &[Interface],
+    layouts: &[Layout],
+    res: &[Resolved],
+    errs: &mut Vec<CompileError>,
+) -> Option<(Vec<Rate>, Vec<(f64, f64)>)> {
+    let n = blocks.len();
+    let mut st: Vec<Option<SampleTime>> =
+        ifaces.iter().map(|f| (f.sample_time != SampleTime::Inherited).then_some(f.sample_time)).collect();
+    let mut sources: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mut sinks: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for r in res {
+        sources[r.dst].push(r.src);
+        sinks[r.src].push(r.dst);
+    }
+    let mut bad = vec![false; n];
+    // Forward propagation from sources, then backward from destinations for what is left.
+    for backward in [false, true] {
+        loop {
+            let mut progress = false;
+            for b in 0..n {
+                if st[b].is_some() || bad[b] {
+                    continue;
+                }
+                let from = if backward { &sinks[b] } else { &sources[b] };
+                if from.is_empty() || from.iter().any(|&s| st[s].is_none()) {
+                    if !backward && sources[b].is_empty() {
+                        // A source block with inherited time: decided by its destinations.
+                    }
+                    continue;
+                }
+                let list: Vec<SampleTime> = from.iter().filter_map(|&s| st[s]).collect();
+                match combine(&list) {
+                    Ok(s) => st[b] = Some(s),
+                    Err(m) => {
+                        errs.push(CompileError::new(
+                            K::SampleTime,
+                            Subject::Block(b),
+                            format!("block `{}` inherits its sample time but {m}; give it an explicit `sample_time`", blocks[b].0),
+                        ));
+                        bad[b] = true;
+                    }
+                }
+                progress = true;
+            }
+            if !progress {
+                break;
+            }
+        }
+    }
+    let mut rates: Vec<(f64, f64)> = Vec::new();
+    let mut out = Vec::with_capacity(n);
+    for b in 0..n {
+        let name = &blocks[b].0;
+        let rate = match st[b] {
+            None if bad[b] => Rate::Continuous,
+            None => {
+                errs.push(CompileError::new(
+                    K::SampleTime,
+                    Subject::Block(b),
+                    format!("cannot resolve the inherited sample time of block `{name}`: nothing it is connected to has a sample time; give it an explicit `sample_time`"),
+                ));
+                Rate::Continuous
+            }
+            Some(SampleTime::Continuous) => Rate::Continuous,
+            Some(SampleTime::Constant) => {
+                if let Some(&s) = sources[b].iter().find(|&&s| !matches!(st[s], Some(SampleTime::Constant) | None)) {
+                    errs.push(CompileError::new(
+                        K::SampleTime,
+                        Subject::Block(b),
+                        format!("block `{name}` has a constant sample time but its input comes from `{}`, which is not constant", blocks[s].0),
+                    ));
+                }
+                Rate::Constant
+            }
+            Some(SampleTime::Discrete { period, offset }) => {
+                let r = rates.iter().position(|&(p, o)| p == period && o == offset).unwrap_or_else(|| {
+                    rates.push((period, offset));
+                    rates.len() - 1
+                });
+                Rate::Discrete(r)
+            }
+            Some(SampleTime::Inherited) => Rate::Continuous,
+        };
+        if layouts[b].n_discrete() > 0 && !matches!(rate, Rate::Discrete(_)) {
+            errs.push(CompileError::new(
+                K::SampleTime,
+                Subject::Block(b),
+                format!("block `{name}` has discrete states and needs a discrete sample time"),
+            ));
+        }
+        if layouts[b].n_continuous() > 0 && rate != Rate::Continuous {
+            errs.push(CompileError::new(
+                K::SampleTime,
+                Subject::Block(b),
+                format!("block `{name}` has continuous states and needs a continuous sample time"),
+            ));
+        }
+        if !layouts[b].zero_crossings.is_empty() && rate != Rate::Continuous {
+            errs.push(CompileError::new(
+                K::SampleTime,
+                Subject::Block(b),
+                format!("block `{name}` has zero-crossing functions and needs a continuous sample time"),
+            ));
+        }
+        out.push(rate);
+    }
+    if errs.is_empty() { Some((out, rates)) } else { None }
+}
+
+/// The sample time an inherited block takes from the blocks it is connected to.
+fn combine(list: &[SampleTime]) -> Result<SampleTime, String> {
+    let live: Vec<SampleTime> = list.iter().copied().filter(|s| *s != SampleTime::Constant).collect();
+    if live.is_empty() {
+        return Ok(SampleTime::Constant);
+    }
+    if live.contains(&SampleTime::Continuous) {
+        return Ok(SampleTime::Continuous);
+    }
+    let mut fastest = live[0];
+    for s in &live {
+        if let (SampleTime::Discrete { period: p, .. }, SampleTime::Discrete { period: q, .. }) = (s, fastest) {
+            if *p < q {
+                fastest = *s;
+            }
+        }
+    }
+    let SampleTime::Discrete { period: pf, offset: of } = fastest else { return Ok(SampleTime::Continuous) };
+    for s in &live {
+        if let SampleTime::Discrete { period, offset } = *s {
+            let ratio = period / pf;
+            let off = (offset - of) / pf;
+            if (ratio - ratio.round()).abs() > 1e-9 || (off - off.round()).abs() > 1e-9 {
+                return Err(format!(
+                    "its inputs run at incompatible rates [{pf}, {of}] and [{period}, {offset}]"
+                ));
+            }
+        }
+    }
+    Ok(fastest)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn endpoint_parsing() {
+        let e = Endpoint::parse("mux.u[2]").unwrap();
+        assert_eq!(e, Endpoint { block: "mux".into(), port: Some("u".into()), range: Some((2, 3)) });
+        let e = Endpoint::parse("plant/int.y[0:3]").unwrap();
+        assert_eq!(e.block, "plant/int");
+        assert_eq!(e.range, Some((0, 3)));
+        assert_eq!(Endpoint::parse("gain").unwrap().port, None);
+        assert!(Endpoint::parse("a.b[3:1]").is_err());
+        assert!(Endpoint::parse("a.b[x]").is_err());
+        assert!(Endpoint::parse(".b").is_err());
+        assert!(Endpoint::parse("a.").is_err());
+    }
+
+    #[test]
+    fn inherited_rates_take_the_fastest_compatible_input() {
+        let d = |p| SampleTime::Discrete { period: p, offset: 0.0 };
+        assert_eq!(combine(&[d(0.01), d(0.001)]), Ok(d(0.001)));
+        assert_eq!(combine(&[d(0.01), SampleTime::Continuous]), Ok(SampleTime::Continuous));
+        assert_eq!(combine(&[SampleTime::Constant]), Ok(SampleTime::Constant));
+        assert!(combine(&[d(0.003), d(0.002)]).is_err());
+    }
+}

@@ -1,0 +1,163 @@
+//! The per-run context: time, states, signal buffers, parameters, solver buffers and the recording.
+
+use crate::block::ZcDirection;
+use crate::error::SimError;
+use crate::model::Model;
+use crate::record::Recording;
+use crate::solver::Work;
+
+/// Signal-side buffers handed to block callbacks.
+#[derive(Debug, Clone)]
+pub(crate) struct Signals {
+    pub y: Vec<f64>,
+    pub u: Vec<f64>,
+    pub xd: Vec<f64>,
+    pub work: Vec<f64>,
+    pub p: Vec<f64>,
+}
+
+/// Event bookkeeping.
+#[derive(Debug, Clone)]
+pub(crate) struct Events {
+    pub z: Vec<f64>,
+    pub z_base: Vec<f64>,
+    pub sign: Vec<i8>,
+    pub zlo: Vec<f64>,
+    pub zhi: Vec<f64>,
+    pub sign_lo: Vec<i8>,
+    pub fired: Vec<Option<ZcDirection>>,
+    pub te: Vec<f64>,
+    pub hits: Vec<bool>,
+    pub next_k: Vec<u64>,
+}
+
+/// Copies of one block's states handed to `initialize`, `update`, `event` and `major_step`.
+#[derive(Debug, Clone)]
+pub(crate) struct Scratch {
+    pub x: Vec<f64>,
+    pub xd: Vec<f64>,
+    pub work: Vec<f64>,
+}
+
+/// Everything that changes during a run of a [`Model`]. Create one per concurrent run; reuse it for
+/// consecutive runs (buffers are kept, so repeated runs do not allocate).
+#[derive(Debug, Clone)]
+pub struct Context {
+    pub(crate) model_id: u64,
+    pub(crate) t: f64,
+    pub(crate) x: Vec<f64>,
+    pub(crate) sig: Signals,
+    pub(crate) w: Work,
+    pub(crate) ev: Events,
+    pub(crate) scr: Scratch,
+    pub(crate) rec: Recording,
+}
+
+impl Context {
+    /// A fresh context for `model`, with the model's parameter values.
+    pub fn new(model: &Model) -> Self {
+        let n_te = model.with_te.len();
+        let nr = model.rates.len();
+        let nz = model.n_zc;
+        Context {
+            model_id: model.id,
+            t: 0.0,
+            x: vec![0.0; model.n_x],
+            sig: Signals {
+                y: vec![0.0; model.n_y],
+                u: vec![0.0; model.n_u],
+                xd: vec![0.0; model.n_xd],
+                work: vec![0.0; model.n_work],
+                p: model.params.clone(),
+            },
+            w: Work::new(model.n_x),
+            ev: Events {
+                z: vec![0.0; nz],
+                z_base: vec![0.0; nz],
+                sign: vec![0; nz],
+                zlo: vec![0.0; nz],
+                zhi: vec![0.0; nz],
+                sign_lo: vec![0; nz],
+                fired: vec![None; nz],
+                te: vec![f64::INFINITY; n_te],
+                hits: vec![false; nr],
+                next_k: vec![0; nr],
+            },
+            scr: Scratch {
+                x: vec![0.0; model.max_local],
+                xd: vec![0.0; model.max_local],
+                work: vec![0.0; model.max_local],
+            },
+            rec: Recording {
+                names: model.log_names.clone(),
+                groups: model.log_groups.clone(),
+                time: Vec::new(),
+                data: Vec::new(),
+            },
+        }
+    }
+
+    /// Sets a parameter for this run only (the model is unchanged), with the block's validation.
+    pub fn set_param(&mut self, model: &Model, name: &str, value: &[f64]) -> Result<(), SimError> {
+        self.check_model(model)?;
+        let r = model.param_ref(name)?;
+        model.check_param(r, name, value)?;
+        self.sig.p[r.range.0..r.range.1].copy_from_slice(value);
+        Ok(())
+    }
+
+    /// This context's value of a parameter.
+    pub fn param(&self, model: &Model, name: &str) -> Result<&[f64], SimError> {
+        self.check_model(model)?;
+        let r = model.param_ref(name)?;
+        Ok(&self.sig.p[r.range.0..r.range.1])
+    }
+
+    /// Resets every parameter to the model's values.
+    pub fn reset_params(&mut self, model: &Model) {
+        self.sig.p.copy_from_slice(&model.params);
+    }
+
+    pub(crate) fn check_model(&self, model: &Model) -> Result<(), SimError> {
+        if self.model_id != model.id {
+            return Err(SimError::Options("this context was created for a different model".into()));
+        }
+        Ok(())
+    }
+
+    /// Time reached by the last run.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Continuous states at the end of the last run.
+    pub fn continuous_states(&self) -> &[f64] {
+        &self.x
+    }
+
+    /// Discrete states at the end of the last run.
+    pub fn discrete_states(&self) -> &[f64] {
+        &self.sig.xd
+    }
+
+    /// The value of every output at the end of the last run, by `block.port`.
+    pub fn output(&self, model: &Model, block: &str, port: &str) -> Option<&[f64]> {
+        let b = model.block_index(block)?;
+        let s = &model.slots[b];
+        let p = s.iface.outputs.iter().position(|d| d.name == port)?;
+        let offs = &model.offsets[s.y_off.clone()];
+        Some(&self.sig.y[s.y.start + offs[p]..s.y.start + offs[p + 1]])
+    }
+
+    /// Signals logged by the last run.
+    pub fn recording(&self) -> &Recording {
+        &self.rec
+    }
+
+    /// Takes the recording out of the context (the next run allocates a new one).
+    pub fn take_recording(&mut self) -> Recording {
+        let names = self.rec.names.clone();
+        let groups = self.rec.groups.clone();
+        std::mem::replace(&mut self.rec, Recording { names, groups, time: Vec::new(), data: Vec::new() })
+    }
+}

@@ -1,0 +1,36 @@
+//! Glide engine core: the block interface, diagram compilation, run contexts, solvers and the simulation loop.
+//!
+//! The core knows no files, no RON and no command line. A [`DiagramBuilder`] collects blocks (anything that
+//! implements [`Block`]) and connections; [`DiagramBuilder::compile`] resolves port widths and sample times,
+//! sorts the blocks by direct feedthrough and detects algebraic loops, and yields an immutable, `Send + Sync`
+//! [`Model`]. Everything that changes during a run lives in a [`Context`]; [`simulate`] owns the loop: solver
+//! steps, sample hits, zero crossings, time events and logging on an output grid.
+#![deny(missing_docs)]
+
+mod block;
+mod compile;
+mod context;
+mod error;
+pub mod harness;
+mod model;
+mod params;
+mod record;
+mod registry;
+mod sample;
+mod sim;
+pub mod solver;
+
+pub use block::{
+    Block, BlockError, Cx, Event, Interface, Layout, Outputs, ParamDecl, PortDecl, StateMut, VarDecl, Width,
+    ZcDirection,
+};
+pub use compile::{DiagramBuilder, Endpoint};
+pub use context::Context;
+pub use error::{CompileError, CompileErrorKind, SimError, Subject};
+pub use model::{BlockInfo, Model, ParamRef};
+pub use params::{ParamError, ParamValue, Params, Span, Spanned};
+pub use record::{BlockLog, Recording};
+pub use registry::{BlockDoc, BlockType, Factory, ParamDoc, PortDoc, Registry, RegistryError};
+pub use sample::SampleTime;
+pub use sim::{Observer, RunOutcome, RunStats, SimOptions, simulate};
+pub use solver::{Method, SolverOptions};

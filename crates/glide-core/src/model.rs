@@ -1,0 +1,258 @@
+//! The compiled, immutable model: blocks with their resolved layout, execution order and logging plan.
+
+use std::ops::Range;
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use crate::block::{Block, Interface, Layout, ZcDirection};
+use crate::error::SimError;
+use crate::sample::SampleTime;
+
+/// How a block is scheduled after compilation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Rate {
+    Continuous,
+    Discrete(usize),
+    Constant,
+}
+
+/// One block in a compiled model with its offsets into the context's buffers.
+#[derive(Debug)]
+pub(crate) struct Slot {
+    pub name: String,
+    pub block: Box<dyn Block>,
+    pub iface: Interface,
+    pub layout: Layout,
+    pub rate: Rate,
+    pub u: Range<usize>,
+    pub u_off: Range<usize>,
+    pub y: Range<usize>,
+    pub y_off: Range<usize>,
+    pub p: Range<usize>,
+    pub p_off: Range<usize>,
+    pub x: Range<usize>,
+    pub xd: Range<usize>,
+    pub work: Range<usize>,
+    pub zc: Range<usize>,
+    pub gather: Range<usize>,
+    pub input_widths: Vec<usize>,
+}
+
+/// A contiguous copy from the signal buffer into a block's input buffer.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Copy {
+    pub dst: usize,
+    pub src: usize,
+    pub len: usize,
+}
+
+static NEXT_ID: AtomicU64 = AtomicU64::new(1);
+
+pub(crate) fn next_model_id() -> u64 {
+    NEXT_ID.fetch_add(1, Ordering::Relaxed)
+}
+
+/// A compiled diagram. Immutable during runs and `Send + Sync`: many [`crate::Context`]s of one model can run
+/// in parallel. Parameters have default values here; each context holds its own copy.
+#[derive(Debug)]
+pub struct Model {
+    pub(crate) id: u64,
+    pub(crate) slots: Vec<Slot>,
+    pub(crate) offsets: Vec<usize>,
+    pub(crate) copies: Vec<Copy>,
+    pub(crate) order: Vec<usize>,
+    pub(crate) cont_order: Vec<usize>,
+    pub(crate) const_order: Vec<usize>,
+    pub(crate) rates: Vec<(f64, f64)>,
+    pub(crate) update_blocks: Vec<usize>,
+    pub(crate) with_x: Vec<usize>,
+    pub(crate) with_zc: Vec<usize>,
+    pub(crate) with_te: Vec<usize>,
+    pub(crate) with_work: Vec<usize>,
+    pub(crate) n_x: usize,
+    pub(crate) n_xd: usize,
+    pub(crate) n_y: usize,
+    pub(crate) n_u: usize,
+    pub(crate) n_work: usize,
+    pub(crate) n_zc: usize,
+    pub(crate) max_local: usize,
+    pub(crate) params: Vec<f64>,
+    pub(crate) zc_dirs: Vec<ZcDirection>,
+    pub(crate) log_names: Vec<String>,
+    pub(crate) log_src: Vec<usize>,
+    pub(crate) log_groups: Vec<(String, Option<usize>, Range<usize>)>,
+}
+
+/// A parameter located in a model: where its values live in a context.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ParamRef {
+    /// Index of the block.
+    pub block: usize,
+    /// Index of the parameter within the block.
+    pub index: usize,
+    pub(crate) range: (usize, usize),
+}
+
+/// A read-only description of one compiled block.
+#[derive(Debug, Clone, Copy)]
+pub struct BlockInfo<'a> {
+    /// Block name.
+    pub name: &'a str,
+    /// Declared interface.
+    pub interface: &'a Interface,
+    /// Resolved layout.
+    pub layout: &'a Layout,
+    /// Widths of the inputs.
+    pub input_widths: &'a [usize],
+    /// Resolved sample time.
+    pub sample_time: SampleTime,
+}
+
+impl Model {
+    /// Number of blocks.
+    pub fn len(&self) -> usize {
+        self.slots.len()
+    }
+
+    /// Whether the model has no blocks.
+    pub fn is_empty(&self) -> bool {
+        self.slots.is_empty()
+    }
+
+    /// Index of a block by name.
+    pub fn block_index(&self, name: &str) -> Option<usize> {
+        self.slots.iter().position(|s| s.name == name)
+    }
+
+    /// Description of block `i`.
+    pub fn block(&self, i: usize) -> BlockInfo<'_> {
+        let s = &self.slots[i];
+        BlockInfo {
+            name: &s.name,
+            interface: &s.iface,
+            layout: &s.layout,
+            input_widths: &s.input_widths,
+            sample_time: self.sample_time(i),
+        }
+    }
+
+    /// The block object itself (e.g. to call [`Block::save`]).
+    pub fn block_impl(&self, i: usize) -> &dyn Block {
+        self.slots[i].block.as_ref()
+    }
+
+    /// Resolved sample time of block `i`.
+    pub fn sample_time(&self, i: usize) -> SampleTime {
+        match self.slots[i].rate {
+            Rate::Continuous => SampleTime::Continuous,
+            Rate::Constant => SampleTime::Constant,
+            Rate::Discrete(r) => SampleTime::Discrete { period: self.rates[r].0, offset: self.rates[r].1 },
+        }
+    }
+
+    /// Block indices in execution (sorted) order.
+    pub fn execution_order(&self) -> &[usize] {
+        &self.order
+    }
+
+    /// Distinct discrete rates `(period, offset)`.
+    pub fn rates(&self) -> &[(f64, f64)] {
+        &self.rates
+    }
+
+    /// Total continuous-state width.
+    pub fn n_continuous_states(&self) -> usize {
+        self.n_x
+    }
+
+    /// Total discrete-state width.
+    pub fn n_discrete_states(&self) -> usize {
+        self.n_xd
+    }
+
+    /// Names of the logged columns, in recording order.
+    pub fn logged_names(&self) -> &[String] {
+        &self.log_names
+    }
+
+    /// Finds a parameter by `block.param`.
+    pub fn param_ref(&self, name: &str) -> Result<ParamRef, SimError> {
+        let err = |m: String| SimError::Param { name: name.to_string(), message: m };
+        let (b, p) = name.rsplit_once('.').ok_or_else(|| err("expected `block.param`".into()))?;
+        let bi = self.block_index(b).ok_or_else(|| err(format!("no block `{b}`")))?;
+        let s = &self.slots[bi];
+        let pi = s.iface.params.iter().position(|d| d.name == p).ok_or_else(|| {
+            let known: Vec<&str> = s.iface.params.iter().map(|d| d.name.as_str()).collect();
+            err(format!(
+                "block `{b}` has no tunable parameter `{p}`; tunable: {}",
+                if known.is_empty() { "none".to_string() } else { known.join(", ") }
+            ))
+        })?;
+        let offs = &self.offsets[s.p_off.clone()];
+        Ok(ParamRef { block: bi, index: pi, range: (s.p.start + offs[pi], s.p.start + offs[pi + 1]) })
+    }
+
+    /// Default value of a parameter.
+    pub fn param(&self, name: &str) -> Result<&[f64], SimError> {
+        let r = self.param_ref(name)?;
+        Ok(&self.params[r.range.0..r.range.1])
+    }
+
+    /// Names of every tunable parameter, `block.param`.
+    pub fn param_names(&self) -> Vec<String> {
+        self.slots.iter().flat_map(|s| s.iface.params.iter().map(move |p| format!("{}.{}", s.name, p.name))).collect()
+    }
+
+    pub(crate) fn check_param(&self, r: ParamRef, name: &str, value: &[f64]) -> Result<(), SimError> {
+        let want = r.range.1 - r.range.0;
+        if value.len() != want {
+            return Err(SimError::Param {
+                name: name.to_string(),
+                message: format!("expected {want} value(s), got {}", value.len()),
+            });
+        }
+        self.slots[r.block]
+            .block
+            .check_param(r.index, value)
+            .map_err(|m| SimError::Param { name: name.to_string(), message: m })
+    }
+
+    /// Sets a parameter's default value (before any run), with the block's validation.
+    pub fn set_param(&mut self, name: &str, value: &[f64]) -> Result<(), SimError> {
+        let r = self.param_ref(name)?;
+        self.check_param(r, name, value)?;
+        self.params[r.range.0..r.range.1].copy_from_slice(value);
+        Ok(())
+    }
+
+    /// Which block owns continuous-state element `i`, and the element's name.
+    pub(crate) fn state_name(&self, i: usize) -> (String, String) {
+        for s in &self.slots {
+            if s.x.contains(&i) {
+                let mut k = i - s.x.start;
+                for v in &s.layout.continuous {
+                    if k < v.width {
+                        return (s.name.clone(), format!("{}[{k}]", v.name));
+                    }
+                    k -= v.width;
+                }
+            }
+        }
+        ("?".into(), format!("x[{i}]"))
+    }
+
+    /// Which block owns output element `i` of the signal buffer, and the element's name.
+    pub(crate) fn output_name(&self, i: usize) -> (usize, String) {
+        for (bi, s) in self.slots.iter().enumerate() {
+            if s.y.contains(&i) {
+                let k = i - s.y.start;
+                let offs = &self.offsets[s.y_off.clone()];
+                for (pi, port) in s.iface.outputs.iter().enumerate() {
+                    if k < offs[pi + 1] {
+                        return (bi, format!("{}[{}]", port.name, k - offs[pi]));
+                    }
+                }
+            }
+        }
+        (0, format!("y[{i}]"))
+    }
+}

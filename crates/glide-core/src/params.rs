@@ -1,0 +1,344 @@
+//! Block parameter values as a file format hands them to a block factory, with typed accessors and errors.
+//!
+//! Values carry an opaque [`Span`] (byte offsets into whatever source text produced them) so that a front end
+//! can point at the offending text; the core never interprets spans.
+
+use std::cell::Cell;
+use std::fmt;
+
+use crate::sample::SampleTime;
+
+/// A byte range in the source text a value came from. Opaque to the core.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub struct Span {
+    /// First byte.
+    pub start: usize,
+    /// One past the last byte.
+    pub end: usize,
+}
+
+/// A value with the span of the text it came from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Spanned<T> {
+    /// The value.
+    pub value: T,
+    /// Where it came from.
+    pub span: Span,
+}
+
+impl<T> Spanned<T> {
+    /// Wraps a value with a span.
+    pub fn new(value: T, span: Span) -> Self {
+        Spanned { value, span }
+    }
+}
+
+/// A parameter value: the data model shared by every diagram format.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ParamValue {
+    /// A number (integers are stored as `f64`).
+    Number(f64),
+    /// A boolean.
+    Bool(bool),
+    /// A string or a bare identifier.
+    Str(String),
+    /// A list or tuple.
+    List(Vec<Spanned<ParamValue>>),
+    /// A map or a struct's fields, in source order.
+    Map(Vec<(String, Spanned<ParamValue>)>),
+}
+
+impl ParamValue {
+    /// A short name of the value's kind for error messages.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            ParamValue::Number(_) => "a number",
+            ParamValue::Bool(_) => "a boolean",
+            ParamValue::Str(_) => "a string",
+            ParamValue::List(_) => "a list",
+            ParamValue::Map(_) => "a map",
+        }
+    }
+}
+
+impl fmt::Display for ParamValue {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ParamValue::Number(x) => write!(f, "{x}"),
+            ParamValue::Bool(b) => write!(f, "{b}"),
+            ParamValue::Str(s) => write!(f, "{s:?}"),
+            ParamValue::List(items) => {
+                write!(f, "[")?;
+                for (i, v) in items.iter().enumerate() {
+                    if i > 0 {
+                        write!(f, ", ")?;
+                    }
+                    write!(f, "{}", v.value)?;
+                }
+                write!(f, "]")
+            }
+            ParamValue::Map(items) => {
+                write!(f, "{{")?;
+                for (i, (k, v)) in items.iter().enumerate() {
+                    if i > 0 {
+                        write!(f, ", ")?;
+                    }
+                    write!(f, "{k:?}: {}", v.value)?;
+                }
+                write!(f, "}}")
+            }
+        }
+    }
+}
+
+/// A problem with one parameter of one block, found while building the block.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{}{message}", param.as_ref().map(|p| format!("parameter `{p}`: ")).unwrap_or_default())]
+pub struct ParamError {
+    /// The parameter concerned, if the problem is with one parameter.
+    pub param: Option<String>,
+    /// Where the parameter's value (or the block, if `None`) is in the source.
+    pub span: Option<Span>,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl ParamError {
+    /// An error about a named parameter.
+    pub fn param(name: &str, span: Option<Span>, message: impl Into<String>) -> Self {
+        ParamError { param: Some(name.to_string()), span, message: message.into() }
+    }
+
+    /// An error about the block as a whole.
+    pub fn block(message: impl Into<String>) -> Self {
+        ParamError { param: None, span: None, message: message.into() }
+    }
+}
+
+/// The parameters given to one block instance, with typed accessors that record which were read.
+///
+/// A factory reads what it understands; the front end then reports every parameter that nobody read as
+/// unknown (see [`Params::unused`]).
+#[derive(Debug, Clone)]
+pub struct Params {
+    entries: Vec<(String, Spanned<ParamValue>)>,
+    used: Vec<Cell<bool>>,
+}
+
+impl Params {
+    /// Parameters from `(name, value)` pairs in source order.
+    pub fn new(entries: Vec<(String, Spanned<ParamValue>)>) -> Self {
+        let used = entries.iter().map(|_| Cell::new(false)).collect();
+        Params { entries, used }
+    }
+
+    /// Parameters from plain values without spans (for Rust callers).
+    pub fn from_pairs<I, K>(pairs: I) -> Self
+    where
+        I: IntoIterator<Item = (K, ParamValue)>,
+        K: Into<String>,
+    {
+        Params::new(pairs.into_iter().map(|(k, v)| (k.into(), Spanned::new(v, Span::default()))).collect())
+    }
+
+    /// All entries in source order.
+    pub fn entries(&self) -> &[(String, Spanned<ParamValue>)] {
+        &self.entries
+    }
+
+    /// Sets (or adds) a parameter, e.g. for a command-line override.
+    pub fn set(&mut self, name: &str, value: Spanned<ParamValue>) {
+        if let Some(e) = self.entries.iter_mut().find(|(k, _)| k == name) {
+            e.1 = value;
+        } else {
+            self.entries.push((name.to_string(), value));
+            self.used.push(Cell::new(false));
+        }
+    }
+
+    /// The raw value of a parameter, marking it as read.
+    pub fn get(&self, name: &str) -> Option<&Spanned<ParamValue>> {
+        let i = self.entries.iter().position(|(k, _)| k == name)?;
+        self.used[i].set(true);
+        Some(&self.entries[i].1)
+    }
+
+    /// Names (and spans) of parameters no accessor has read.
+    pub fn unused(&self) -> Vec<(&str, Span)> {
+        self.entries
+            .iter()
+            .zip(&self.used)
+            .filter(|(_, u)| !u.get())
+            .map(|((k, v), _)| (k.as_str(), v.span))
+            .collect()
+    }
+
+    fn err(name: &str, v: &Spanned<ParamValue>, msg: impl Into<String>) -> ParamError {
+        ParamError::param(name, Some(v.span), msg)
+    }
+
+    /// The span of a parameter's value, if given.
+    pub fn span(&self, name: &str) -> Option<Span> {
+        self.entries.iter().find(|(k, _)| k == name).map(|(_, v)| v.span)
+    }
+
+    /// A number, or `default` when absent.
+    pub fn number_or(&self, name: &str, default: f64) -> Result<f64, ParamError> {
+        Ok(self.number(name)?.unwrap_or(default))
+    }
+
+    /// A number, if given.
+    pub fn number(&self, name: &str) -> Result<Option<f64>, ParamError> {
+        match self.get(name) {
+            None => Ok(None),
+            Some(v) => match &v.value {
+                ParamValue::Number(x) => Ok(Some(*x)),
+                ParamValue::List(items) if items.len() == 1 => match items[0].value {
+                    ParamValue::Number(x) => Ok(Some(x)),
+                    _ => Err(Self::err(name, v, format!("expected a number, found {}", v.value.kind()))),
+                },
+                other => Err(Self::err(name, v, format!("expected a number, found {}", other.kind()))),
+            },
+        }
+    }
+
+    /// A finite number, or `default` when absent.
+    pub fn finite_or(&self, name: &str, default: f64) -> Result<f64, ParamError> {
+        let x = self.number_or(name, default)?;
+        if !x.is_finite() {
+            return Err(ParamError::param(name, self.span(name), format!("must be finite, got {x}")));
+        }
+        Ok(x)
+    }
+
+    /// A required number.
+    pub fn required_number(&self, name: &str) -> Result<f64, ParamError> {
+        self.number(name)?.ok_or_else(|| ParamError::param(name, None, "is required but missing"))
+    }
+
+    /// A vector of numbers (a scalar is a vector of one), if given.
+    pub fn vector(&self, name: &str) -> Result<Option<Vec<f64>>, ParamError> {
+        match self.get(name) {
+            None => Ok(None),
+            Some(v) => Ok(Some(Self::to_vector(name, v)?)),
+        }
+    }
+
+    /// A vector of numbers, or `default` when absent.
+    pub fn vector_or(&self, name: &str, default: &[f64]) -> Result<Vec<f64>, ParamError> {
+        Ok(self.vector(name)?.unwrap_or_else(|| default.to_vec()))
+    }
+
+    fn to_vector(name: &str, v: &Spanned<ParamValue>) -> Result<Vec<f64>, ParamError> {
+        match &v.value {
+            ParamValue::Number(x) => Ok(vec![*x]),
+            ParamValue::List(items) => items
+                .iter()
+                .map(|it| match it.value {
+                    ParamValue::Number(x) => Ok(x),
+                    ref other => Err(ParamError::param(
+                        name,
+                        Some(it.span),
+                        format!("expected a list of numbers, found {} in it", other.kind()),
+                    )),
+                })
+                .collect(),
+            other => Err(Self::err(name, v, format!("expected a number or a list of numbers, found {}", other.kind()))),
+        }
+    }
+
+    /// A matrix given as a list of rows, returned as `(rows, cols, row-major data)`; a scalar is 1×1 and a flat
+    /// list is one row.
+    pub fn matrix(&self, name: &str) -> Result<Option<(usize, usize, Vec<f64>)>, ParamError> {
+        let Some(v) = self.get(name) else { return Ok(None) };
+        match &v.value {
+            ParamValue::List(rows) if rows.iter().any(|r| matches!(r.value, ParamValue::List(_))) => {
+                let mut data = Vec::new();
+                let mut cols = None;
+                for r in rows {
+                    let row = Self::to_vector(name, r)?;
+                    match cols {
+                        None => cols = Some(row.len()),
+                        Some(c) if c != row.len() => {
+                            return Err(ParamError::param(
+                                name,
+                                Some(r.span),
+                                format!("rows of a matrix must have equal length: {c} then {}", row.len()),
+                            ));
+                        }
+                        _ => {}
+                    }
+                    data.extend(row);
+                }
+                Ok(Some((rows.len(), cols.unwrap_or(0), data)))
+            }
+            _ => {
+                let row = Self::to_vector(name, v)?;
+                Ok(Some((1, row.len(), row)))
+            }
+        }
+    }
+
+    /// A string or identifier, if given.
+    pub fn string(&self, name: &str) -> Result<Option<&str>, ParamError> {
+        match self.get(name) {
+            None => Ok(None),
+            Some(v) => match &v.value {
+                ParamValue::Str(s) => Ok(Some(s.as_str())),
+                other => Err(Self::err(name, v, format!("expected a string, found {}", other.kind()))),
+            },
+        }
+    }
+
+    /// One of a fixed set of strings, or `default` when absent.
+    pub fn choice<'a>(&self, name: &str, choices: &[&'a str], default: &'a str) -> Result<&'a str, ParamError> {
+        match self.string(name)? {
+            None => Ok(default),
+            Some(s) => choices.iter().find(|c| c.eq_ignore_ascii_case(s)).copied().ok_or_else(|| {
+                ParamError::param(name, self.span(name), format!("must be one of {}, got {s:?}", choices.join(", ")))
+            }),
+        }
+    }
+
+    /// A boolean, or `default` when absent.
+    pub fn bool_or(&self, name: &str, default: bool) -> Result<bool, ParamError> {
+        match self.get(name) {
+            None => Ok(default),
+            Some(v) => match v.value {
+                ParamValue::Bool(b) => Ok(b),
+                ref other => Err(Self::err(name, v, format!("expected true or false, found {}", other.kind()))),
+            },
+        }
+    }
+
+    /// A non-negative whole number, or `default` when absent.
+    pub fn count_or(&self, name: &str, default: usize) -> Result<usize, ParamError> {
+        match self.number(name)? {
+            None => Ok(default),
+            Some(x) if x >= 0.0 && x.fract() == 0.0 && x < 1e9 => Ok(x as usize),
+            Some(x) => Err(ParamError::param(name, self.span(name), format!("expected a whole number >= 0, got {x}"))),
+        }
+    }
+
+    /// A sample time in Simulink notation: `0` continuous, `-1` inherited, `inf` constant, `T` or `[T, offset]`
+    /// discrete; `default` when absent.
+    pub fn sample_time_or(&self, name: &str, default: SampleTime) -> Result<SampleTime, ParamError> {
+        let Some(v) = self.vector(name)? else { return Ok(default) };
+        let st = match v.as_slice() {
+            [x] if *x == 0.0 => SampleTime::Continuous,
+            [x] if *x == -1.0 => SampleTime::Inherited,
+            [x] if x.is_infinite() && *x > 0.0 => SampleTime::Constant,
+            [p] => SampleTime::Discrete { period: *p, offset: 0.0 },
+            [p, o] => SampleTime::Discrete { period: *p, offset: *o },
+            _ => {
+                return Err(ParamError::param(
+                    name,
+                    self.span(name),
+                    "expected 0 (continuous), -1 (inherited), inf (constant), a period, or [period, offset]",
+                ));
+            }
+        };
+        st.validate().map_err(|m| ParamError::param(name, self.span(name), m))?;
+        Ok(st)
+    }
+}

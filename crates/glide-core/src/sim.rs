@@ -1,0 +1,720 @@
+//! The simulation loop: solver steps clamped to sample hits and time events, zero-crossing location on the
+//! dense output, event handling, discrete updates, logging on the output grid, NaN/Inf detection.
+
+use crate::block::{BlockError, Cx, Event, Outputs, StateMut, ZcDirection};
+use crate::context::{Context, Events, Scratch, Signals};
+use crate::error::SimError;
+use crate::model::{Model, Rate, Slot};
+use crate::record::Recording;
+use crate::solver::{self, Method, SolverOptions};
+
+/// What to simulate: time span, solver and output grid.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SimOptions {
+    /// Start time.
+    pub start_time: f64,
+    /// Stop time.
+    pub stop_time: f64,
+    /// Solver settings.
+    pub solver: SolverOptions,
+    /// Spacing of the output grid on which signals are logged. Default: the step of a fixed-step solver,
+    /// else (stop − start)/1000.
+    pub output_interval: Option<f64>,
+}
+
+impl Default for SimOptions {
+    fn default() -> Self {
+        SimOptions { start_time: 0.0, stop_time: 10.0, solver: SolverOptions::default(), output_interval: None }
+    }
+}
+
+/// Counters of a run.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct RunStats {
+    /// Accepted solver steps.
+    pub steps: u64,
+    /// Rejected solver steps (variable-step methods).
+    pub rejected: u64,
+    /// Evaluations of the state derivatives (each with the outputs it needs).
+    pub rhs_evals: u64,
+    /// Zero-crossing events handled.
+    pub zero_crossings: u64,
+    /// Time events handled.
+    pub time_events: u64,
+    /// Discrete sample hits processed (one per rate per hit time).
+    pub sample_hits: u64,
+    /// Rows logged.
+    pub rows: u64,
+    /// Time reached.
+    pub t_end: f64,
+    /// Fixed step used, or the last step of a variable-step method.
+    pub step: f64,
+}
+
+/// Result of [`simulate`]: statistics, and why the run ended early if it did. The recording stays in the
+/// context and holds everything logged up to the end, also after a failure.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunOutcome {
+    /// Counters.
+    pub stats: RunStats,
+    /// The failure that ended the run, if any.
+    pub error: Option<SimError>,
+    /// A normal early end: a block asked to stop (`block: message`) or the observer cancelled.
+    pub stopped: Option<String>,
+}
+
+impl RunOutcome {
+    /// Whether the run ended without error.
+    pub fn is_ok(&self) -> bool {
+        self.error.is_none()
+    }
+}
+
+/// Watches a run; called after every major step.
+pub trait Observer {
+    /// Return `false` to stop the run (it ends normally, with `stopped` set).
+    fn on_step(&mut self, t: f64) -> bool;
+}
+
+impl Observer for () {
+    fn on_step(&mut self, _t: f64) -> bool {
+        true
+    }
+}
+
+enum Halt {
+    Fail(SimError),
+    Stop(String),
+}
+
+impl From<SimError> for Halt {
+    fn from(e: SimError) -> Self {
+        Halt::Fail(e)
+    }
+}
+
+fn block_err(s: &Slot, t: f64, e: BlockError) -> Halt {
+    if e.stop {
+        Halt::Stop(format!("{}: {}", s.name, e.message))
+    } else {
+        Halt::Fail(SimError::Block { block: s.name.clone(), time: t, message: e.message })
+    }
+}
+
+#[inline]
+fn gather(m: &Model, s: &Slot, u: &mut [f64], y: &[f64]) {
+    for c in &m.copies[s.gather.clone()] {
+        if c.len == 1 {
+            u[c.dst] = y[c.src];
+        } else {
+            u[c.dst..c.dst + c.len].copy_from_slice(&y[c.src..c.src + c.len]);
+        }
+    }
+}
+
+#[inline]
+#[allow(clippy::too_many_arguments)]
+fn make_cx<'a>(
+    m: &'a Model,
+    s: &'a Slot,
+    t: f64,
+    major: bool,
+    u: &'a [f64],
+    x: &'a [f64],
+    xd: &'a [f64],
+    work: &'a [f64],
+    p: &'a [f64],
+) -> Cx<'a> {
+    Cx {
+        t,
+        major,
+        hit: true,
+        u: &u[s.u.clone()],
+        u_off: &m.offsets[s.u_off.clone()],
+        x: &x[s.x.clone()],
+        xd: &xd[s.xd.clone()],
+        work: &work[s.work.clone()],
+        p: &p[s.p.clone()],
+        p_off: &m.offsets[s.p_off.clone()],
+    }
+}
+
+#[inline]
+fn eval_outputs(m: &Model, b: usize, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
+    let s = &m.slots[b];
+    let Signals { y, u, xd, work, p } = sig;
+    gather(m, s, u, y);
+    let cx = make_cx(m, s, t, major, u, x, xd, work, p);
+    let mut out = Outputs { y: &mut y[s.y.clone()], off: &m.offsets[s.y_off.clone()] };
+    s.block.outputs(&cx, &mut out).map_err(|e| block_err(s, t, e))
+}
+
+/// Outputs of the continuous blocks (discrete outputs are held).
+fn outputs_cont(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
+    for &b in &m.cont_order {
+        eval_outputs(m, b, sig, t, x, major)?;
+    }
+    Ok(())
+}
+
+/// Outputs at a major time: continuous blocks and the discrete blocks whose rate hits now, in sorted order.
+fn outputs_major(m: &Model, sig: &mut Signals, t: f64, x: &[f64], hits: &[bool]) -> Result<(), Halt> {
+    for &b in &m.order {
+        match m.slots[b].rate {
+            Rate::Continuous => eval_outputs(m, b, sig, t, x, true)?,
+            Rate::Discrete(r) if hits[r] => eval_outputs(m, b, sig, t, x, true)?,
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+fn derivs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), Halt> {
+    for &b in &m.with_x {
+        let s = &m.slots[b];
+        let Signals { y, u, xd, work, p } = sig;
+        gather(m, s, u, y);
+        let cx = make_cx(m, s, t, false, u, x, xd, work, p);
+        s.block.derivatives(&cx, &mut dx[s.x.clone()]).map_err(|e| block_err(s, t, e))?;
+    }
+    Ok(())
+}
+
+fn zcs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], z: &mut [f64]) {
+    for &b in &m.with_zc {
+        let s = &m.slots[b];
+        let Signals { y, u, xd, work, p } = sig;
+        gather(m, s, u, y);
+        let cx = make_cx(m, s, t, false, u, x, xd, work, p);
+        s.block.zero_crossings(&cx, &mut z[s.zc.clone()]);
+    }
+}
+
+/// Calls `f` with a copy of block `b`'s states, then writes the copy back.
+#[allow(clippy::too_many_arguments)]
+fn with_states(
+    m: &Model,
+    b: usize,
+    t: f64,
+    x: &mut [f64],
+    sig: &mut Signals,
+    scr: &mut Scratch,
+    f: &mut dyn FnMut(&Cx<'_>, &mut StateMut<'_>) -> Result<(), BlockError>,
+) -> Result<(), Halt> {
+    let s = &m.slots[b];
+    let (nx, nd, nw) = (s.x.len(), s.xd.len(), s.work.len());
+    scr.x[..nx].copy_from_slice(&x[s.x.clone()]);
+    scr.xd[..nd].copy_from_slice(&sig.xd[s.xd.clone()]);
+    scr.work[..nw].copy_from_slice(&sig.work[s.work.clone()]);
+    {
+        let Signals { y, u, xd, work, p } = &mut *sig;
+        gather(m, s, u, y);
+        let cx = make_cx(m, s, t, true, u, x, xd, work, p);
+        let mut st = StateMut { x: &mut scr.x[..nx], xd: &mut scr.xd[..nd], work: &mut scr.work[..nw] };
+        f(&cx, &mut st).map_err(|e| block_err(s, t, e))?;
+    }
+    x[s.x.clone()].copy_from_slice(&scr.x[..nx]);
+    sig.xd[s.xd.clone()].copy_from_slice(&scr.xd[..nd]);
+    sig.work[s.work.clone()].copy_from_slice(&scr.work[..nw]);
+    Ok(())
+}
+
+#[inline]
+fn sgn(z: f64) -> i8 {
+    if z > 0.0 {
+        1
+    } else if z < 0.0 {
+        -1
+    } else {
+        0
+    }
+}
+
+/// Whether a zero-crossing function with last nonzero sign `base` has crossed, given its new value.
+#[inline]
+fn crossed(base: i8, z: f64, dir: ZcDirection) -> Option<ZcDirection> {
+    let s = sgn(z);
+    if base < 0 && s >= 0 && dir != ZcDirection::Falling {
+        Some(ZcDirection::Rising)
+    } else if base > 0 && s <= 0 && dir != ZcDirection::Rising {
+        Some(ZcDirection::Falling)
+    } else {
+        None
+    }
+}
+
+struct Plan {
+    method: Method,
+    h_fixed: f64,
+    max_step: f64,
+    min_step: Option<f64>,
+    interval: f64,
+    start: f64,
+    stop: f64,
+    rows: usize,
+    rtol: f64,
+    atol: f64,
+    zc_tol: f64,
+}
+
+fn plan(m: &Model, o: &SimOptions) -> Result<Plan, SimError> {
+    let bad = |s: String| SimError::Options(s);
+    if !(o.start_time.is_finite() && o.stop_time.is_finite()) {
+        return Err(bad("start and stop time must be finite".into()));
+    }
+    if o.stop_time < o.start_time {
+        return Err(bad(format!("stop time {} is before start time {}", o.stop_time, o.start_time)));
+    }
+    o.solver.validate().map_err(bad)?;
+    let span = o.stop_time - o.start_time;
+    let fastest = m.rates.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
+    let h_fixed = o.solver.step.unwrap_or(if fastest.is_finite() { fastest } else { (span / 1000.0).max(1e-12) });
+    let max_step = o.solver.max_step.unwrap_or((span / 50.0).max(1e-12));
+    let interval = match o.output_interval {
+        Some(i) if !(i.is_finite() && i > 0.0) => return Err(bad(format!("output interval must be > 0, got {i}"))),
+        Some(i) => i,
+        None if o.solver.method.is_variable() => (span / 1000.0).max(1e-12),
+        None => h_fixed,
+    };
+    let rows = (span / interval + 1e-9).floor() + 1.0;
+    let cols = m.log_names.len() as f64 + 1.0;
+    if rows * cols > 4e8 {
+        return Err(bad(format!(
+            "logging {rows} rows of {cols} columns would need {:.1} GB; increase the output interval",
+            rows * cols * 8e-9
+        )));
+    }
+    Ok(Plan {
+        method: o.solver.method,
+        h_fixed,
+        max_step,
+        min_step: o.solver.min_step,
+        interval,
+        start: o.start_time,
+        stop: o.stop_time,
+        rows: rows as usize,
+        rtol: o.solver.rel_tol,
+        atol: o.solver.abs_tol,
+        zc_tol: o.solver.zc_tol,
+    })
+}
+
+fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
+    if rec.time.len() >= cap {
+        return;
+    }
+    rec.time.push(t);
+    for &i in &m.log_src {
+        rec.data.push(y[i]);
+    }
+}
+
+fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        let (block, signal) = m.state_name(i);
+        return Err(SimError::NonFinite { what: "state", block, signal, value: x[i], time: t });
+    }
+    for &b in &m.order {
+        let s = &m.slots[b];
+        if let Some(k) = sig.y[s.y.clone()].iter().position(|v| !v.is_finite()) {
+            let i = s.y.start + k;
+            let (bi, signal) = m.output_name(i);
+            return Err(SimError::NonFinite {
+                what: "output",
+                block: m.slots[bi].name.clone(),
+                signal,
+                value: sig.y[i],
+                time: t,
+            });
+        }
+        if let Some(k) = sig.xd[s.xd.clone()].iter().position(|v| !v.is_finite()) {
+            return Err(SimError::NonFinite {
+                what: "discrete state",
+                block: s.name.clone(),
+                signal: format!("xd[{k}]"),
+                value: sig.xd[s.xd.start + k],
+                time: t,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Runs `model` in `ctx` from `opts.start_time` to `opts.stop_time`. The context is reset first (states,
+/// recording); its parameter values are used as they are.
+pub fn simulate(model: &Model, ctx: &mut Context, opts: &SimOptions, obs: &mut dyn Observer) -> RunOutcome {
+    let mut stats = RunStats::default();
+    let r = run(model, ctx, opts, obs, &mut stats);
+    // Terminate every block, also after a failure.
+    for &b in &model.order {
+        let s = &model.slots[b];
+        let Signals { u, xd, work, p, .. } = &ctx.sig;
+        let cx = make_cx(model, s, ctx.t, true, u, &ctx.x, xd, work, p);
+        s.block.terminate(&cx);
+    }
+    stats.t_end = ctx.t;
+    stats.rows = ctx.rec.time.len() as u64;
+    match r {
+        Ok(()) => RunOutcome { stats, error: None, stopped: None },
+        Err(Halt::Stop(msg)) => RunOutcome { stats, error: None, stopped: Some(msg) },
+        Err(Halt::Fail(e)) => RunOutcome { stats, error: Some(e), stopped: None },
+    }
+}
+
+struct Major<'a> {
+    m: &'a Model,
+    p: &'a Plan,
+    grid_i: usize,
+}
+
+impl Major<'_> {
+    fn grid_time(&self, i: usize) -> f64 {
+        self.p.start + i as f64 * self.p.interval
+    }
+
+    fn next_hit(&self, ev: &Events, r: usize) -> f64 {
+        let (period, offset) = self.m.rates[r];
+        offset + ev.next_k[r] as f64 * period
+    }
+
+    /// Everything that happens at a major time `t` with states `x`: sample hits, time and state events,
+    /// logging, discrete updates, major-step hooks.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        t: f64,
+        first: bool,
+        x: &mut [f64],
+        sig: &mut Signals,
+        ev: &mut Events,
+        scr: &mut Scratch,
+        rec: &mut Recording,
+        stats: &mut RunStats,
+    ) -> Result<(), Halt> {
+        let m = self.m;
+        let snap = 8.0 * f64::EPSILON * t.abs().max(1.0);
+        for r in 0..m.rates.len() {
+            ev.hits[r] = self.next_hit(ev, r) <= t + snap;
+            stats.sample_hits += u64::from(ev.hits[r]);
+        }
+        outputs_major(m, sig, t, x, &ev.hits)?;
+        let has_zc = m.n_zc > 0;
+        let mut any = false;
+        if has_zc {
+            zcs(m, sig, t, x, &mut ev.z);
+            for i in 0..m.n_zc {
+                ev.fired[i] = if first { None } else { crossed(ev.sign[i], ev.z[i], m.zc_dirs[i]) };
+                any |= ev.fired[i].is_some();
+            }
+        }
+        let te_due = m.with_te.iter().enumerate().any(|(i, _)| ev.te[i] <= t + snap);
+        if any || te_due {
+            for &b in m.order.iter() {
+                let s = &m.slots[b];
+                if s.zc.is_empty() && !s.iface.time_events {
+                    continue;
+                }
+                let ti = m.with_te.iter().position(|&k| k == b);
+                let due = ti.is_some_and(|i| ev.te[i] <= t + snap);
+                let fired = &ev.fired[s.zc.clone()];
+                if !due && fired.iter().all(Option::is_none) {
+                    continue;
+                }
+                stats.time_events += u64::from(due);
+                stats.zero_crossings += fired.iter().filter(|f| f.is_some()).count() as u64;
+                let e = Event { time_event: due, crossings: fired };
+                with_states(m, b, t, x, sig, scr, &mut |cx, st| s.block.event(cx, &e, st))?;
+                if let Some(i) = ti {
+                    ev.te[i] = f64::INFINITY;
+                }
+            }
+            outputs_major(m, sig, t, x, &ev.hits)?;
+            if has_zc {
+                zcs(m, sig, t, x, &mut ev.z);
+            }
+        }
+        if has_zc {
+            for i in 0..m.n_zc {
+                let s = sgn(ev.z[i]);
+                ev.sign[i] = if s != 0 {
+                    s
+                } else {
+                    match ev.fired[i] {
+                        Some(ZcDirection::Rising) => 1,
+                        Some(ZcDirection::Falling) => -1,
+                        _ => ev.sign[i],
+                    }
+                };
+                ev.z_base[i] = ev.z[i];
+                ev.fired[i] = None;
+            }
+        }
+        check_finite(m, t, x, sig)?;
+        // Log the grid point that falls on this time.
+        if self.grid_i < self.p.rows {
+            let g = self.grid_time(self.grid_i);
+            if (g - t).abs() <= snap.max(1e-9 * self.p.interval) {
+                log_row(m, rec, g, &sig.y, self.p.rows);
+                self.grid_i += 1;
+            }
+        }
+        // Discrete updates of the blocks that hit.
+        for &b in &m.update_blocks {
+            let s = &m.slots[b];
+            let Rate::Discrete(r) = s.rate else { continue };
+            if !ev.hits[r] {
+                continue;
+            }
+            with_states(m, b, t, x, sig, scr, &mut |cx, st| s.block.update(cx, st.xd))?;
+        }
+        for &b in &m.with_work {
+            let s = &m.slots[b];
+            if let Rate::Discrete(r) = s.rate {
+                if !ev.hits[r] {
+                    continue;
+                }
+            }
+            with_states(m, b, t, x, sig, scr, &mut |cx, st| s.block.major_step(cx, st.work))?;
+        }
+        for r in 0..m.rates.len() {
+            if ev.hits[r] {
+                ev.next_k[r] += 1;
+            }
+        }
+        for (i, &b) in m.with_te.iter().enumerate() {
+            if ev.te[i].is_finite() && ev.te[i] > t + snap {
+                continue;
+            }
+            let s = &m.slots[b];
+            let Signals { u, xd, work, p, .. } = &*sig;
+            let cx = make_cx(m, s, t, true, u, x, xd, work, p);
+            ev.te[i] = match s.block.next_time_event(&cx) {
+                Some(te) if te > t + snap => te,
+                Some(te) if te.is_nan() => {
+                    return Err(Halt::Fail(SimError::Block {
+                        block: s.name.clone(),
+                        time: t,
+                        message: "scheduled a time event at NaN".into(),
+                    }));
+                }
+                _ => f64::INFINITY,
+            };
+        }
+        Ok(())
+    }
+}
+
+fn run(m: &Model, ctx: &mut Context, o: &SimOptions, obs: &mut dyn Observer, stats: &mut RunStats) -> Result<(), Halt> {
+    ctx.check_model(m)?;
+    let p = plan(m, o)?;
+    let Context { t: ctx_t, x, sig, w, ev, scr, rec, .. } = ctx;
+    // Reset.
+    let mut t = p.start;
+    *ctx_t = t;
+    x.fill(0.0);
+    sig.y.fill(0.0);
+    sig.u.fill(0.0);
+    sig.xd.fill(0.0);
+    sig.work.fill(0.0);
+    ev.sign.fill(0);
+    ev.fired.fill(None);
+    ev.te.fill(f64::INFINITY);
+    rec.time.clear();
+    rec.data.clear();
+    rec.time.reserve_exact(p.rows);
+    rec.data.reserve_exact(p.rows * m.log_src.len());
+    for r in 0..m.rates.len() {
+        let (period, offset) = m.rates[r];
+        ev.next_k[r] = ((t - offset) / period).ceil().max(0.0) as u64;
+    }
+    // Initial states, then constant outputs.
+    for &b in &m.order {
+        let s = &m.slots[b];
+        with_states(m, b, t, x, sig, scr, &mut |cx, st| s.block.initialize(cx, st))?;
+    }
+    for &b in &m.const_order {
+        eval_outputs(m, b, sig, t, x, true)?;
+    }
+    for (i, &b) in m.with_te.iter().enumerate() {
+        let s = &m.slots[b];
+        let Signals { u, xd, work, p: pp, .. } = &*sig;
+        let cx = make_cx(m, s, t, true, u, x, xd, work, pp);
+        ev.te[i] = s.block.next_time_event(&cx).filter(|&te| te > t).unwrap_or(f64::INFINITY);
+    }
+    let mut major = Major { m, p: &p, grid_i: 0 };
+    major.run(t, true, x, sig, ev, scr, rec, stats)?;
+    if !obs.on_step(t) {
+        return Err(Halt::Stop("cancelled".into()));
+    }
+
+    let tab = p.method.tableau();
+    let variable = p.method.is_variable();
+    let nx = x.len();
+    let mut h = if variable { o.solver.initial_step.unwrap_or(0.0) } else { p.h_fixed };
+    let q = f64::from(tab.err_order);
+    let mut rhs_evals = 0u64;
+    while t < p.stop {
+        // Where this step must land: stop time, next sample hit, next time event, next grid point (fixed step).
+        let mut target = p.stop;
+        for r in 0..m.rates.len() {
+            target = target.min(major.next_hit(ev, r));
+        }
+        for &te in &ev.te {
+            target = target.min(te);
+        }
+        if !variable && major.grid_i < p.rows {
+            target = target.min(major.grid_time(major.grid_i));
+        }
+        // k1 = f(t, x); the outputs at (t, x) are valid after the major step.
+        derivs(m, sig, t, x, &mut w.k[0])?;
+        rhs_evals += 1;
+        if variable && h == 0.0 {
+            // Initial step as in MATLAB's ode45: based on the size of f relative to the state.
+            let thresh = p.atol / p.rtol;
+            let mut rh: f64 = 0.0;
+            for i in 0..nx {
+                rh = rh.max(w.k[0][i].abs() / x[i].abs().max(thresh));
+            }
+            let pow = 1.0 / (q + 1.0);
+            rh /= 0.8 * p.rtol.powf(pow);
+            h = p.max_step.min(target - t);
+            if h * rh > 1.0 {
+                h = 1.0 / rh;
+            }
+            h = h.max(16.0 * f64::EPSILON * t.abs().max(1.0));
+        }
+        let mut rejected_here = false;
+        let (h_step, t1, err) = loop {
+            let h_try = if variable { h.min(p.max_step) } else { h };
+            let land = if variable { t + 1.1 * h_try >= target } else { t + h_try >= target - 1e-9 * h_try };
+            let (h_step, t1) = if land { (target - t, target) } else { (h_try, t + h_try) };
+            let mut f = |tt: f64, xx: &[f64], dx: &mut [f64]| -> Result<(), Halt> {
+                outputs_cont(m, sig, tt, xx, false)?;
+                derivs(m, sig, tt, xx, dx)
+            };
+            let (err, worst) = solver::rk_step(tab, &mut f, t, h_step, x, w, p.rtol, p.atol)?;
+            rhs_evals += tab.stages as u64 - 1;
+            if !variable || err <= 1.0 {
+                break (h_step, t1, err);
+            }
+            stats.rejected += 1;
+            rejected_here = true;
+            let factor = if err.is_finite() { (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.1, 0.5) } else { 0.1 };
+            h = h_step * factor;
+            let min_step = p.min_step.unwrap_or(16.0 * f64::EPSILON * t.abs().max(1.0));
+            if h < min_step {
+                let (block, state) = m.state_name(worst);
+                return Err(Halt::Fail(SimError::StepTooSmall { time: t, step: h, min_step, block, state }));
+            }
+            // Outputs at (t, x) were overwritten by the stages; k1 is unchanged.
+        };
+        stats.steps += 1;
+        stats.step = h_step;
+        if variable {
+            let grow = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.2, 5.0) };
+            h = h_step * if rejected_here { grow.min(1.0) } else { grow };
+        }
+        // Zero crossings inside the step: locate the first on the dense output.
+        let mut theta_e = 1.0;
+        if m.n_zc > 0 {
+            outputs_cont(m, sig, t1, &w.x1, false)?;
+            zcs(m, sig, t1, &w.x1, &mut ev.zhi);
+            let fires = |ev: &Events, z: &[f64]| (0..m.n_zc).any(|i| crossed(ev.sign_lo[i], z[i], m.zc_dirs[i]).is_some());
+            ev.sign_lo.copy_from_slice(&ev.sign);
+            ev.zlo.copy_from_slice(&ev.z_base);
+            let zhi = std::mem::take(&mut ev.zhi);
+            let any = fires(ev, &zhi);
+            ev.zhi = zhi;
+            if any {
+                let (mut lo, mut hi) = (0.0f64, 1.0f64);
+                let tol = p.zc_tol.max(4.0 * f64::EPSILON * t1.abs().max(1.0));
+                let mut it = 0;
+                while (hi - lo) * h_step > tol && it < 200 {
+                    let mut th = hi;
+                    if it % 2 == 0 {
+                        for i in 0..m.n_zc {
+                            if crossed(ev.sign_lo[i], ev.zhi[i], m.zc_dirs[i]).is_some() {
+                                let (a, b) = (ev.zlo[i], ev.zhi[i]);
+                                let est = if a != b { lo + (hi - lo) * a / (a - b) } else { hi };
+                                th = th.min(est);
+                            }
+                        }
+                        // Keep the secant point strictly inside so the bracket always shrinks.
+                        let margin = 1e-3 * (hi - lo);
+                        th = th.clamp(lo + margin, hi - margin);
+                    } else {
+                        th = 0.5 * (lo + hi);
+                    }
+                    solver::interpolate(p.method, th, h_step, x, &w.x1, &w.k, &mut w.xi);
+                    let tm = t + th * h_step;
+                    outputs_cont(m, sig, tm, &w.xi, false)?;
+                    zcs(m, sig, tm, &w.xi, &mut ev.z);
+                    let z = std::mem::take(&mut ev.z);
+                    let left = fires(ev, &z);
+                    ev.z = z;
+                    if left {
+                        hi = th;
+                        ev.zhi.copy_from_slice(&ev.z);
+                    } else {
+                        lo = th;
+                        ev.zlo.copy_from_slice(&ev.z);
+                        for i in 0..m.n_zc {
+                            let s = sgn(ev.z[i]);
+                            if s != 0 {
+                                ev.sign_lo[i] = s;
+                            }
+                        }
+                    }
+                    it += 1;
+                }
+                theta_e = hi;
+            }
+        }
+        let t_e = if theta_e < 1.0 { t + theta_e * h_step } else { t1 };
+        // Grid points strictly inside the (possibly truncated) step come from the dense output.
+        while major.grid_i < p.rows {
+            let g = major.grid_time(major.grid_i);
+            if g >= t_e - 8.0 * f64::EPSILON * t_e.abs().max(1.0) - 1e-9 * p.interval {
+                break;
+            }
+            let th = ((g - t) / h_step).clamp(0.0, 1.0);
+            solver::interpolate(p.method, th, h_step, x, &w.x1, &w.k, &mut w.xi);
+            outputs_cont(m, sig, g, &w.xi, false)?;
+            log_row(m, rec, g, &sig.y, p.rows);
+            major.grid_i += 1;
+        }
+        if theta_e < 1.0 {
+            solver::interpolate(p.method, theta_e, h_step, x, &w.x1, &w.k, &mut w.xi);
+            x.copy_from_slice(&w.xi);
+        } else {
+            x.copy_from_slice(&w.x1);
+        }
+        t = t_e;
+        *ctx_t = t;
+        major.run(t, false, x, sig, ev, scr, rec, stats)?;
+        if !obs.on_step(t) {
+            stats.rhs_evals = rhs_evals;
+            return Err(Halt::Stop("cancelled".into()));
+        }
+    }
+    stats.rhs_evals = rhs_evals;
+    if !variable {
+        stats.step = p.h_fixed;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn crossing_rules() {
+        use ZcDirection::*;
+        assert_eq!(crossed(-1, 0.5, Either), Some(Rising));
+        assert_eq!(crossed(-1, 0.0, Rising), Some(Rising));
+        assert_eq!(crossed(1, -0.5, Rising), None);
+        assert_eq!(crossed(1, -0.5, Falling), Some(Falling));
+        assert_eq!(crossed(0, 1.0, Either), None);
+    }
+}

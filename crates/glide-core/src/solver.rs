@@ -1,0 +1,346 @@
+//! ODE solvers: fixed-step `euler` and `rk4`, variable-step `ode23` (Bogacki–Shampine 3(2)) and `ode45`
+//! (Dormand–Prince 5(4)), each with dense output so results can be sampled between steps.
+//!
+//! A solver here is an explicit Runge–Kutta tableau plus an interpolant; the engine ([`crate::simulate`])
+//! owns the loop. A stiff (implicit) method would implement the same two operations, `step` and `interpolate`.
+
+use std::fmt;
+use std::str::FromStr;
+
+/// Integration method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Forward Euler, fixed step, order 1.
+    Euler,
+    /// Classical Runge–Kutta, fixed step, order 4.
+    Rk4,
+    /// Bogacki–Shampine 3(2), variable step (MATLAB `ode23`).
+    Ode23,
+    /// Dormand–Prince 5(4), variable step (MATLAB `ode45`).
+    Ode45,
+}
+
+impl Method {
+    /// All methods with their names.
+    pub const ALL: [(&'static str, Method); 4] =
+        [("euler", Method::Euler), ("rk4", Method::Rk4), ("ode23", Method::Ode23), ("ode45", Method::Ode45)];
+
+    /// Whether the method adapts its step to a tolerance.
+    pub fn is_variable(self) -> bool {
+        matches!(self, Method::Ode23 | Method::Ode45)
+    }
+
+    /// Order of the propagated solution.
+    pub fn order(self) -> u32 {
+        match self {
+            Method::Euler => 1,
+            Method::Rk4 => 4,
+            Method::Ode23 => 3,
+            Method::Ode45 => 5,
+        }
+    }
+
+    pub(crate) fn tableau(self) -> &'static Tableau {
+        match self {
+            Method::Euler => &EULER,
+            Method::Rk4 => &RK4,
+            Method::Ode23 => &BS23,
+            Method::Ode45 => &DP45,
+        }
+    }
+}
+
+impl fmt::Display for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let name = Method::ALL.iter().find(|(_, m)| m == self).map_or("?", |(n, _)| n);
+        f.write_str(name)
+    }
+}
+
+impl FromStr for Method {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Method::ALL.iter().find(|(n, _)| n.eq_ignore_ascii_case(s)).map(|(_, m)| *m).ok_or_else(|| {
+            format!(
+                "unknown solver `{s}`; known: {}",
+                Method::ALL.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
+            )
+        })
+    }
+}
+
+/// Solver settings.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolverOptions {
+    /// Method.
+    pub method: Method,
+    /// Step size of fixed-step methods. Default: the fastest discrete period, else (stop − start)/1000.
+    pub step: Option<f64>,
+    /// Relative tolerance of variable-step methods.
+    pub rel_tol: f64,
+    /// Absolute tolerance of variable-step methods.
+    pub abs_tol: f64,
+    /// First step tried by variable-step methods (default: estimated from the initial derivatives).
+    pub initial_step: Option<f64>,
+    /// Largest step of variable-step methods (default: (stop − start)/50, as Simulink).
+    pub max_step: Option<f64>,
+    /// Smallest step before the run fails (default: 16 ulp of the current time, as MATLAB).
+    pub min_step: Option<f64>,
+    /// Zero crossings are located to within this time (seconds).
+    pub zc_tol: f64,
+}
+
+impl Default for SolverOptions {
+    fn default() -> Self {
+        SolverOptions {
+            method: Method::Ode45,
+            step: None,
+            rel_tol: 1e-3,
+            abs_tol: 1e-6,
+            initial_step: None,
+            max_step: None,
+            min_step: None,
+            zc_tol: 1e-12,
+        }
+    }
+}
+
+impl SolverOptions {
+    /// Checks the numbers.
+    pub fn validate(&self) -> Result<(), String> {
+        let pos = |name: &str, v: Option<f64>| match v {
+            Some(x) if !(x.is_finite() && x > 0.0) => Err(format!("{name} must be finite and > 0, got {x}")),
+            _ => Ok(()),
+        };
+        pos("step", self.step)?;
+        pos("initial_step", self.initial_step)?;
+        pos("max_step", self.max_step)?;
+        pos("min_step", self.min_step)?;
+        pos("rel_tol", Some(self.rel_tol))?;
+        pos("abs_tol", Some(self.abs_tol))?;
+        pos("zc_tol", Some(self.zc_tol))?;
+        Ok(())
+    }
+}
+
+/// An explicit Runge–Kutta tableau with an optional embedded error estimate.
+#[derive(Debug)]
+pub(crate) struct Tableau {
+    pub stages: usize,
+    pub c: &'static [f64],
+    /// Row `i` holds `a[i][0..i]`.
+    pub a: &'static [&'static [f64]],
+    pub b: &'static [f64],
+    /// `b - b_hat`: the error estimate is `h * sum(e_j k_j)`.
+    pub e: Option<&'static [f64]>,
+    /// Order of the lower-order solution (for step control).
+    pub err_order: u32,
+}
+
+const EULER: Tableau = Tableau { stages: 1, c: &[0.0], a: &[&[]], b: &[1.0], e: None, err_order: 1 };
+
+const RK4: Tableau = Tableau {
+    stages: 4,
+    c: &[0.0, 0.5, 0.5, 1.0],
+    a: &[&[], &[0.5], &[0.0, 0.5], &[0.0, 0.0, 1.0]],
+    b: &[1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0],
+    e: None,
+    err_order: 4,
+};
+
+// Bogacki & Shampine (1989), "A 3(2) pair of Runge-Kutta formulas", Appl. Math. Lett. 2(4).
+const BS23: Tableau = Tableau {
+    stages: 4,
+    c: &[0.0, 0.5, 0.75, 1.0],
+    a: &[&[], &[0.5], &[0.0, 0.75], &[2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0]],
+    b: &[2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0, 0.0],
+    e: Some(&[-5.0 / 72.0, 1.0 / 12.0, 1.0 / 9.0, -1.0 / 8.0]),
+    err_order: 2,
+};
+
+// Dormand & Prince (1980), "A family of embedded Runge-Kutta formulae", J. Comp. Appl. Math. 6(1).
+const DP45: Tableau = Tableau {
+    stages: 7,
+    c: &[0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0],
+    a: &[
+        &[],
+        &[0.2],
+        &[3.0 / 40.0, 9.0 / 40.0],
+        &[44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
+        &[19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0],
+        &[9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0],
+        &[35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+    ],
+    b: &[35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0],
+    e: Some(&[
+        71.0 / 57600.0,
+        0.0,
+        -71.0 / 16695.0,
+        71.0 / 1920.0,
+        -17253.0 / 339200.0,
+        22.0 / 525.0,
+        -1.0 / 40.0,
+    ]),
+    err_order: 4,
+};
+
+// Dense output of Dormand–Prince: coefficients of s, s^2, s^3, s^4 per stage (Shampine & Reichelt 1997,
+// "The MATLAB ODE Suite", the interpolant used by ode45).
+const DP_BI: [[f64; 4]; 7] = [
+    [1.0, -183.0 / 64.0, 37.0 / 12.0, -145.0 / 128.0],
+    [0.0, 0.0, 0.0, 0.0],
+    [0.0, 1500.0 / 371.0, -1000.0 / 159.0, 1000.0 / 371.0],
+    [0.0, -125.0 / 32.0, 125.0 / 12.0, -375.0 / 64.0],
+    [0.0, 9477.0 / 3392.0, -729.0 / 106.0, 25515.0 / 6784.0],
+    [0.0, -11.0 / 7.0, 11.0 / 3.0, -55.0 / 28.0],
+    [0.0, 1.5, -4.0, 2.5],
+];
+
+/// Buffers of one solver: stage derivatives and temporaries, allocated once per context.
+#[derive(Debug, Clone)]
+pub(crate) struct Work {
+    pub k: Vec<Vec<f64>>,
+    pub xs: Vec<f64>,
+    pub x1: Vec<f64>,
+    pub xi: Vec<f64>,
+}
+
+impl Work {
+    pub fn new(n: usize) -> Self {
+        Work { k: (0..7).map(|_| vec![0.0; n]).collect(), xs: vec![0.0; n], x1: vec![0.0; n], xi: vec![0.0; n] }
+    }
+}
+
+/// One step of `tab` from `(t, x0)` with step `h`, given `k[0] = f(t, x0)`. Writes `w.x1` and returns the
+/// scaled error norm (0 for fixed-step methods) and the index of the worst state.
+pub(crate) fn rk_step<E>(
+    tab: &Tableau,
+    f: &mut dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    t: f64,
+    h: f64,
+    x0: &[f64],
+    w: &mut Work,
+    rel_tol: f64,
+    abs_tol: f64,
+) -> Result<(f64, usize), E> {
+    let n = x0.len();
+    for s in 1..tab.stages {
+        let a = tab.a[s];
+        for i in 0..n {
+            let mut acc = 0.0;
+            for (j, aj) in a.iter().enumerate() {
+                acc += aj * w.k[j][i];
+            }
+            w.xs[i] = x0[i] + h * acc;
+        }
+        let (done, rest) = w.k.split_at_mut(s);
+        let _ = done;
+        f(t + tab.c[s] * h, &w.xs, &mut rest[0])?;
+        // FSAL methods: the last stage is evaluated at the new solution.
+    }
+    for i in 0..n {
+        let mut acc = 0.0;
+        for (j, bj) in tab.b.iter().enumerate() {
+            acc += bj * w.k[j][i];
+        }
+        w.x1[i] = x0[i] + h * acc;
+    }
+    let Some(e) = tab.e else { return Ok((0.0, 0)) };
+    let mut worst = 0.0;
+    let mut arg = 0;
+    for i in 0..n {
+        let mut acc = 0.0;
+        for (j, ej) in e.iter().enumerate() {
+            acc += ej * w.k[j][i];
+        }
+        let sc = abs_tol.max(rel_tol * x0[i].abs().max(w.x1[i].abs()));
+        let r = (h * acc).abs() / sc;
+        if r > worst || r.is_nan() {
+            worst = r;
+            arg = i;
+        }
+    }
+    Ok((worst, arg))
+}
+
+/// Interpolates the state at `t + theta * h` (`0 <= theta <= 1`) after a step from `x0` to `x1`.
+pub(crate) fn interpolate(method: Method, theta: f64, h: f64, x0: &[f64], x1: &[f64], k: &[Vec<f64>], out: &mut [f64]) {
+    let s = theta;
+    match method {
+        Method::Euler => {
+            for i in 0..out.len() {
+                out[i] = x0[i] + s * (x1[i] - x0[i]);
+            }
+        }
+        Method::Rk4 => {
+            // Continuous extension of classical RK4 (order 3), e.g. Hairer, Nørsett & Wanner, Sec. II.6.
+            let s2 = s * s;
+            let s3 = s2 * s;
+            let b1 = s - 1.5 * s2 + 2.0 / 3.0 * s3;
+            let b23 = s2 - 2.0 / 3.0 * s3;
+            let b4 = -0.5 * s2 + 2.0 / 3.0 * s3;
+            for i in 0..out.len() {
+                out[i] = x0[i] + h * (b1 * k[0][i] + b23 * (k[1][i] + k[2][i]) + b4 * k[3][i]);
+            }
+        }
+        Method::Ode23 => {
+            // Cubic Hermite interpolation with f(t) = k1 and f(t + h) = k4 (FSAL).
+            let s2 = s * s;
+            let s3 = s2 * s;
+            let h00 = 2.0 * s3 - 3.0 * s2 + 1.0;
+            let h10 = s3 - 2.0 * s2 + s;
+            let h01 = -2.0 * s3 + 3.0 * s2;
+            let h11 = s3 - s2;
+            for i in 0..out.len() {
+                out[i] = h00 * x0[i] + h * h10 * k[0][i] + h01 * x1[i] + h * h11 * k[3][i];
+            }
+        }
+        Method::Ode45 => {
+            let p = [s, s * s, s * s * s, s * s * s * s];
+            let mut bi = [0.0; 7];
+            for (j, row) in DP_BI.iter().enumerate() {
+                bi[j] = row[0] * p[0] + row[1] * p[1] + row[2] * p[2] + row[3] * p[3];
+            }
+            for i in 0..out.len() {
+                let mut acc = 0.0;
+                for j in 0..7 {
+                    acc += bi[j] * k[j][i];
+                }
+                out[i] = x0[i] + h * acc;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn consistent(t: &Tableau) {
+        // Row sums of A equal c (the standard consistency condition), weights sum to 1.
+        for (i, row) in t.a.iter().enumerate() {
+            let s: f64 = row.iter().sum();
+            assert!((s - t.c[i]).abs() < 1e-14, "row {i}");
+        }
+        assert!((t.b.iter().sum::<f64>() - 1.0).abs() < 1e-14);
+        if let Some(e) = t.e {
+            assert!(e.iter().sum::<f64>().abs() < 1e-14, "both solutions must be consistent");
+        }
+    }
+
+    #[test]
+    fn tableaus_are_consistent() {
+        for t in [&EULER, &RK4, &BS23, &DP45] {
+            consistent(t);
+        }
+    }
+
+    #[test]
+    fn dormand_prince_interpolant_ends_at_the_solution() {
+        // At s = 1 the interpolation weights must equal the 5th-order weights b.
+        for (j, row) in DP_BI.iter().enumerate() {
+            let w: f64 = row.iter().sum();
+            assert!((w - DP45.b[j]).abs() < 1e-14, "stage {j}");
+        }
+    }
+}

@@ -1,0 +1,2 @@
+//! Glide re-exports.
+pub use glide_core as core;

@@ -1,0 +1,2 @@
+//! The glide binary.
+fn main() {}
