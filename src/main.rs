@@ -1,2 +1,7 @@
-//! The glide binary.
-fn main() {}
+//! The `glide` binary: see `glide --help`.
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    glide_cli::main()
+}

@@ -109,6 +109,18 @@ impl Block for Integrator {
         Ok(Layout::outputs(vec![n]).continuous("x", n).zero_crossings(zc))
     }
 
+    fn assumed_input_widths(&self) -> Option<Vec<usize>> {
+        let n = self.initial.len().max(self.upper.len()).max(self.lower.len());
+        let mut w = vec![n];
+        if self.reset_port().is_some() {
+            w.push(n);
+        }
+        if self.ic_port().is_some() {
+            w.push(n);
+        }
+        Some(w)
+    }
+
     fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
         let (x0, up, lo) = (cx.param(0), cx.param(1), cx.param(2));
         for (i, x) in s.x.iter_mut().enumerate() {

@@ -28,6 +28,10 @@ impl Block for UnitDelay {
         Ok(Layout::outputs(vec![w[0]]).discrete("x", w[0]))
     }
 
+    fn assumed_input_widths(&self) -> Option<Vec<usize>> {
+        Some(vec![self.initial.len()])
+    }
+
     fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
         let x0 = cx.param(0);
         for (i, x) in s.xd.iter_mut().enumerate() {

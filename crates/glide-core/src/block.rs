@@ -360,6 +360,13 @@ pub trait Block: Send + Sync + fmt::Debug {
         Ok(Layout::outputs(outs))
     }
 
+    /// Input widths to assume when a feedback loop leaves them undetermined (e.g. an Integrator assumes the
+    /// width of its initial condition). The compiler configures the block with them, propagates, and once
+    /// the real widths are known requires [`Block::configure`] to give the same layout.
+    fn assumed_input_widths(&self) -> Option<Vec<usize>> {
+        None
+    }
+
     /// Sets initial states and work memory (all zero on entry).
     fn initialize(&self, _cx: &Cx<'_>, _s: &mut StateMut<'_>) -> Result<(), BlockError> {
         Ok(())

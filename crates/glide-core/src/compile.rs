@@ -212,6 +212,7 @@ impl DiagramBuilder {
         let mut in_w: Vec<Vec<Option<usize>>> = ifaces.iter().map(|f| vec![None; f.inputs.len()]).collect();
         let mut layouts: Vec<Option<Layout>> = (0..n).map(|_| None).collect();
         let mut failed = vec![false; n];
+        let mut assumed: Vec<Option<Vec<usize>>> = vec![None; n];
         loop {
             let mut progress = false;
             // Input widths from known source widths.
@@ -373,7 +374,56 @@ impl DiagramBuilder {
                 }
             }
             if !progress {
-                break;
+                // A feedback loop leaves widths undetermined: let the first block that can assume its input
+                // widths do so (verified below), then go on propagating.
+                let pick = (0..n).find_map(|b| {
+                    if layouts[b].is_some() || failed[b] {
+                        return None;
+                    }
+                    self.blocks[b].1.assumed_input_widths().map(|w| (b, w))
+                });
+                let Some((b, w)) = pick else { break };
+                match self.blocks[b].1.configure(&w) {
+                    Ok(l) => {
+                        for (p, &ow) in l.outputs.iter().enumerate() {
+                            if out_w[b][p].is_none() {
+                                out_w[b][p] = Some(ow);
+                            }
+                        }
+                        layouts[b] = Some(l);
+                        assumed[b] = Some(w);
+                    }
+                    Err(m) => {
+                        errs.push(CompileError::new(K::Configure, Subject::Block(b), format!("block `{}`: {m}", self.blocks[b].0)));
+                        failed[b] = true;
+                    }
+                }
+            }
+        }
+        // Blocks configured with assumed widths must give the same layout with the real ones.
+        for b in 0..n {
+            let Some(w) = &assumed[b] else { continue };
+            if failed[b] || in_w[b].iter().any(Option::is_none) {
+                continue;
+            }
+            let actual: Vec<usize> = in_w[b].iter().map(|x| x.unwrap_or(0)).collect();
+            match self.blocks[b].1.configure(&actual) {
+                Ok(l) if Some(&l) == layouts[b].as_ref() => {}
+                Ok(_) => {
+                    errs.push(CompileError::new(
+                        K::WidthMismatch,
+                        Subject::Block(b),
+                        format!(
+                            "width mismatch in a feedback loop: block `{}` assumed input widths {w:?} (from its parameters) but its inputs have widths {actual:?}; make its initial condition as wide as its input",
+                            self.blocks[b].0
+                        ),
+                    ));
+                    failed[b] = true;
+                }
+                Err(m) => {
+                    errs.push(CompileError::new(K::Configure, Subject::Block(b), format!("block `{}`: {m}", self.blocks[b].0)));
+                    failed[b] = true;
+                }
             }
         }
         let unresolved: Vec<usize> = (0..n).filter(|&b| layouts[b].is_none() && !failed[b]).collect();

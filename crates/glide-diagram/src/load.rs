@@ -1,0 +1,914 @@
+//! Loading a diagram file: syntax check, subsystem flattening, parameter substitution and overrides, block
+//! construction from the registry, compilation, and mapping of every error back to its file position.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use glide_core::{
+    Block, BlockDoc, BlockError, CompileError, Cx, DiagramBuilder, Endpoint, Interface, Method, Model, Outputs,
+    ParamValue, Params, PortDecl, Registry, SimOptions, SolverOptions, Span, Spanned, Subject, Width,
+};
+
+use crate::error::{Diagnostic, LoadError, Sources};
+use crate::tree::{self, Kind, Node};
+
+/// Deepest subsystem nesting accepted (guards against runaway includes).
+const MAX_DEPTH: usize = 32;
+
+/// Reserved block types handled by the loader rather than the registry.
+pub const SUBSYSTEM: &str = "Subsystem";
+/// An input port of a subsystem file.
+pub const INPORT: &str = "Inport";
+/// An output port of a subsystem file.
+pub const OUTPORT: &str = "Outport";
+
+/// A block of the flattened diagram.
+#[derive(Debug, Clone)]
+pub struct FlatBlock {
+    /// Full name: subsystem path and block name, e.g. `plant/gain`.
+    pub name: String,
+    /// Block type.
+    pub type_name: String,
+    /// Source id and span of the block's definition.
+    pub origin: (usize, Span),
+    /// Subsystem include chain, outermost first (`name (file:line:col)`).
+    pub chain: Vec<String>,
+}
+
+/// A connection of the flattened diagram.
+#[derive(Debug, Clone)]
+pub struct FlatLink {
+    /// Source.
+    pub src: Endpoint,
+    /// Destination.
+    pub dst: Endpoint,
+    /// Source id and span of the connection.
+    pub origin: (usize, Span),
+}
+
+/// A loaded and compiled diagram.
+#[derive(Debug)]
+pub struct Loaded {
+    /// The compiled model, ready to run.
+    pub model: Model,
+    /// Simulation settings from the file.
+    pub options: SimOptions,
+    /// The diagram's name (file stem unless given).
+    pub name: String,
+    /// Every block after flattening, in model order.
+    pub blocks: Vec<FlatBlock>,
+    /// Every connection after flattening.
+    pub links: Vec<FlatLink>,
+    /// The files read.
+    pub sources: Sources,
+}
+
+/// A `--set block.param=value` override, parsed.
+#[derive(Debug, Clone)]
+pub struct Override {
+    /// Full block name.
+    pub block: String,
+    /// Parameter (or subsystem variable) name.
+    pub param: String,
+    /// The value as a RON node.
+    pub value: Node,
+    /// Source id of the override text.
+    pub file: usize,
+    /// Whether something used it.
+    used: bool,
+}
+
+/// What the loader was asked to do.
+#[derive(Debug, Default, Clone)]
+pub struct LoadOptions {
+    /// `block.param=value` overrides, applied after loading with the same validation.
+    pub overrides: Vec<String>,
+}
+
+struct Ctx<'r> {
+    reg: &'r Registry,
+    sources: Sources,
+    diags: Vec<Diagnostic>,
+    blocks: Vec<(FlatBlock, Params)>,
+    links: Vec<FlatLink>,
+    logs: Vec<(Endpoint, usize, Span)>,
+    overrides: Vec<Override>,
+}
+
+/// One scope while flattening: a file and its prefix.
+struct Scope {
+    file: usize,
+    dir: PathBuf,
+    prefix: String,
+    vars: HashMap<String, Node>,
+    chain: Vec<String>,
+    stack: Vec<PathBuf>,
+}
+
+struct SubInfo {
+    inports: Vec<String>,
+    outports: Vec<String>,
+}
+
+/// Loads, flattens and compiles a diagram file.
+pub fn load_file(path: &Path, reg: &Registry, opts: &LoadOptions) -> Result<Loaded, LoadError> {
+    let mut sources = Sources::default();
+    let text = match std::fs::read_to_string(path) {
+        Ok(t) => t,
+        Err(e) => {
+            let id = sources.add(path.display().to_string(), String::new());
+            return Err(LoadError {
+                diagnostics: vec![Diagnostic::new(id, Span::default(), format!("cannot read the diagram file: {e}"))],
+                sources,
+            });
+        }
+    };
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let canon = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
+    load_source(path.display().to_string(), text, &dir, Some(canon), reg, opts, sources)
+}
+
+/// Loads a diagram from text; subsystem paths are relative to `dir`.
+pub fn load_str(name: &str, text: &str, dir: &Path, reg: &Registry, opts: &LoadOptions) -> Result<Loaded, LoadError> {
+    load_source(name.to_string(), text.to_string(), dir, None, reg, opts, Sources::default())
+}
+
+fn parse_checked(ctx: &mut Ctx<'_>, file: usize) -> Option<Node> {
+    let text = ctx.sources.text(file).to_string();
+    if let Err(e) = ron::from_str::<serde::de::IgnoredAny>(&text) {
+        let pos = offset_of(&text, e.span.start.line, e.span.start.col);
+        ctx.diags.push(Diagnostic::new(file, Span { start: pos, end: pos }, format!("RON syntax error: {}", e.code)));
+        return None;
+    }
+    match tree::parse(&text) {
+        Ok(n) => Some(n),
+        Err(e) => {
+            ctx.diags.push(Diagnostic::new(file, Span { start: e.pos, end: e.pos }, format!("syntax error: {}", e.message)));
+            None
+        }
+    }
+}
+
+/// Byte offset of a 1-based line and character column.
+fn offset_of(text: &str, line: usize, col: usize) -> usize {
+    let mut off = 0;
+    for (i, l) in text.split_inclusive('\n').enumerate() {
+        if i + 1 == line {
+            return off + l.char_indices().nth(col.saturating_sub(1)).map_or(l.len(), |(b, _)| b);
+        }
+        off += l.len();
+    }
+    text.len()
+}
+
+#[allow(clippy::too_many_arguments)]
+fn load_source(
+    name: String,
+    text: String,
+    dir: &Path,
+    canon: Option<PathBuf>,
+    reg: &Registry,
+    opts: &LoadOptions,
+    sources: Sources,
+) -> Result<Loaded, LoadError> {
+    let mut ctx = Ctx { reg, sources, diags: Vec::new(), blocks: Vec::new(), links: Vec::new(), logs: Vec::new(), overrides: Vec::new() };
+    let file = ctx.sources.add(name.clone(), text);
+    parse_overrides(&mut ctx, &opts.overrides);
+    let Some(doc) = parse_checked(&mut ctx, file) else { return Err(ctx.fail()) };
+    let top = match &doc.kind {
+        Kind::Struct(Some(n), _) if n == "Diagram" => &doc,
+        Kind::Struct(None, _) => &doc,
+        _ => {
+            ctx.diags.push(Diagnostic::new(file, doc.span, format!("expected `Diagram(...)`, found {}", doc.describe())));
+            return Err(ctx.fail());
+        }
+    };
+    check_fields(
+        &mut ctx,
+        file,
+        top,
+        "the diagram",
+        &["name", "description", "start_time", "stop_time", "solver", "output", "variables", "blocks", "connections", "log"],
+    );
+    let options = sim_options(&mut ctx, file, top);
+    let vars = variables(&mut ctx, file, top, &HashMap::new(), "");
+    let mut scope = Scope { file, dir: dir.to_path_buf(), prefix: String::new(), vars, chain: Vec::new(), stack: canon.into_iter().collect() };
+    flatten(&mut ctx, &mut scope, top);
+    for o in &ctx.overrides {
+        if !o.used {
+            let known: Vec<&str> = ctx.blocks.iter().map(|(b, _)| b.name.as_str()).collect();
+            let msg = format!(
+                "`--set {}.{}`: no block `{}` in the diagram; blocks: {}",
+                o.block,
+                o.param,
+                o.block,
+                known.join(", ")
+            );
+            ctx.diags.push(Diagnostic::new(o.file, o.value.span, msg));
+        }
+    }
+    if !ctx.diags.is_empty() {
+        return Err(ctx.fail());
+    }
+    // Build blocks.
+    let mut builder = DiagramBuilder::new();
+    let mut built = Vec::new();
+    let entries = std::mem::take(&mut ctx.blocks);
+    for (fb, params) in &entries {
+        let block: Option<Box<dyn Block>> = match fb.type_name.as_str() {
+            INPORT | OUTPORT => port_block(&mut ctx, fb, params),
+            t => match ctx.reg.get(t) {
+                Err(e) => {
+                    ctx.diags.push(chain_notes(Diagnostic::new(fb.origin.0, fb.origin.1, e.to_string()).block(&fb.name), fb));
+                    None
+                }
+                Ok(bt) => match (bt.factory)(params) {
+                    Ok(b) => {
+                        for (p, span) in params.unused() {
+                            let known: Vec<&str> = bt.doc.params.iter().map(|d| d.name).collect();
+                            let file = span_file(params, p, fb.origin.0, &ctx.overrides, &fb.name);
+                            ctx.diags.push(chain_notes(
+                                Diagnostic::new(
+                                    file,
+                                    if span == Span::default() { fb.origin.1 } else { span },
+                                    format!(
+                                        "{t} has no parameter `{p}`; its parameters: {}",
+                                        if known.is_empty() { "none".to_string() } else { known.join(", ") }
+                                    ),
+                                )
+                                .block(&fb.name),
+                                fb,
+                            ));
+                        }
+                        Some(b)
+                    }
+                    Err(e) => {
+                        let file = e.param.as_deref().map_or(fb.origin.0, |p| span_file(params, p, fb.origin.0, &ctx.overrides, &fb.name));
+                        let span = e.span.filter(|s| *s != Span::default()).unwrap_or(fb.origin.1);
+                        let known: Vec<&str> = bt.doc.params.iter().map(|d| d.name).collect();
+                        let mut d = Diagnostic::new(file, span, format!("{t}: {e}")).block(&fb.name);
+                        if e.param.is_some() && e.span.is_none() {
+                            d = d.note(format!("parameters of {t}: {}", known.join(", ")));
+                        }
+                        ctx.diags.push(chain_notes(d, fb));
+                        None
+                    }
+                },
+            },
+        };
+        if let Some(b) = block {
+            builder.add(fb.name.clone(), b);
+            built.push(fb.clone());
+        }
+    }
+    if !ctx.diags.is_empty() {
+        return Err(ctx.fail());
+    }
+    let links = std::mem::take(&mut ctx.links);
+    for l in &links {
+        builder.connect(l.src.clone(), l.dst.clone());
+    }
+    let logs = std::mem::take(&mut ctx.logs);
+    for (e, _, _) in &logs {
+        builder.log(e.clone());
+    }
+    match builder.compile() {
+        Ok(model) => {
+            let name = top
+                .field("name")
+                .and_then(|n| if let Kind::Str(s) = &n.kind { Some(s.clone()) } else { None })
+                .unwrap_or_else(|| Path::new(&name).file_stem().map_or(name.clone(), |s| s.to_string_lossy().into_owned()));
+            Ok(Loaded { model, options, name, blocks: built, links, sources: ctx.sources })
+        }
+        Err(errs) => {
+            for e in errs {
+                let d = compile_diag(&e, &built, &links, &logs, file, top.span);
+                ctx.diags.push(d);
+            }
+            Err(ctx.fail())
+        }
+    }
+}
+
+impl Ctx<'_> {
+    fn fail(&mut self) -> LoadError {
+        LoadError { diagnostics: std::mem::take(&mut self.diags), sources: std::mem::take(&mut self.sources) }
+    }
+}
+
+fn chain_notes(mut d: Diagnostic, fb: &FlatBlock) -> Diagnostic {
+    for c in &fb.chain {
+        d.notes.push(format!("in subsystem {c}"));
+    }
+    d
+}
+
+/// The source a parameter's span points into: the override text if `--set` supplied it.
+fn span_file(params: &Params, p: &str, default: usize, overrides: &[Override], block: &str) -> usize {
+    let _ = params;
+    overrides.iter().rev().find(|o| o.block == block && o.param == p).map_or(default, |o| o.file)
+}
+
+fn compile_diag(e: &CompileError, blocks: &[FlatBlock], links: &[FlatLink], logs: &[(Endpoint, usize, Span)], file: usize, whole: Span) -> Diagnostic {
+    let at = |s: Subject| -> (usize, Span, Option<String>) {
+        match s {
+            Subject::Block(i) => (blocks[i].origin.0, blocks[i].origin.1, Some(blocks[i].name.clone())),
+            Subject::Link(i) => (links[i].origin.0, links[i].origin.1, None),
+            Subject::Log(i) => (logs[i].1, logs[i].2, None),
+            Subject::Diagram => (file, whole, None),
+        }
+    };
+    let (f, span, block) = at(e.subject);
+    let mut d = Diagnostic::new(f, span, e.message.clone());
+    d.block = block;
+    if let Subject::Block(i) = e.subject {
+        d = chain_notes(d, &blocks[i]);
+    }
+    for r in &e.related {
+        if *r == e.subject {
+            continue;
+        }
+        let (rf, rs, rb) = at(*r);
+        let note = match (r, rb) {
+            (Subject::Link(_), _) => "connection involved".to_string(),
+            (_, Some(b)) => format!("block `{b}`"),
+            _ => "involved".to_string(),
+        };
+        d.related.push((rf, rs, note));
+    }
+    d
+}
+
+fn parse_overrides(ctx: &mut Ctx<'_>, list: &[String]) {
+    for s in list {
+        let id = ctx.sources.add("--set".to_string(), s.clone());
+        let whole = Span { start: 0, end: s.len() };
+        let Some((lhs, rhs)) = s.split_once('=') else {
+            ctx.diags.push(Diagnostic::new(id, whole, format!("`--set {s}`: expected `block.param=value`")));
+            continue;
+        };
+        let Some((block, param)) = lhs.trim().rsplit_once('.') else {
+            ctx.diags.push(Diagnostic::new(id, Span { start: 0, end: lhs.len() }, format!("`--set {s}`: expected `block.param` before `=`")));
+            continue;
+        };
+        let off = lhs.len() + 1;
+        match tree::parse(rhs) {
+            Ok(mut v) => {
+                shift(&mut v, off);
+                ctx.overrides.push(Override { block: block.trim().to_string(), param: param.trim().to_string(), value: v, file: id, used: false });
+            }
+            Err(e) => ctx.diags.push(Diagnostic::new(
+                id,
+                Span { start: off + e.pos, end: s.len() },
+                format!("`--set {s}`: the value is not valid RON: {}", e.message),
+            )),
+        }
+    }
+}
+
+fn shift(n: &mut Node, off: usize) {
+    n.span.start += off;
+    n.span.end += off;
+    match &mut n.kind {
+        Kind::List(v) | Kind::Tuple(_, v) => v.iter_mut().for_each(|c| shift(c, off)),
+        Kind::Map(v) => v.iter_mut().for_each(|(k, c)| {
+            shift(k, off);
+            shift(c, off)
+        }),
+        Kind::Struct(_, v) => v.iter_mut().for_each(|(_, s, c)| {
+            s.start += off;
+            s.end += off;
+            shift(c, off)
+        }),
+        _ => {}
+    }
+}
+
+fn check_fields(ctx: &mut Ctx<'_>, file: usize, n: &Node, what: &str, allowed: &[&str]) {
+    if let Kind::Struct(_, fields) = &n.kind {
+        for (k, span, _) in fields {
+            if !allowed.contains(&k.as_str()) {
+                ctx.diags.push(Diagnostic::new(file, *span, format!("unknown field `{k}` in {what}; allowed: {}", allowed.join(", "))));
+            }
+        }
+    }
+}
+
+fn num(ctx: &mut Ctx<'_>, file: usize, n: Option<&Node>, what: &str) -> Option<f64> {
+    let n = n?;
+    match n.kind {
+        Kind::Num(x) => Some(x),
+        _ => {
+            ctx.diags.push(Diagnostic::new(file, n.span, format!("`{what}` must be a number, found {}", n.describe())));
+            None
+        }
+    }
+}
+
+fn sim_options(ctx: &mut Ctx<'_>, file: usize, top: &Node) -> SimOptions {
+    let mut o = SimOptions::default();
+    if let Some(t) = num(ctx, file, top.field("start_time"), "start_time") {
+        o.start_time = t;
+    }
+    if let Some(t) = num(ctx, file, top.field("stop_time"), "stop_time") {
+        o.stop_time = t;
+    }
+    if let Some(s) = top.field("solver") {
+        match &s.kind {
+            Kind::Struct(_, _) => {
+                check_fields(ctx, file, s, "solver", &["method", "step", "rel_tol", "abs_tol", "initial_step", "max_step", "min_step", "zc_tol"]);
+                let mut so = SolverOptions::default();
+                if let Some(m) = s.field("method") {
+                    match &m.kind {
+                        Kind::Str(name) | Kind::Ident(name) => match name.parse::<Method>() {
+                            Ok(me) => so.method = me,
+                            Err(e) => ctx.diags.push(Diagnostic::new(file, m.span, e)),
+                        },
+                        _ => ctx.diags.push(Diagnostic::new(file, m.span, "`method` must be a string such as \"ode45\"")),
+                    }
+                }
+                so.step = num(ctx, file, s.field("step"), "step");
+                so.initial_step = num(ctx, file, s.field("initial_step"), "initial_step");
+                so.max_step = num(ctx, file, s.field("max_step"), "max_step");
+                so.min_step = num(ctx, file, s.field("min_step"), "min_step");
+                if let Some(v) = num(ctx, file, s.field("rel_tol"), "rel_tol") {
+                    so.rel_tol = v;
+                }
+                if let Some(v) = num(ctx, file, s.field("abs_tol"), "abs_tol") {
+                    so.abs_tol = v;
+                }
+                if let Some(v) = num(ctx, file, s.field("zc_tol"), "zc_tol") {
+                    so.zc_tol = v;
+                }
+                if let Err(e) = so.validate() {
+                    ctx.diags.push(Diagnostic::new(file, s.span, format!("solver: {e}")));
+                }
+                o.solver = so;
+            }
+            _ => ctx.diags.push(Diagnostic::new(file, s.span, "`solver` must be `(method: \"ode45\", ...)`")),
+        }
+    }
+    if let Some(out) = top.field("output") {
+        check_fields(ctx, file, out, "output", &["interval"]);
+        o.output_interval = num(ctx, file, out.field("interval"), "interval");
+        if let Some(i) = o.output_interval {
+            if !(i.is_finite() && i > 0.0) {
+                ctx.diags.push(Diagnostic::new(file, out.span, format!("output interval must be > 0, got {i}")));
+            }
+        }
+    }
+    if !(o.stop_time.is_finite() && o.start_time.is_finite() && o.stop_time >= o.start_time) {
+        let span = top.field("stop_time").map_or(top.span, |n| n.span);
+        ctx.diags.push(Diagnostic::new(file, span, format!("stop_time {} must be finite and not before start_time {}", o.stop_time, o.start_time)));
+    }
+    o
+}
+
+fn key_string(ctx: &mut Ctx<'_>, file: usize, k: &Node, what: &str) -> Option<String> {
+    match &k.kind {
+        Kind::Str(s) | Kind::Ident(s) => Some(s.clone()),
+        _ => {
+            ctx.diags.push(Diagnostic::new(file, k.span, format!("{what} must be a string, found {}", k.describe())));
+            None
+        }
+    }
+}
+
+fn variables(ctx: &mut Ctx<'_>, file: usize, top: &Node, outer: &HashMap<String, Node>, _prefix: &str) -> HashMap<String, Node> {
+    let mut vars = HashMap::new();
+    if let Some(v) = top.field("variables") {
+        match &v.kind {
+            Kind::Map(items) => {
+                for (k, val) in items {
+                    if let Some(name) = key_string(ctx, file, k, "a variable name") {
+                        let val = substitute(ctx, file, val, outer);
+                        vars.insert(name, val);
+                    }
+                }
+            }
+            _ => ctx.diags.push(Diagnostic::new(file, v.span, "`variables` must be a map `{ \"name\": value, ... }`")),
+        }
+    }
+    vars
+}
+
+/// Replaces `Var("name")` nodes by the variable's value.
+fn substitute(ctx: &mut Ctx<'_>, file: usize, n: &Node, vars: &HashMap<String, Node>) -> Node {
+    match &n.kind {
+        Kind::Tuple(Some(t), items) if t == "Var" => {
+            let name = match items.as_slice() {
+                [Node { kind: Kind::Str(s), .. }] => s.clone(),
+                _ => {
+                    ctx.diags.push(Diagnostic::new(file, n.span, "expected `Var(\"name\")`"));
+                    return n.clone();
+                }
+            };
+            match vars.get(&name) {
+                Some(v) => Node { kind: v.kind.clone(), span: n.span },
+                None => {
+                    let mut known: Vec<&str> = vars.keys().map(String::as_str).collect();
+                    known.sort_unstable();
+                    ctx.diags.push(Diagnostic::new(
+                        file,
+                        n.span,
+                        format!("no variable `{name}` here; variables: {}", if known.is_empty() { "none".into() } else { known.join(", ") }),
+                    ));
+                    n.clone()
+                }
+            }
+        }
+        Kind::List(v) => Node { kind: Kind::List(v.iter().map(|c| substitute(ctx, file, c, vars)).collect()), span: n.span },
+        Kind::Tuple(name, v) => {
+            Node { kind: Kind::Tuple(name.clone(), v.iter().map(|c| substitute(ctx, file, c, vars)).collect()), span: n.span }
+        }
+        Kind::Map(v) => Node {
+            kind: Kind::Map(v.iter().map(|(k, c)| (k.clone(), substitute(ctx, file, c, vars))).collect()),
+            span: n.span,
+        },
+        Kind::Struct(name, v) => Node {
+            kind: Kind::Struct(name.clone(), v.iter().map(|(k, s, c)| (k.clone(), *s, substitute(ctx, file, c, vars))).collect()),
+            span: n.span,
+        },
+        _ => n.clone(),
+    }
+}
+
+/// Converts a node to a parameter value.
+fn to_value(ctx: &mut Ctx<'_>, file: usize, n: &Node) -> Spanned<ParamValue> {
+    let v = match &n.kind {
+        Kind::Num(x) => ParamValue::Number(*x),
+        Kind::Bool(b) => ParamValue::Bool(*b),
+        Kind::Str(s) | Kind::Ident(s) => ParamValue::Str(s.clone()),
+        Kind::Tuple(Some(t), items) if t == "Some" && items.len() == 1 => return to_value(ctx, file, &items[0]),
+        Kind::List(items) | Kind::Tuple(_, items) => ParamValue::List(items.iter().map(|c| to_value(ctx, file, c)).collect()),
+        Kind::Map(items) => {
+            let mut out = Vec::new();
+            for (k, c) in items {
+                if let Some(key) = key_string(ctx, file, k, "a map key") {
+                    out.push((key, to_value(ctx, file, c)));
+                }
+            }
+            ParamValue::Map(out)
+        }
+        Kind::Struct(_, fields) => ParamValue::Map(fields.iter().map(|(k, _, c)| (k.clone(), to_value(ctx, file, c))).collect()),
+    };
+    Spanned::new(v, n.span)
+}
+
+fn valid_name(s: &str) -> bool {
+    !s.is_empty() && s.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '-')
+}
+
+fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
+    let file = sc.file;
+    let mut subs: BTreeMap<String, SubInfo> = BTreeMap::new();
+    let mut local: Vec<String> = Vec::new();
+    match top.field("blocks") {
+        None => ctx.diags.push(Diagnostic::new(file, top.span, "the diagram has no `blocks: { ... }`")),
+        Some(Node { kind: Kind::Map(items), .. }) => {
+            for (k, bnode) in items {
+                let Some(name) = key_string(ctx, file, k, "a block name") else { continue };
+                if !valid_name(&name) {
+                    ctx.diags.push(Diagnostic::new(
+                        file,
+                        k.span,
+                        format!("block name `{name}` may contain only letters, digits, `_` and `-`"),
+                    ));
+                    continue;
+                }
+                if local.contains(&name) {
+                    ctx.diags.push(Diagnostic::new(file, k.span, format!("duplicate block name `{name}`")));
+                    continue;
+                }
+                local.push(name.clone());
+                let full = format!("{}{name}", sc.prefix);
+                let (type_name, fields): (String, Vec<(String, Span, Node)>) = match &bnode.kind {
+                    Kind::Struct(Some(t), f) => (t.clone(), f.clone()),
+                    Kind::Ident(t) => (t.clone(), Vec::new()),
+                    Kind::Tuple(Some(t), items) if items.is_empty() => (t.clone(), Vec::new()),
+                    _ => {
+                        ctx.diags.push(Diagnostic::new(
+                            file,
+                            bnode.span,
+                            format!("block `{name}` must be written `Type(param: value, ...)`, found {}", bnode.describe()),
+                        ));
+                        continue;
+                    }
+                };
+                let fb = FlatBlock { name: full.clone(), type_name: type_name.clone(), origin: (file, bnode.span), chain: sc.chain.clone() };
+                if type_name == SUBSYSTEM {
+                    if let Some(info) = subsystem(ctx, sc, &name, &full, bnode, &fields) {
+                        subs.insert(name, info);
+                    }
+                    continue;
+                }
+                if (type_name == INPORT || type_name == OUTPORT) && sc.prefix.is_empty() {
+                    ctx.diags.push(Diagnostic::new(
+                        file,
+                        bnode.span,
+                        format!("`{type_name}` blocks belong in a subsystem file, not in the top-level diagram"),
+                    ));
+                    continue;
+                }
+                let mut entries = Vec::new();
+                for (pk, _pspan, pv) in &fields {
+                    let v = substitute(ctx, file, pv, &sc.vars);
+                    entries.push((pk.clone(), to_value(ctx, file, &v)));
+                }
+                let mut params = Params::new(entries);
+                for o in ctx.overrides.iter_mut().filter(|o| o.block == full) {
+                    o.used = true;
+                    let v = o.value.clone();
+                    let f = o.file;
+                    let pv = {
+                        let mut tmp = Ctx {
+                            reg: ctx.reg,
+                            sources: Sources::default(),
+                            diags: Vec::new(),
+                            blocks: Vec::new(),
+                            links: Vec::new(),
+                            logs: Vec::new(),
+                            overrides: Vec::new(),
+                        };
+                        to_value(&mut tmp, f, &v)
+                    };
+                    params.set(&o.param, pv);
+                }
+                ctx.blocks.push((fb, params));
+            }
+        }
+        Some(n) => ctx.diags.push(Diagnostic::new(file, n.span, "`blocks` must be a map `{ \"name\": Type(...), ... }`")),
+    }
+    // Connections.
+    if let Some(c) = top.field("connections") {
+        let Kind::List(items) = &c.kind else {
+            ctx.diags.push(Diagnostic::new(file, c.span, "`connections` must be a list of `(\"src.port\", \"dst.port\")`"));
+            return;
+        };
+        for item in items {
+            let pair = match &item.kind {
+                Kind::Tuple(None, v) | Kind::List(v) if v.len() == 2 => (&v[0], &v[1]),
+                _ => {
+                    ctx.diags.push(Diagnostic::new(
+                        file,
+                        item.span,
+                        "a connection is `(\"src.port\", \"dst.port\")` or `(\"src.port\", [\"dst1\", \"dst2\"])`",
+                    ));
+                    continue;
+                }
+            };
+            let Some(src) = endpoint(ctx, sc, &subs, pair.0, true) else { continue };
+            let dsts: Vec<&Node> = match &pair.1.kind {
+                Kind::List(v) => v.iter().collect(),
+                _ => vec![pair.1],
+            };
+            for d in dsts {
+                if let Some(dst) = endpoint(ctx, sc, &subs, d, false) {
+                    ctx.links.push(FlatLink { src: src.clone(), dst, origin: (file, item.span) });
+                }
+            }
+        }
+    }
+    if let Some(l) = top.field("log") {
+        match &l.kind {
+            Kind::List(items) => {
+                for it in items {
+                    if let Some(e) = endpoint(ctx, sc, &subs, it, true) {
+                        ctx.logs.push((e, file, it.span));
+                    }
+                }
+            }
+            _ => ctx.diags.push(Diagnostic::new(file, l.span, "`log` must be a list of signal names such as \"plant.y\"")),
+        }
+    }
+}
+
+/// Parses an endpoint string in a scope and rewrites references to subsystem ports.
+fn endpoint(ctx: &mut Ctx<'_>, sc: &Scope, subs: &BTreeMap<String, SubInfo>, n: &Node, output: bool) -> Option<Endpoint> {
+    let Kind::Str(s) = &n.kind else {
+        ctx.diags.push(Diagnostic::new(sc.file, n.span, format!("expected a signal such as \"block.port\", found {}", n.describe())));
+        return None;
+    };
+    let mut e = match Endpoint::parse(s) {
+        Ok(e) => e,
+        Err(m) => {
+            ctx.diags.push(Diagnostic::new(sc.file, n.span, m));
+            return None;
+        }
+    };
+    if let Some(info) = subs.get(&e.block) {
+        let ports = if output { &info.outports } else { &info.inports };
+        let kind = if output { OUTPORT } else { INPORT };
+        let port = match &e.port {
+            Some(p) => match ports.iter().position(|q| q == p).or_else(|| p.parse::<usize>().ok().filter(|k| *k >= 1 && *k <= ports.len()).map(|k| k - 1)) {
+                Some(i) => ports[i].clone(),
+                None => {
+                    ctx.diags.push(Diagnostic::new(
+                        sc.file,
+                        n.span,
+                        format!("subsystem `{}` has no {kind} `{p}`; its {kind}s: {}", e.block, if ports.is_empty() { "none".into() } else { ports.join(", ") }),
+                    ));
+                    return None;
+                }
+            },
+            None if ports.len() == 1 => ports[0].clone(),
+            None => {
+                ctx.diags.push(Diagnostic::new(
+                    sc.file,
+                    n.span,
+                    format!("`{s}` must name one of the subsystem's {kind}s: {}", ports.join(", ")),
+                ));
+                return None;
+            }
+        };
+        e.block = format!("{}{}/{port}", sc.prefix, e.block);
+        e.port = Some(if output { "y".into() } else { "u".into() });
+    } else {
+        e.block = format!("{}{}", sc.prefix, e.block);
+    }
+    Some(e)
+}
+
+fn subsystem(ctx: &mut Ctx<'_>, sc: &mut Scope, name: &str, full: &str, bnode: &Node, fields: &[(String, Span, Node)]) -> Option<SubInfo> {
+    let file = sc.file;
+    let Some((_, _, fnode)) = fields.iter().find(|(k, _, _)| k == "file") else {
+        ctx.diags.push(Diagnostic::new(file, bnode.span, format!("subsystem `{name}` needs `file: \"path.ron\"`")).block(full));
+        return None;
+    };
+    let Kind::Str(rel) = &fnode.kind else {
+        ctx.diags.push(Diagnostic::new(file, fnode.span, "`file` must be a string path"));
+        return None;
+    };
+    let path = sc.dir.join(rel);
+    let canon = path.canonicalize().unwrap_or_else(|_| path.clone());
+    if sc.stack.contains(&canon) {
+        ctx.diags.push(Diagnostic::new(file, fnode.span, format!("subsystem `{name}` includes `{rel}`, which includes itself")).block(full));
+        return None;
+    }
+    if sc.stack.len() >= MAX_DEPTH {
+        ctx.diags.push(Diagnostic::new(file, fnode.span, format!("subsystems nested deeper than {MAX_DEPTH}")).block(full));
+        return None;
+    }
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) => {
+            ctx.diags.push(Diagnostic::new(file, fnode.span, format!("cannot read subsystem file `{}`: {e}", path.display())).block(full));
+            return None;
+        }
+    };
+    let sub_file = ctx.sources.add(path.display().to_string(), text);
+    let doc = parse_checked(ctx, sub_file)?;
+    check_fields(
+        ctx,
+        sub_file,
+        &doc,
+        "the subsystem diagram",
+        &["name", "description", "start_time", "stop_time", "solver", "output", "variables", "blocks", "connections", "log"],
+    );
+    // Variables: the file's defaults, then the instance's values.
+    let mut vars = variables(ctx, sub_file, &doc, &sc.vars, "");
+    for (k, kspan, v) in fields.iter().filter(|(k, _, _)| k != "file") {
+        if !vars.contains_key(k) {
+            let mut known: Vec<&str> = vars.keys().map(String::as_str).collect();
+            known.sort_unstable();
+            ctx.diags.push(
+                Diagnostic::new(
+                    file,
+                    *kspan,
+                    format!("subsystem `{rel}` has no variable `{k}`; its variables: {}", if known.is_empty() { "none".into() } else { known.join(", ") }),
+                )
+                .block(full),
+            );
+            continue;
+        }
+        let val = substitute(ctx, file, v, &sc.vars);
+        vars.insert(k.clone(), val);
+    }
+    for o in ctx.overrides.iter_mut().filter(|o| o.block == full) {
+        o.used = true;
+        if vars.contains_key(&o.param) {
+            vars.insert(o.param.clone(), o.value.clone());
+        } else {
+            let (f, s) = (o.file, o.value.span);
+            ctx.diags.push(Diagnostic::new(f, s, format!("subsystem `{full}` has no variable `{}`", o.param)));
+        }
+    }
+    let (l, c) = ctx.sources.line_col(file, bnode.span.start);
+    let mut chain = sc.chain.clone();
+    chain.push(format!("`{full}` ({}:{l}:{c})", ctx.sources.name(file)));
+    let mut stack = sc.stack.clone();
+    stack.push(canon);
+    let mut inner = Scope {
+        file: sub_file,
+        dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+        prefix: format!("{full}/"),
+        vars,
+        chain,
+        stack,
+    };
+    let mut info = SubInfo { inports: Vec::new(), outports: Vec::new() };
+    if let Some(Node { kind: Kind::Map(items), .. }) = doc.field("blocks") {
+        let mut ports: Vec<(f64, bool, String)> = Vec::new();
+        for (k, b) in items {
+            let t = match &b.kind {
+                Kind::Struct(Some(t), _) | Kind::Ident(t) | Kind::Tuple(Some(t), _) => t.as_str(),
+                _ => continue,
+            };
+            if let (Kind::Str(n) | Kind::Ident(n), true) = (&k.kind, t == INPORT || t == OUTPORT) {
+                let idx = b.field("index").and_then(|i| if let Kind::Num(x) = i.kind { Some(x) } else { None }).unwrap_or(f64::INFINITY);
+                ports.push((idx, t == INPORT, n.clone()));
+            }
+        }
+        ports.sort_by(|a, b| a.0.total_cmp(&b.0));
+        info.inports = ports.iter().filter(|p| p.1).map(|p| p.2.clone()).collect();
+        info.outports = ports.iter().filter(|p| !p.1).map(|p| p.2.clone()).collect();
+    }
+    flatten(ctx, &mut inner, &doc);
+    Some(info)
+}
+
+/// A subsystem port: passes its input through unchanged.
+#[derive(Debug)]
+struct PortBlock {
+    width: Option<usize>,
+}
+
+impl Block for PortBlock {
+    fn interface(&self) -> Interface {
+        let w = self.width.map_or(Width::Inherited, Width::Fixed);
+        Interface::new(vec![PortDecl::input("u", w, true)], vec![PortDecl::output("y", w)])
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        y.port(0).copy_from_slice(cx.input(0));
+        Ok(())
+    }
+}
+
+fn port_block(ctx: &mut Ctx<'_>, fb: &FlatBlock, params: &Params) -> Option<Box<dyn Block>> {
+    let width = match params.count_or("width", 0) {
+        Ok(0) => None,
+        Ok(w) => Some(w),
+        Err(e) => {
+            ctx.diags.push(Diagnostic::new(fb.origin.0, e.span.unwrap_or(fb.origin.1), e.to_string()).block(&fb.name));
+            return None;
+        }
+    };
+    let _ = params.number("index");
+    for (p, span) in params.unused() {
+        ctx.diags.push(Diagnostic::new(fb.origin.0, span, format!("{} has no parameter `{p}`; its parameters: index, width", fb.type_name)).block(&fb.name));
+    }
+    Some(Box::new(PortBlock { width }))
+}
+
+/// Documentation of the loader's own block types, for block listings.
+pub fn builtin_docs() -> Vec<(&'static str, BlockDoc)> {
+    use glide_core::{ParamDoc, PortDoc};
+    vec![
+        (
+            SUBSYSTEM,
+            BlockDoc {
+                category: "Structure",
+                summary: "Uses another diagram file as a block. Its Inport and Outport blocks become this block's \
+                          ports (named after them, ordered by `index`). Other fields set the file's `variables`, \
+                          which its blocks read as `Var(\"name\")`. Flattened at load; inner blocks are named \
+                          `subsystem/block`.",
+                params: vec![ParamDoc { name: "file", kind: "string", default: "required", units: "", meaning: "path relative to the including file" }],
+                inputs: vec![PortDoc { name: "(its Inports)", width: "as inside", meaning: "" }],
+                outputs: vec![PortDoc { name: "(its Outports)", width: "as inside", meaning: "" }],
+                sample_time: "as the blocks inside",
+                feedthrough: "as the blocks inside",
+            },
+        ),
+        (
+            INPORT,
+            BlockDoc {
+                category: "Structure",
+                summary: "An input port of a subsystem file; the block's name is the port's name.",
+                params: vec![
+                    ParamDoc { name: "index", kind: "number", default: "file order", units: "", meaning: "port order" },
+                    ParamDoc { name: "width", kind: "whole number", default: "inherited", units: "", meaning: "fixed width" },
+                ],
+                inputs: vec![],
+                outputs: vec![PortDoc { name: "y", width: "n", meaning: "the signal entering the subsystem" }],
+                sample_time: "inherited",
+                feedthrough: "yes",
+            },
+        ),
+        (
+            OUTPORT,
+            BlockDoc {
+                category: "Structure",
+                summary: "An output port of a subsystem file; the block's name is the port's name.",
+                params: vec![
+                    ParamDoc { name: "index", kind: "number", default: "file order", units: "", meaning: "port order" },
+                    ParamDoc { name: "width", kind: "whole number", default: "inherited", units: "", meaning: "fixed width" },
+                ],
+                inputs: vec![PortDoc { name: "u", width: "n", meaning: "the signal leaving the subsystem" }],
+                outputs: vec![],
+                sample_time: "inherited",
+                feedthrough: "yes",
+            },
+        ),
+    ]
+}

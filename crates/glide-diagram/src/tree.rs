@@ -1,0 +1,496 @@
+//! A RON document tree that keeps the byte span of every value, so semantic errors can point at the text.
+//!
+//! Syntax is first checked by the `ron` crate (the reference parser, whose errors carry line:col); this
+//! reader then builds the spanned tree of a document `ron` accepted.
+
+use glide_core::Span;
+
+/// A RON value with its span.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Node {
+    /// The value.
+    pub kind: Kind,
+    /// Where it is.
+    pub span: Span,
+}
+
+/// RON value kinds.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Kind {
+    /// Number (integers included).
+    Num(f64),
+    /// `true` / `false`.
+    Bool(bool),
+    /// String or char.
+    Str(String),
+    /// A bare identifier: unit struct, enum variant, `None`.
+    Ident(String),
+    /// `[ ... ]`.
+    List(Vec<Node>),
+    /// `{ key: value, ... }`.
+    Map(Vec<(Node, Node)>),
+    /// `Name(field: value, ...)` or `(field: value, ...)`.
+    Struct(Option<String>, Vec<(String, Span, Node)>),
+    /// `Name(a, b)` or `(a, b)`.
+    Tuple(Option<String>, Vec<Node>),
+}
+
+impl Node {
+    /// A field of a struct node.
+    pub fn field(&self, name: &str) -> Option<&Node> {
+        match &self.kind {
+            Kind::Struct(_, fs) => fs.iter().find(|(k, _, _)| k == name).map(|(_, _, v)| v),
+            _ => None,
+        }
+    }
+
+    /// A short description of the kind for messages.
+    pub fn describe(&self) -> &'static str {
+        match self.kind {
+            Kind::Num(_) => "a number",
+            Kind::Bool(_) => "a boolean",
+            Kind::Str(_) => "a string",
+            Kind::Ident(_) => "an identifier",
+            Kind::List(_) => "a list",
+            Kind::Map(_) => "a map",
+            Kind::Struct(..) => "a struct",
+            Kind::Tuple(..) => "a tuple",
+        }
+    }
+}
+
+/// A syntax problem found by this reader (only reached for input `ron` rejected too).
+#[derive(Clone, Debug, PartialEq)]
+pub struct SyntaxError {
+    /// Byte offset.
+    pub pos: usize,
+    /// Message.
+    pub message: String,
+}
+
+struct P<'a> {
+    s: &'a [u8],
+    src: &'a str,
+    i: usize,
+}
+
+/// Parses a RON document into a spanned tree.
+pub fn parse(src: &str) -> Result<Node, SyntaxError> {
+    let mut p = P { s: src.as_bytes(), src, i: 0 };
+    p.ws()?;
+    // Inner attributes such as `#![enable(implicit_some)]`.
+    while p.peek() == Some(b'#') {
+        while let Some(c) = p.peek() {
+            p.i += 1;
+            if c == b']' {
+                break;
+            }
+        }
+        p.ws()?;
+    }
+    let v = p.value()?;
+    p.ws()?;
+    if p.i < p.s.len() {
+        return Err(p.err("unexpected text after the document"));
+    }
+    Ok(v)
+}
+
+impl P<'_> {
+    fn err(&self, m: &str) -> SyntaxError {
+        SyntaxError { pos: self.i, message: m.to_string() }
+    }
+
+    fn peek(&self) -> Option<u8> {
+        self.s.get(self.i).copied()
+    }
+
+    fn ws(&mut self) -> Result<(), SyntaxError> {
+        loop {
+            match self.peek() {
+                Some(c) if c.is_ascii_whitespace() => self.i += 1,
+                Some(b'/') if self.s.get(self.i + 1) == Some(&b'/') => {
+                    while let Some(c) = self.peek() {
+                        if c == b'\n' {
+                            break;
+                        }
+                        self.i += 1;
+                    }
+                }
+                Some(b'/') if self.s.get(self.i + 1) == Some(&b'*') => {
+                    let mut depth = 0;
+                    loop {
+                        if self.s[self.i..].starts_with(b"/*") {
+                            depth += 1;
+                            self.i += 2;
+                        } else if self.s[self.i..].starts_with(b"*/") {
+                            depth -= 1;
+                            self.i += 2;
+                            if depth == 0 {
+                                break;
+                            }
+                        } else if self.i >= self.s.len() {
+                            return Err(self.err("unterminated block comment"));
+                        } else {
+                            self.i += 1;
+                        }
+                    }
+                }
+                _ => return Ok(()),
+            }
+        }
+    }
+
+    fn eat(&mut self, c: u8) -> bool {
+        if self.peek() == Some(c) {
+            self.i += 1;
+            true
+        } else {
+            false
+        }
+    }
+
+    fn ident(&mut self) -> Option<String> {
+        let start = self.i;
+        if self.s[self.i..].starts_with(b"r#") {
+            self.i += 2;
+        }
+        while let Some(c) = self.peek() {
+            if c.is_ascii_alphanumeric() || c == b'_' {
+                self.i += 1;
+            } else {
+                break;
+            }
+        }
+        (self.i > start).then(|| self.src[start..self.i].trim_start_matches("r#").to_string())
+    }
+
+    fn value(&mut self) -> Result<Node, SyntaxError> {
+        self.ws()?;
+        let start = self.i;
+        let c = self.peek().ok_or_else(|| self.err("unexpected end of input"))?;
+        let kind = match c {
+            b'[' => {
+                self.i += 1;
+                let mut items = Vec::new();
+                loop {
+                    self.ws()?;
+                    if self.eat(b']') {
+                        break;
+                    }
+                    items.push(self.value()?);
+                    self.ws()?;
+                    if !self.eat(b',') {
+                        self.ws()?;
+                        if !self.eat(b']') {
+                            return Err(self.err("expected `,` or `]`"));
+                        }
+                        break;
+                    }
+                }
+                Kind::List(items)
+            }
+            b'{' => {
+                self.i += 1;
+                let mut items = Vec::new();
+                loop {
+                    self.ws()?;
+                    if self.eat(b'}') {
+                        break;
+                    }
+                    let k = self.value()?;
+                    self.ws()?;
+                    if !self.eat(b':') {
+                        return Err(self.err("expected `:` after a map key"));
+                    }
+                    let v = self.value()?;
+                    items.push((k, v));
+                    self.ws()?;
+                    if !self.eat(b',') {
+                        self.ws()?;
+                        if !self.eat(b'}') {
+                            return Err(self.err("expected `,` or `}`"));
+                        }
+                        break;
+                    }
+                }
+                Kind::Map(items)
+            }
+            b'(' => self.paren(None)?,
+            b'"' => Kind::Str(self.string()?),
+            b'r' if self.raw_ahead() => Kind::Str(self.raw_string()?),
+            b'\'' => {
+                self.i += 1;
+                let rest = &self.src[self.i..];
+                let ch = rest.chars().next().ok_or_else(|| self.err("unterminated char"))?;
+                let mut out = String::new();
+                if ch == '\\' {
+                    self.i += 1;
+                    out.push(self.escape()?);
+                } else {
+                    self.i += ch.len_utf8();
+                    out.push(ch);
+                }
+                if !self.eat(b'\'') {
+                    return Err(self.err("unterminated char"));
+                }
+                Kind::Str(out)
+            }
+            c if c == b'-' || c == b'+' || c == b'.' || c.is_ascii_digit() => self.number()?,
+            c if c.is_ascii_alphabetic() || c == b'_' => {
+                let id = self.ident().unwrap_or_default();
+                self.after_ident(id)?
+            }
+            _ => return Err(self.err("expected a value")),
+        };
+        Ok(Node { kind, span: Span { start, end: self.i } })
+    }
+
+    fn raw_ahead(&self) -> bool {
+        let mut j = self.i + 1;
+        while self.s.get(j) == Some(&b'#') {
+            j += 1;
+        }
+        self.s.get(j) == Some(&b'"')
+    }
+
+    fn after_ident(&mut self, id: String) -> Result<Kind, SyntaxError> {
+        match id.as_str() {
+            "true" => return Ok(Kind::Bool(true)),
+            "false" => return Ok(Kind::Bool(false)),
+            "inf" => return Ok(Kind::Num(f64::INFINITY)),
+            "NaN" => return Ok(Kind::Num(f64::NAN)),
+            _ => {}
+        }
+        let save = self.i;
+        self.ws()?;
+        if self.peek() == Some(b'(') {
+            return self.paren(Some(id));
+        }
+        self.i = save;
+        Ok(Kind::Ident(id))
+    }
+
+    fn paren(&mut self, name: Option<String>) -> Result<Kind, SyntaxError> {
+        self.i += 1; // (
+        self.ws()?;
+        // A struct if the first thing is `ident :` (but not `::`).
+        let save = self.i;
+        let is_struct = match self.ident() {
+            Some(_) => {
+                self.ws()?;
+                let r = self.peek() == Some(b':');
+                self.i = save;
+                r
+            }
+            None => false,
+        };
+        self.i = save;
+        if is_struct {
+            let mut fields = Vec::new();
+            loop {
+                self.ws()?;
+                if self.eat(b')') {
+                    break;
+                }
+                let fs = self.i;
+                let k = self.ident().ok_or_else(|| self.err("expected a field name"))?;
+                let fspan = Span { start: fs, end: self.i };
+                self.ws()?;
+                if !self.eat(b':') {
+                    return Err(self.err("expected `:` after a field name"));
+                }
+                let v = self.value()?;
+                fields.push((k, fspan, v));
+                self.ws()?;
+                if !self.eat(b',') {
+                    self.ws()?;
+                    if !self.eat(b')') {
+                        return Err(self.err("expected `,` or `)`"));
+                    }
+                    break;
+                }
+            }
+            Ok(Kind::Struct(name, fields))
+        } else {
+            let mut items = Vec::new();
+            loop {
+                self.ws()?;
+                if self.eat(b')') {
+                    break;
+                }
+                items.push(self.value()?);
+                self.ws()?;
+                if !self.eat(b',') {
+                    self.ws()?;
+                    if !self.eat(b')') {
+                        return Err(self.err("expected `,` or `)`"));
+                    }
+                    break;
+                }
+            }
+            Ok(Kind::Tuple(name, items))
+        }
+    }
+
+    fn number(&mut self) -> Result<Kind, SyntaxError> {
+        let start = self.i;
+        let neg = self.peek() == Some(b'-');
+        if matches!(self.peek(), Some(b'-') | Some(b'+')) {
+            self.i += 1;
+        }
+        if self.s[self.i..].starts_with(b"inf") {
+            self.i += 3;
+            return Ok(Kind::Num(if neg { f64::NEG_INFINITY } else { f64::INFINITY }));
+        }
+        if self.s[self.i..].starts_with(b"NaN") {
+            self.i += 3;
+            return Ok(Kind::Num(f64::NAN));
+        }
+        for (prefix, radix) in [(&b"0x"[..], 16), (&b"0b"[..], 2), (&b"0o"[..], 8)] {
+            if self.s[self.i..].starts_with(prefix) {
+                self.i += 2;
+                let ds = self.i;
+                while self.peek().is_some_and(|c| c.is_ascii_hexdigit() || c == b'_') {
+                    self.i += 1;
+                }
+                let digits: String = self.src[ds..self.i].chars().filter(|&c| c != '_').collect();
+                let v = i64::from_str_radix(&digits, radix).map_err(|_| self.err("invalid integer"))? as f64;
+                return Ok(Kind::Num(if neg { -v } else { v }));
+            }
+        }
+        while let Some(c) = self.peek() {
+            let exp_sign = matches!(c, b'+' | b'-') && matches!(self.s.get(self.i.wrapping_sub(1)), Some(b'e') | Some(b'E'));
+            if c.is_ascii_digit() || c == b'.' || c == b'_' || c == b'e' || c == b'E' || exp_sign {
+                self.i += 1;
+            } else {
+                break;
+            }
+        }
+        // Type suffixes such as `1i32` or `1.0f64`.
+        let end = self.i;
+        if self.peek().is_some_and(|c| c == b'i' || c == b'u' || c == b'f') {
+            self.ident();
+        }
+        let text: String = self.src[start..end].chars().filter(|&c| c != '_').collect();
+        text.parse::<f64>().map(Kind::Num).map_err(|_| SyntaxError { pos: start, message: format!("invalid number `{text}`") })
+    }
+
+    fn escape(&mut self) -> Result<char, SyntaxError> {
+        let c = self.peek().ok_or_else(|| self.err("unterminated escape"))?;
+        self.i += 1;
+        Ok(match c {
+            b'n' => '\n',
+            b't' => '\t',
+            b'r' => '\r',
+            b'0' => '\0',
+            b'\\' => '\\',
+            b'"' => '"',
+            b'\'' => '\'',
+            b'u' => {
+                if !self.eat(b'{') {
+                    return Err(self.err("expected `{` after \\u"));
+                }
+                let ds = self.i;
+                while self.peek().is_some_and(|c| c != b'}') {
+                    self.i += 1;
+                }
+                let code = u32::from_str_radix(&self.src[ds..self.i], 16).map_err(|_| self.err("invalid \\u escape"))?;
+                self.i += 1;
+                char::from_u32(code).ok_or_else(|| self.err("invalid unicode scalar"))?
+            }
+            b'x' => {
+                let code = u32::from_str_radix(self.src.get(self.i..self.i + 2).unwrap_or(""), 16)
+                    .map_err(|_| self.err("invalid \\x escape"))?;
+                self.i += 2;
+                char::from_u32(code).ok_or_else(|| self.err("invalid escape"))?
+            }
+            _ => return Err(self.err("unknown escape")),
+        })
+    }
+
+    fn string(&mut self) -> Result<String, SyntaxError> {
+        self.i += 1;
+        let mut out = String::new();
+        loop {
+            let rest = &self.src[self.i..];
+            let ch = rest.chars().next().ok_or_else(|| self.err("unterminated string"))?;
+            match ch {
+                '"' => {
+                    self.i += 1;
+                    return Ok(out);
+                }
+                '\\' => {
+                    self.i += 1;
+                    out.push(self.escape()?);
+                }
+                c => {
+                    self.i += c.len_utf8();
+                    out.push(c);
+                }
+            }
+        }
+    }
+
+    fn raw_string(&mut self) -> Result<String, SyntaxError> {
+        self.i += 1; // r
+        let mut hashes = 0;
+        while self.eat(b'#') {
+            hashes += 1;
+        }
+        self.i += 1; // "
+        let close: String = std::iter::once('"').chain(std::iter::repeat_n('#', hashes)).collect();
+        let rest = &self.src[self.i..];
+        let end = rest.find(&close).ok_or_else(|| self.err("unterminated raw string"))?;
+        let s = rest[..end].to_string();
+        self.i += end + close.len();
+        Ok(s)
+    }
+}
+
+/// Line and column (1-based, columns in characters) of a byte offset.
+pub fn line_col(src: &str, pos: usize) -> (usize, usize) {
+    let pos = pos.min(src.len());
+    let before = &src[..pos];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+    (line, col)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_the_ron_shapes_we_use() {
+        let src = r##"// comment
+        Diagram(
+            name: "x", /* block /* nested */ comment */
+            blocks: { "a": Gain(k: [[1, 2], [3, 4]]), "b": Step }, 
+            connections: [("a.y", "b.u"), ("a", ["c", "d"])],
+            t: -1.5e-3, h: 0x10, i: inf, big: 1_000, r: r#"raw "q""#, c: 'x', on: true,
+        )"##;
+        let n = parse(src).unwrap();
+        let Kind::Struct(Some(name), fields) = &n.kind else { panic!("{n:?}") };
+        assert_eq!(name, "Diagram");
+        assert_eq!(fields.len(), 10);
+        assert_eq!(n.field("t").unwrap().kind, Kind::Num(-1.5e-3));
+        assert_eq!(n.field("h").unwrap().kind, Kind::Num(16.0));
+        assert_eq!(n.field("i").unwrap().kind, Kind::Num(f64::INFINITY));
+        assert_eq!(n.field("big").unwrap().kind, Kind::Num(1000.0));
+        assert_eq!(n.field("r").unwrap().kind, Kind::Str("raw \"q\"".into()));
+        assert_eq!(n.field("on").unwrap().kind, Kind::Bool(true));
+        let blocks = n.field("blocks").unwrap();
+        let Kind::Map(entries) = &blocks.kind else { panic!() };
+        assert_eq!(entries[1].1.kind, Kind::Ident("Step".into()));
+        // Spans point at the text.
+        let b = &entries[0].1;
+        assert_eq!(&src[b.span.start..b.span.end], "Gain(k: [[1, 2], [3, 4]])");
+    }
+
+    #[test]
+    fn line_and_column_are_one_based() {
+        assert_eq!(line_col("ab\ncd", 0), (1, 1));
+        assert_eq!(line_col("ab\ncd", 4), (2, 2));
+    }
+}
