@@ -658,8 +658,12 @@ impl DiagramBuilder {
         let with_zc = by_order(&|s| !s.zc.is_empty());
         let with_te = by_order(&|s| s.iface.time_events);
         let with_work = by_order(&|s| !s.work.is_empty());
+        let ticks = base_tick(&rates).map(|b| {
+            (b, rates.iter().map(|&(p, o)| ((p / b).round() as u64, (o / b).round() as u64)).collect())
+        });
         Ok(Model {
             id: next_model_id(),
+            ticks,
             slots,
             offsets,
             copies,
@@ -853,6 +857,40 @@ fn resolve_rates(
     if errs.is_empty() { Some((out, rates)) } else { None }
 }
 
+/// The fundamental sample time: the largest `base` of which every period and offset is a whole multiple
+/// (within 1e-9 relative), like Simulink's fundamental step. `None` if the rates are not commensurate.
+pub(crate) fn base_tick(rates: &[(f64, f64)]) -> Option<f64> {
+    let vals: Vec<f64> = rates.iter().flat_map(|&(p, o)| [p, o]).filter(|v| *v > 0.0).collect();
+    let smallest = vals.iter().copied().fold(f64::INFINITY, f64::min);
+    if !smallest.is_finite() {
+        return None;
+    }
+    let tol = 1e-9 * smallest;
+    let mut g = vals[0];
+    for &v in &vals[1..] {
+        let (mut a, mut b) = (g.max(v), g.min(v));
+        while b > tol {
+            let mut r = a - (a / b).floor() * b;
+            if r > b - tol {
+                r = 0.0;
+            }
+            a = b;
+            b = r;
+        }
+        g = a;
+    }
+    // Snap to 1/N when that is what it is (0.001 rather than 0.0009999999999999998).
+    let inv = (1.0 / g).round();
+    if inv >= 1.0 && (1.0 / inv - g).abs() <= 1e-9 * g {
+        g = 1.0 / inv;
+    }
+    let ok = vals.iter().all(|&v| {
+        let k = (v / g).round();
+        k <= 1e12 && (v - k * g).abs() <= 1e-9 * v
+    });
+    ok.then_some(g)
+}
+
 /// The sample time an inherited block takes from the blocks it is connected to.
 fn combine(list: &[SampleTime]) -> Result<SampleTime, String> {
     let live: Vec<SampleTime> = list.iter().copied().filter(|s| *s != SampleTime::Constant).collect();
@@ -910,5 +948,13 @@ mod tests {
         assert_eq!(combine(&[d(0.01), SampleTime::Continuous]), Ok(SampleTime::Continuous));
         assert_eq!(combine(&[SampleTime::Constant]), Ok(SampleTime::Constant));
         assert!(combine(&[d(0.003), d(0.002)]).is_err());
+    }
+
+    #[test]
+    fn base_tick_is_the_common_divisor_of_periods_and_offsets() {
+        assert_eq!(base_tick(&[(0.001, 0.0), (0.01, 0.005)]), Some(0.001));
+        assert_eq!(base_tick(&[(0.01, 0.0), (0.025, 0.0)]), Some(0.005));
+        assert_eq!(base_tick(&[(0.1, 0.0)]), Some(0.1));
+        assert_eq!(base_tick(&[(1.0, 0.0), (std::f64::consts::PI, 0.0)]), None);
     }
 }

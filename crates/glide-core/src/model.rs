@@ -63,6 +63,9 @@ pub struct Model {
     pub(crate) cont_order: Vec<usize>,
     pub(crate) const_order: Vec<usize>,
     pub(crate) rates: Vec<(f64, f64)>,
+    /// Hit times in ticks of the fundamental sample time `(base, [(period_ticks, offset_ticks)])`, when the
+    /// rates are commensurate: coincident hits of different rates then share one exact time.
+    pub(crate) ticks: Option<(f64, Vec<(u64, u64)>)>,
     pub(crate) update_blocks: Vec<usize>,
     pub(crate) with_x: Vec<usize>,
     pub(crate) with_zc: Vec<usize>,
@@ -152,6 +155,20 @@ impl Model {
     /// Block indices in execution (sorted) order.
     pub fn execution_order(&self) -> &[usize] {
         &self.order
+    }
+
+    /// Time of hit `k` of rate `r`: `offset + k * period`, computed in ticks of the fundamental sample time
+    /// when the rates are commensurate.
+    pub fn hit_time(&self, r: usize, k: u64) -> f64 {
+        match &self.ticks {
+            Some((base, t)) => (t[r].1 + k * t[r].0) as f64 * base,
+            None => self.rates[r].1 + k as f64 * self.rates[r].0,
+        }
+    }
+
+    /// The fundamental sample time, if the discrete rates are commensurate.
+    pub fn base_tick(&self) -> Option<f64> {
+        self.ticks.as_ref().map(|t| t.0)
     }
 
     /// Distinct discrete rates `(period, offset)`.

@@ -373,8 +373,7 @@ impl Major<'_> {
     }
 
     fn next_hit(&self, ev: &Events, r: usize) -> f64 {
-        let (period, offset) = self.m.rates[r];
-        offset + ev.next_k[r] as f64 * period
+        self.m.hit_time(r, ev.next_k[r])
     }
 
     /// Everything that happens at a major time `t` with states `x`: sample hits, time and state events,
@@ -525,7 +524,11 @@ fn run(m: &Model, ctx: &mut Context, o: &SimOptions, obs: &mut dyn Observer, sta
     rec.data.reserve_exact(p.rows * m.log_src.len());
     for r in 0..m.rates.len() {
         let (period, offset) = m.rates[r];
-        ev.next_k[r] = ((t - offset) / period).ceil().max(0.0) as u64;
+        let mut k = ((t - offset) / period).ceil().max(0.0) as u64;
+        while k > 0 && m.hit_time(r, k - 1) >= t {
+            k -= 1;
+        }
+        ev.next_k[r] = k;
     }
     // Initial states, then constant outputs.
     for &b in &m.order {

@@ -1,0 +1,345 @@
+//! Engine specification tests: solver orders, tolerances, sample hits, zero crossings, parameters and
+//! concurrent runs, each against an independent value (analytic solutions, hand-counted times, sequential runs).
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+use glide::core::{
+    Block, BlockError, Context, Cx, DiagramBuilder, Event, Interface, Layout, Method, Model, Outputs, PortDecl,
+    SampleTime, SimOptions, SolverOptions, StateMut, Width, ZcDirection, simulate,
+};
+use glide::diagram::{LoadOptions, Loaded, load_file};
+
+fn load(name: &str) -> Loaded {
+    let reg = glide::cli::registry();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams").join(name);
+    load_file(&path, &reg, &LoadOptions::default()).unwrap_or_else(|e| panic!("{}", e.render()))
+}
+
+fn fixed(method: Method, h: f64, stop: f64) -> SimOptions {
+    SimOptions {
+        start_time: 0.0,
+        stop_time: stop,
+        solver: SolverOptions { method, step: Some(h), ..Default::default() },
+        output_interval: Some(h),
+    }
+}
+
+/// Max error over [0, 1.25] of the oscillator x'' = -(2 pi)^2 x, x(0) = 1 against x(t) = cos(2 pi t).
+fn oscillator_error(l: &Loaded, method: Method, h: f64) -> f64 {
+    let mut ctx = Context::new(&l.model);
+    let mut o = fixed(method, h, 1.25);
+    o.output_interval = Some(0.0625);
+    let out = simulate(&l.model, &mut ctx, &o, &mut ());
+    assert!(out.is_ok(), "{:?}", out.error);
+    let rec = ctx.recording();
+    let x = rec.column("x.y[0]").unwrap();
+    rec.times().iter().zip(&x).map(|(&t, &xi)| (xi - (2.0 * std::f64::consts::PI * t).cos()).abs()).fold(0.0, f64::max)
+}
+
+#[test]
+fn fixed_step_orders_of_accuracy_on_the_harmonic_oscillator() {
+    // The order p follows from the errors at h and h/2: p = log2(e(h) / e(h/2)). Theory: euler 1, rk4 4.
+    let l = load("harmonic_oscillator.ron");
+    let p = |m, h: f64| (oscillator_error(&l, m, h) / oscillator_error(&l, m, h / 2.0)).log2();
+    let euler = p(Method::Euler, 1e-4);
+    let rk4 = p(Method::Rk4, 2e-2);
+    assert!((euler - 1.0).abs() < 0.2, "euler order {euler}");
+    assert!((rk4 - 4.0).abs() < 0.2, "rk4 order {rk4}");
+}
+
+/// Max error on the output grid of `column` against `exact(t)`, with the stats.
+fn variable_run(l: &Loaded, method: Method, rtol: f64, stop: f64, column: &str, exact: &dyn Fn(f64) -> f64) -> (f64, glide::core::RunStats) {
+    let mut ctx = Context::new(&l.model);
+    let mut o = l.options;
+    o.stop_time = stop;
+    o.solver = SolverOptions { method, rel_tol: rtol, abs_tol: rtol * 1e-3, ..Default::default() };
+    let out = simulate(&l.model, &mut ctx, &o, &mut ());
+    assert!(out.is_ok(), "{:?}", out.error);
+    let rec = ctx.recording();
+    let col = rec.column(column).unwrap();
+    let err = rec.times().iter().zip(&col).map(|(&t, &y)| (y - exact(t)).abs()).fold(0.0, f64::max);
+    (err, out.stats)
+}
+
+#[test]
+fn variable_step_solvers_meet_their_tolerance() {
+    // Exponential decay x' = -x, x(0) = 1 (exact e^-t) over 5 s, and the oscillator (exact cos(2 pi t)) over
+    // one period. The local error per step is controlled to rel_tol; the global error on the dense-output grid
+    // must stay within 10 x rel_tol (both solutions have amplitude 1). The oscillator's phase error grows
+    // linearly in time (measured: ode23 about 4 rel_tol per period, ode45 below 1 rel_tol), hence one period.
+    let mut b = DiagramBuilder::new();
+    b.add("neg", Box::new(glide::blocks::math::Gain::scalar(-1.0)));
+    b.add("x", Box::new(glide::blocks::continuous::Integrator::new(1.0)));
+    b.connect_str("x", "neg").unwrap();
+    b.connect_str("neg", "x").unwrap();
+    b.log(glide::core::Endpoint::parse("x.y").unwrap());
+    let decay = Loaded {
+        model: b.compile().unwrap(),
+        options: SimOptions { stop_time: 5.0, output_interval: Some(0.01), ..Default::default() },
+        name: "decay".into(),
+        blocks: vec![],
+        links: vec![],
+        sources: Default::default(),
+    };
+    let osc = load("harmonic_oscillator.ron");
+    let w = 2.0 * std::f64::consts::PI;
+    for method in [Method::Ode23, Method::Ode45] {
+        for rtol in [1e-4, 1e-7] {
+            let (e1, _) = variable_run(&decay, method, rtol, 5.0, "x.y[0]", &|t| (-t).exp());
+            let (e2, s) = variable_run(&osc, method, rtol, 1.0, "x.y[0]", &|t| (w * t).cos());
+            assert!(e1 <= 10.0 * rtol, "{method} rtol {rtol}: decay error {e1}");
+            assert!(e2 <= 10.0 * rtol, "{method} rtol {rtol}: oscillator error {e2}");
+            // Rejected steps happen (the first step is a guess) and each attempt costs stages - 1 derivative
+            // evaluations besides the one at the step start: the counters must agree with that.
+            assert!(s.rejected > 0, "{method} rtol {rtol}: no rejected step");
+            let stages = if method == Method::Ode45 { 7 } else { 4 };
+            assert_eq!(s.rhs_evals, s.steps + (s.steps + s.rejected) * (stages - 1));
+        }
+    }
+}
+
+/// Records the time of every discrete update it gets.
+#[derive(Debug)]
+struct HitRecorder {
+    st: SampleTime,
+    times: Arc<Mutex<Vec<f64>>>,
+}
+
+impl Block for HitRecorder {
+    fn interface(&self) -> Interface {
+        Interface::new(vec![PortDecl::input("u", Width::Fixed(1), false)], vec![PortDecl::output("y", Width::Fixed(1))])
+            .sample_time(self.st)
+    }
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![1]).discrete("n", 1))
+    }
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        y.port(0)[0] = cx.xd()[0];
+        Ok(())
+    }
+    fn update(&self, cx: &Cx<'_>, xd: &mut [f64]) -> Result<(), BlockError> {
+        self.times.lock().unwrap().push(cx.t());
+        xd[0] += 1.0;
+        Ok(())
+    }
+}
+
+#[test]
+fn discrete_updates_happen_exactly_at_their_sample_hits() {
+    // Two rates, 1 kHz and [0.01, 0.005], alongside a continuous plant under ode45: every update time must be
+    // offset + k * period, counted in ticks of the fundamental step 1 ms (so coincident hits of the two rates
+    // share one time bit for bit), none missing, none extra.
+    let fast = Arc::new(Mutex::new(Vec::new()));
+    let slow = Arc::new(Mutex::new(Vec::new()));
+    let mut b = DiagramBuilder::new();
+    b.add("sine", Box::new(glide::blocks::sources::Sine { amplitude: vec![1.0], frequency: vec![7.0], phase: vec![0.0], bias: vec![0.0], sample_time: SampleTime::Continuous }));
+    b.add("plant", Box::new(glide::blocks::continuous::Integrator::new(0.0)));
+    b.add("fast", Box::new(HitRecorder { st: SampleTime::discrete(0.001), times: fast.clone() }));
+    b.add("slow", Box::new(HitRecorder { st: SampleTime::Discrete { period: 0.01, offset: 0.005 }, times: slow.clone() }));
+    b.connect_str("sine", "plant").unwrap();
+    b.connect_str("plant", "fast").unwrap();
+    b.connect_str("plant", "slow").unwrap();
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let o = SimOptions { stop_time: 1.0, solver: SolverOptions { method: Method::Ode45, ..Default::default() }, ..Default::default() };
+    let out = simulate(&m, &mut ctx, &o, &mut ());
+    assert!(out.is_ok());
+    let fast = fast.lock().unwrap();
+    let slow = slow.lock().unwrap();
+    assert_eq!(fast.len(), 1001, "hits at 0, 1 ms, ..., 1 s");
+    for (k, &t) in fast.iter().enumerate() {
+        assert_eq!(t, k as f64 * 0.001, "fast hit {k}");
+    }
+    assert_eq!(slow.len(), 100, "hits at 5 ms, 15 ms, ..., 995 ms");
+    for (k, &t) in slow.iter().enumerate() {
+        assert_eq!(t, (5 + 10 * k) as f64 * 0.001, "slow hit {k}");
+        assert!((t - (0.005 + k as f64 * 0.01)).abs() < 1e-15, "slow hit {k} is offset + k period");
+        assert!(fast.contains(&t), "slow hit {k} coincides with a fast hit at the same time value");
+    }
+    // The solver took steps between hits but never across one.
+    assert!(out.stats.steps >= 1000);
+}
+
+#[test]
+fn a_discrete_only_diagram_runs() {
+    // An accumulator y[k+1] = y[k] + 1 at 0.1 s with a fixed-step solver and no continuous state: y(t) = k
+    // at t = k * 0.1 (a hand count).
+    let mut b = DiagramBuilder::new();
+    b.add("one", Box::new(glide::blocks::sources::Constant { value: vec![1.0], sample_time: SampleTime::Constant }));
+    b.add("sum", Box::new(glide::blocks::math::Sum { signs: vec![1.0, 1.0], sample_time: SampleTime::Inherited }));
+    b.add("z", Box::new(glide::blocks::discrete::UnitDelay { initial: vec![0.0], sample_time: SampleTime::discrete(0.1) }));
+    b.connect_str("one", "sum.in1").unwrap();
+    b.connect_str("z", "sum.in2").unwrap();
+    b.connect_str("sum", "z").unwrap();
+    b.log(glide::core::Endpoint::parse("z.y").unwrap());
+    let m = b.compile().unwrap();
+    assert_eq!(m.n_continuous_states(), 0);
+    let mut ctx = Context::new(&m);
+    let out = simulate(&m, &mut ctx, &fixed(Method::Euler, 0.1, 1.0), &mut ());
+    assert!(out.is_ok());
+    let y = ctx.recording().column("z.y[0]").unwrap();
+    assert_eq!(y, (0..=10).map(f64::from).collect::<Vec<_>>());
+}
+
+/// Records the times at which its input crosses zero downwards.
+#[derive(Debug)]
+struct CrossingProbe(Arc<Mutex<Vec<f64>>>);
+
+impl Block for CrossingProbe {
+    fn interface(&self) -> Interface {
+        Interface::new(vec![PortDecl::input("u", Width::Fixed(1), false)], vec![]).sample_time(SampleTime::Continuous)
+    }
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::default().zero_crossings([ZcDirection::Falling]))
+    }
+    fn outputs(&self, _: &Cx<'_>, _: &mut Outputs<'_>) -> Result<(), BlockError> {
+        Ok(())
+    }
+    fn zero_crossings(&self, cx: &Cx<'_>, z: &mut [f64]) {
+        z[0] = cx.input(0)[0];
+    }
+    fn event(&self, cx: &Cx<'_>, ev: &Event<'_>, _: &mut StateMut<'_>) -> Result<(), BlockError> {
+        if ev.crossings[0].is_some() {
+            self.0.lock().unwrap().push(cx.t());
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn bouncing_ball_bounce_times_match_the_analytic_values() {
+    // Analytic: dropped from h0 = 10 m with g = 9.81, restitution e = 0.8:
+    // t1 = sqrt(2 h0 / g), v1 = g t1, t(k+1) = t(k) + 2 e^k v1 / g.
+    let reg = glide::cli::registry();
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams/bouncing_ball.ron");
+    let loaded = load_file(&path, &reg, &LoadOptions::default()).unwrap();
+    let _ = loaded;
+    // The same diagram, plus a probe watching the height, built through the core API so the probe can record.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let l = glide::diagram::load_str("bouncing_ball.ron", &text, path.parent().unwrap(), &reg, &LoadOptions::default()).unwrap();
+    assert!(l.model.block_index("height").is_some());
+    let times = Arc::new(Mutex::new(Vec::new()));
+    let mut b = DiagramBuilder::new();
+    b.add("g", Box::new(glide::blocks::sources::Constant { value: vec![-9.81], sample_time: SampleTime::Constant }));
+    b.add(
+        "velocity",
+        Box::new(glide::blocks::continuous::Integrator {
+            initial: vec![0.0],
+            upper: vec![f64::INFINITY],
+            lower: vec![f64::NEG_INFINITY],
+            reset: glide::blocks::continuous::Reset::Falling,
+            external_ic: true,
+        }),
+    );
+    b.add("height", Box::new(glide::blocks::continuous::Integrator::new(10.0)));
+    b.add("rebound", Box::new(glide::blocks::math::Gain::scalar(-0.8)));
+    b.add("probe", Box::new(CrossingProbe(times.clone())));
+    for (s, d) in [("g", "velocity.u"), ("height", "velocity.reset"), ("velocity", "height"), ("velocity", "rebound"), ("rebound", "velocity.x0"), ("height", "probe")] {
+        b.connect_str(s, d).unwrap();
+    }
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let o = SimOptions { stop_time: 9.0, solver: l.options.solver, output_interval: Some(0.01), ..Default::default() };
+    let out = simulate(&m, &mut ctx, &o, &mut ());
+    assert!(out.is_ok(), "{:?}", out.error);
+    let (h0, g, e) = (10.0f64, 9.81f64, 0.8f64);
+    let t1 = (2.0 * h0 / g).sqrt();
+    let mut expected = vec![t1];
+    for k in 1..5 {
+        expected.push(expected[k - 1] + 2.0 * e.powi(k as i32) * g * t1 / g);
+    }
+    let got = times.lock().unwrap().clone();
+    assert_eq!(got.len(), 5, "five bounces before 9 s: {got:?}");
+    for (a, b) in got.iter().zip(&expected) {
+        assert!((a - b).abs() < 1e-6, "bounce at {a}, analytic {b}");
+    }
+    assert_eq!(out.stats.zero_crossings, 10, "integrator reset and probe, five times each");
+}
+
+#[test]
+fn pi_loop_matches_its_analytic_closed_loop_response() {
+    // kp = 2, ki = 1 cancel the pole of 0.5/(2s+1): closed loop 0.5/(s+0.5), y = 1 - exp(-0.5 (t - 1)).
+    let l = load("pi_first_order.ron");
+    let mut ctx = Context::new(&l.model);
+    let out = simulate(&l.model, &mut ctx, &l.options, &mut ());
+    assert!(out.is_ok());
+    let rec = ctx.recording();
+    let y = rec.column("plant.y[0]").unwrap();
+    for (&t, &yi) in rec.times().iter().zip(&y) {
+        let exact = if t < 1.0 { 0.0 } else { 1.0 - (-0.5 * (t - 1.0)).exp() };
+        assert!((yi - exact).abs() < 1e-9, "t = {t}: {yi} vs {exact}");
+    }
+    assert_eq!(out.stats.time_events, 1, "the step is a time event");
+}
+
+#[test]
+fn subsystems_flatten_and_take_their_variables() {
+    // Prefilter 10/(s+10) and closed loop 0.5/(s+0.5): y = 1 - (10/9.5) e^{-0.5 t'} + (0.5/9.5) e^{-10 t'},
+    // t' = t - 1 (partial fractions of 5 / ((s+10)(s+0.5)) / s).
+    let l = load("pi_subsystem.ron");
+    assert!(l.model.block_index("plant/x").is_some() && l.model.block_index("prefilter/x").is_some());
+    let mut ctx = Context::new(&l.model);
+    let out = simulate(&l.model, &mut ctx, &l.options, &mut ());
+    assert!(out.is_ok());
+    let rec = ctx.recording();
+    let y = rec.column("plant/y.y[0]").unwrap();
+    let mut worst: f64 = 0.0;
+    for (&t, &yi) in rec.times().iter().zip(&y) {
+        let tp = t - 1.0;
+        let exact = if tp < 0.0 { 0.0 } else { 1.0 - 10.0 / 9.5 * (-0.5 * tp).exp() + 0.5 / 9.5 * (-10.0 * tp).exp() };
+        worst = worst.max((yi - exact).abs());
+    }
+    assert!(worst < 1e-6, "max error {worst}");
+}
+
+#[test]
+fn parameters_are_set_by_name_on_the_model_and_per_context() {
+    let mut l = load("pi_first_order.ron");
+    assert_eq!(l.model.param("kp.k").unwrap(), &[2.0]);
+    // Validation: width and block name.
+    assert!(l.model.set_param("kp.k", &[1.0, 2.0]).is_err());
+    assert!(l.model.set_param("nope.k", &[1.0]).is_err());
+    assert!(l.model.set_param("kp.nope", &[1.0]).is_err());
+    l.model.set_param("ki.k", &[0.0]).unwrap();
+    // With ki = 0 the loop is proportional: steady state kp*0.5/(1 + kp*0.5) = 0.5 for kp = 2.
+    let mut ctx = Context::new(&l.model);
+    let mut o = l.options;
+    o.stop_time = 30.0;
+    simulate(&l.model, &mut ctx, &o, &mut ());
+    assert!((ctx.recording().last("plant.y[0]").unwrap() - 0.5).abs() < 1e-9);
+    // A per-context value overrides the model's for that run only: kp = 6 gives 3/4.
+    ctx.set_param(&l.model, "kp.k", &[6.0]).unwrap();
+    simulate(&l.model, &mut ctx, &o, &mut ());
+    assert!((ctx.recording().last("plant.y[0]").unwrap() - 0.75).abs() < 1e-9);
+    assert_eq!(l.model.param("kp.k").unwrap(), &[2.0]);
+}
+
+fn assert_send_sync<T: Send + Sync>() {}
+
+#[test]
+fn two_contexts_of_one_model_run_concurrently_and_match_sequential_runs() {
+    assert_send_sync::<Model>();
+    let l = load("multirate.ron");
+    let model = &l.model;
+    let run = |kp: f64| {
+        let mut ctx = Context::new(model);
+        ctx.set_param(model, "kp.k", &[kp]).unwrap();
+        let out = simulate(model, &mut ctx, &l.options, &mut ());
+        assert!(out.is_ok());
+        ctx.take_recording()
+    };
+    let seq = [run(4.0), run(2.0)];
+    let par = std::thread::scope(|s| {
+        let a = s.spawn(|| run(4.0));
+        let b = s.spawn(|| run(2.0));
+        [a.join().unwrap(), b.join().unwrap()]
+    });
+    for (p, q) in seq.iter().zip(&par) {
+        assert_eq!(p.times(), q.times());
+        for i in 0..p.len() {
+            assert_eq!(p.row(i), q.row(i));
+        }
+    }
+    assert_ne!(seq[0].row(seq[0].len() - 1), seq[1].row(seq[1].len() - 1), "the two cases differ");
+}
