@@ -90,12 +90,19 @@ fn variable_step_solvers_meet_their_tolerance() {
             let (e2, s) = variable_run(&osc, method, rtol, 1.0, "x.y[0]", &|t| (w * t).cos());
             assert!(e1 <= 10.0 * rtol, "{method} rtol {rtol}: decay error {e1}");
             assert!(e2 <= 10.0 * rtol, "{method} rtol {rtol}: oscillator error {e2}");
-            // Rejected steps happen (the first step is a guess) and each attempt costs stages - 1 derivative
-            // evaluations besides the one at the step start: the counters must agree with that.
-            assert!(s.rejected > 0, "{method} rtol {rtol}: no rejected step");
             let stages = if method == Method::Ode45 { 7 } else { 4 };
             assert_eq!(s.rhs_evals, s.steps + (s.steps + s.rejected) * (stages - 1));
         }
+        // A first step of half a period cannot meet the tolerance: it must be rejected and counted, and each
+        // attempt costs stages - 1 derivative evaluations besides the one at the step start.
+        let mut ctx = Context::new(&osc.model);
+        let mut o = osc.options;
+        o.stop_time = 1.0;
+        o.solver = SolverOptions { method, rel_tol: 1e-6, abs_tol: 1e-9, initial_step: Some(0.5), ..Default::default() };
+        let s = simulate(&osc.model, &mut ctx, &o, &mut ()).stats;
+        assert!(s.rejected >= 1, "{method}: no rejected step");
+        let stages = if method == Method::Ode45 { 7 } else { 4 };
+        assert_eq!(s.rhs_evals, s.steps + (s.steps + s.rejected) * (stages - 1));
     }
 }
 
