@@ -98,7 +98,7 @@ fn variable_step_solvers_meet_their_tolerance() {
         let mut ctx = Context::new(&osc.model);
         let mut o = osc.options;
         o.stop_time = 1.0;
-        o.solver = SolverOptions { method, rel_tol: 1e-6, abs_tol: 1e-9, initial_step: Some(0.5), ..Default::default() };
+        o.solver = SolverOptions { method, rel_tol: 1e-6, abs_tol: 1e-9, initial_step: Some(0.5), max_step: Some(1.0), ..Default::default() };
         let s = simulate(&osc.model, &mut ctx, &o, &mut ()).stats;
         assert!(s.rejected >= 1, "{method}: no rejected step");
         let stages = if method == Method::Ode45 { 7 } else { 4 };
