@@ -5,14 +5,17 @@ use std::path::Path;
 use std::sync::{Arc, Mutex};
 
 use glide::core::{
-    Block, BlockError, Context, Cx, DiagramBuilder, Event, Interface, Layout, Method, Model, Outputs, PortDecl,
-    SampleTime, SimOptions, SolverOptions, StateMut, Width, ZcDirection, simulate,
+    Block, BlockError, Context, Cx, DiagramBuilder, Event, Interface, Layout, Method, Model,
+    Outputs, PortDecl, SampleTime, SimOptions, SolverOptions, StateMut, Width, ZcDirection,
+    simulate,
 };
 use glide::diagram::{LoadOptions, Loaded, load_file};
 
 fn load(name: &str) -> Loaded {
     let reg = glide::cli::registry();
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams").join(name);
+    let path = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("diagrams")
+        .join(name);
     load_file(&path, &reg, &LoadOptions::default()).unwrap_or_else(|e| panic!("{}", e.render()))
 }
 
@@ -20,7 +23,11 @@ fn fixed(method: Method, h: f64, stop: f64) -> SimOptions {
     SimOptions {
         start_time: 0.0,
         stop_time: stop,
-        solver: SolverOptions { method, step: Some(h), ..Default::default() },
+        solver: SolverOptions {
+            method,
+            step: Some(h),
+            ..Default::default()
+        },
         output_interval: Some(h),
     }
 }
@@ -34,7 +41,11 @@ fn oscillator_error(l: &Loaded, method: Method, h: f64) -> f64 {
     assert!(out.is_ok(), "{:?}", out.error);
     let rec = ctx.recording();
     let x = rec.column("x.y[0]").unwrap();
-    rec.times().iter().zip(&x).map(|(&t, &xi)| (xi - (2.0 * std::f64::consts::PI * t).cos()).abs()).fold(0.0, f64::max)
+    rec.times()
+        .iter()
+        .zip(&x)
+        .map(|(&t, &xi)| (xi - (2.0 * std::f64::consts::PI * t).cos()).abs())
+        .fold(0.0, f64::max)
 }
 
 #[test]
@@ -49,16 +60,33 @@ fn fixed_step_orders_of_accuracy_on_the_harmonic_oscillator() {
 }
 
 /// Max error on the output grid of `column` against `exact(t)`, with the stats.
-fn variable_run(l: &Loaded, method: Method, rtol: f64, stop: f64, column: &str, exact: &dyn Fn(f64) -> f64) -> (f64, glide::core::RunStats) {
+fn variable_run(
+    l: &Loaded,
+    method: Method,
+    rtol: f64,
+    stop: f64,
+    column: &str,
+    exact: &dyn Fn(f64) -> f64,
+) -> (f64, glide::core::RunStats) {
     let mut ctx = Context::new(&l.model);
     let mut o = l.options;
     o.stop_time = stop;
-    o.solver = SolverOptions { method, rel_tol: rtol, abs_tol: rtol * 1e-3, ..Default::default() };
+    o.solver = SolverOptions {
+        method,
+        rel_tol: rtol,
+        abs_tol: rtol * 1e-3,
+        ..Default::default()
+    };
     let out = simulate(&l.model, &mut ctx, &o, &mut ());
     assert!(out.is_ok(), "{:?}", out.error);
     let rec = ctx.recording();
     let col = rec.column(column).unwrap();
-    let err = rec.times().iter().zip(&col).map(|(&t, &y)| (y - exact(t)).abs()).fold(0.0, f64::max);
+    let err = rec
+        .times()
+        .iter()
+        .zip(&col)
+        .map(|(&t, &y)| (y - exact(t)).abs())
+        .fold(0.0, f64::max);
     (err, out.stats)
 }
 
@@ -70,13 +98,20 @@ fn variable_step_solvers_meet_their_tolerance() {
     // linearly in time (measured: ode23 about 4 rel_tol per period, ode45 below 1 rel_tol), hence one period.
     let mut b = DiagramBuilder::new();
     b.add("neg", Box::new(glide::blocks::math::Gain::scalar(-1.0)));
-    b.add("x", Box::new(glide::blocks::continuous::Integrator::new(1.0)));
+    b.add(
+        "x",
+        Box::new(glide::blocks::continuous::Integrator::new(1.0)),
+    );
     b.connect_str("x", "neg").unwrap();
     b.connect_str("neg", "x").unwrap();
     b.log(glide::core::Endpoint::parse("x.y").unwrap());
     let decay = Loaded {
         model: b.compile().unwrap(),
-        options: SimOptions { stop_time: 5.0, output_interval: Some(0.01), ..Default::default() },
+        options: SimOptions {
+            stop_time: 5.0,
+            output_interval: Some(0.01),
+            ..Default::default()
+        },
         name: "decay".into(),
         blocks: vec![],
         links: vec![],
@@ -89,7 +124,10 @@ fn variable_step_solvers_meet_their_tolerance() {
             let (e1, _) = variable_run(&decay, method, rtol, 5.0, "x.y[0]", &|t| (-t).exp());
             let (e2, s) = variable_run(&osc, method, rtol, 1.0, "x.y[0]", &|t| (w * t).cos());
             assert!(e1 <= 10.0 * rtol, "{method} rtol {rtol}: decay error {e1}");
-            assert!(e2 <= 10.0 * rtol, "{method} rtol {rtol}: oscillator error {e2}");
+            assert!(
+                e2 <= 10.0 * rtol,
+                "{method} rtol {rtol}: oscillator error {e2}"
+            );
             let stages = if method == Method::Ode45 { 7 } else { 4 };
             assert_eq!(s.rhs_evals, s.steps + (s.steps + s.rejected) * (stages - 1));
         }
@@ -98,7 +136,14 @@ fn variable_step_solvers_meet_their_tolerance() {
         let mut ctx = Context::new(&osc.model);
         let mut o = osc.options;
         o.stop_time = 1.0;
-        o.solver = SolverOptions { method, rel_tol: 1e-6, abs_tol: 1e-9, initial_step: Some(0.5), max_step: Some(1.0), ..Default::default() };
+        o.solver = SolverOptions {
+            method,
+            rel_tol: 1e-6,
+            abs_tol: 1e-9,
+            initial_step: Some(0.5),
+            max_step: Some(1.0),
+            ..Default::default()
+        };
         let s = simulate(&osc.model, &mut ctx, &o, &mut ()).stats;
         assert!(s.rejected >= 1, "{method}: no rejected step");
         let stages = if method == Method::Ode45 { 7 } else { 4 };
@@ -115,8 +160,11 @@ struct HitRecorder {
 
 impl Block for HitRecorder {
     fn interface(&self) -> Interface {
-        Interface::new(vec![PortDecl::input("u", Width::Fixed(1), false)], vec![PortDecl::output("y", Width::Fixed(1))])
-            .sample_time(self.st)
+        Interface::new(
+            vec![PortDecl::input("u", Width::Fixed(1), false)],
+            vec![PortDecl::output("y", Width::Fixed(1))],
+        )
+        .sample_time(self.st)
     }
     fn configure(&self, _: &[usize]) -> Result<Layout, String> {
         Ok(Layout::outputs(vec![1]).discrete("n", 1))
@@ -140,16 +188,50 @@ fn discrete_updates_happen_exactly_at_their_sample_hits() {
     let fast = Arc::new(Mutex::new(Vec::new()));
     let slow = Arc::new(Mutex::new(Vec::new()));
     let mut b = DiagramBuilder::new();
-    b.add("sine", Box::new(glide::blocks::sources::Sine { amplitude: vec![1.0], frequency: vec![7.0], phase: vec![0.0], bias: vec![0.0], sample_time: SampleTime::Continuous }));
-    b.add("plant", Box::new(glide::blocks::continuous::Integrator::new(0.0)));
-    b.add("fast", Box::new(HitRecorder { st: SampleTime::discrete(0.001), times: fast.clone() }));
-    b.add("slow", Box::new(HitRecorder { st: SampleTime::Discrete { period: 0.01, offset: 0.005 }, times: slow.clone() }));
+    b.add(
+        "sine",
+        Box::new(glide::blocks::sources::Sine {
+            amplitude: vec![1.0],
+            frequency: vec![7.0],
+            phase: vec![0.0],
+            bias: vec![0.0],
+            sample_time: SampleTime::Continuous,
+        }),
+    );
+    b.add(
+        "plant",
+        Box::new(glide::blocks::continuous::Integrator::new(0.0)),
+    );
+    b.add(
+        "fast",
+        Box::new(HitRecorder {
+            st: SampleTime::discrete(0.001),
+            times: fast.clone(),
+        }),
+    );
+    b.add(
+        "slow",
+        Box::new(HitRecorder {
+            st: SampleTime::Discrete {
+                period: 0.01,
+                offset: 0.005,
+            },
+            times: slow.clone(),
+        }),
+    );
     b.connect_str("sine", "plant").unwrap();
     b.connect_str("plant", "fast").unwrap();
     b.connect_str("plant", "slow").unwrap();
     let m = b.compile().unwrap();
     let mut ctx = Context::new(&m);
-    let o = SimOptions { stop_time: 1.0, solver: SolverOptions { method: Method::Ode45, ..Default::default() }, ..Default::default() };
+    let o = SimOptions {
+        stop_time: 1.0,
+        solver: SolverOptions {
+            method: Method::Ode45,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
     let out = simulate(&m, &mut ctx, &o, &mut ());
     assert!(out.is_ok());
     let fast = fast.lock().unwrap();
@@ -161,8 +243,14 @@ fn discrete_updates_happen_exactly_at_their_sample_hits() {
     assert_eq!(slow.len(), 100, "hits at 5 ms, 15 ms, ..., 995 ms");
     for (k, &t) in slow.iter().enumerate() {
         assert_eq!(t, (5 + 10 * k) as f64 * 0.001, "slow hit {k}");
-        assert!((t - (0.005 + k as f64 * 0.01)).abs() < 1e-15, "slow hit {k} is offset + k period");
-        assert!(fast.contains(&t), "slow hit {k} coincides with a fast hit at the same time value");
+        assert!(
+            (t - (0.005 + k as f64 * 0.01)).abs() < 1e-15,
+            "slow hit {k} is offset + k period"
+        );
+        assert!(
+            fast.contains(&t),
+            "slow hit {k} coincides with a fast hit at the same time value"
+        );
     }
     // The solver took steps between hits but never across one.
     assert!(out.stats.steps >= 1000);
@@ -173,9 +261,27 @@ fn a_discrete_only_diagram_runs() {
     // An accumulator y[k+1] = y[k] + 1 at 0.1 s with a fixed-step solver and no continuous state: y(t) = k
     // at t = k * 0.1 (a hand count).
     let mut b = DiagramBuilder::new();
-    b.add("one", Box::new(glide::blocks::sources::Constant { value: vec![1.0], sample_time: SampleTime::Constant }));
-    b.add("sum", Box::new(glide::blocks::math::Sum { signs: vec![1.0, 1.0], sample_time: SampleTime::Inherited }));
-    b.add("z", Box::new(glide::blocks::discrete::UnitDelay { initial: vec![0.0], sample_time: SampleTime::discrete(0.1) }));
+    b.add(
+        "one",
+        Box::new(glide::blocks::sources::Constant {
+            value: vec![1.0],
+            sample_time: SampleTime::Constant,
+        }),
+    );
+    b.add(
+        "sum",
+        Box::new(glide::blocks::math::Sum {
+            signs: vec![1.0, 1.0],
+            sample_time: SampleTime::Inherited,
+        }),
+    );
+    b.add(
+        "z",
+        Box::new(glide::blocks::discrete::UnitDelay {
+            initial: vec![0.0],
+            sample_time: SampleTime::discrete(0.1),
+        }),
+    );
     b.connect_str("one", "sum.in1").unwrap();
     b.connect_str("z", "sum.in2").unwrap();
     b.connect_str("sum", "z").unwrap();
@@ -195,7 +301,8 @@ struct CrossingProbe(Arc<Mutex<Vec<f64>>>);
 
 impl Block for CrossingProbe {
     fn interface(&self) -> Interface {
-        Interface::new(vec![PortDecl::input("u", Width::Fixed(1), false)], vec![]).sample_time(SampleTime::Continuous)
+        Interface::new(vec![PortDecl::input("u", Width::Fixed(1), false)], vec![])
+            .sample_time(SampleTime::Continuous)
     }
     fn configure(&self, _: &[usize]) -> Result<Layout, String> {
         Ok(Layout::default().zero_crossings([ZcDirection::Falling]))
@@ -224,11 +331,24 @@ fn bouncing_ball_bounce_times_match_the_analytic_values() {
     let _ = loaded;
     // The same diagram, plus a probe watching the height, built through the core API so the probe can record.
     let text = std::fs::read_to_string(&path).unwrap();
-    let l = glide::diagram::load_str("bouncing_ball.ron", &text, path.parent().unwrap(), &reg, &LoadOptions::default()).unwrap();
+    let l = glide::diagram::load_str(
+        "bouncing_ball.ron",
+        &text,
+        path.parent().unwrap(),
+        &reg,
+        &LoadOptions::default(),
+    )
+    .unwrap();
     assert!(l.model.block_index("height").is_some());
     let times = Arc::new(Mutex::new(Vec::new()));
     let mut b = DiagramBuilder::new();
-    b.add("g", Box::new(glide::blocks::sources::Constant { value: vec![-9.81], sample_time: SampleTime::Constant }));
+    b.add(
+        "g",
+        Box::new(glide::blocks::sources::Constant {
+            value: vec![-9.81],
+            sample_time: SampleTime::Constant,
+        }),
+    );
     b.add(
         "velocity",
         Box::new(glide::blocks::continuous::Integrator {
@@ -239,15 +359,30 @@ fn bouncing_ball_bounce_times_match_the_analytic_values() {
             external_ic: true,
         }),
     );
-    b.add("height", Box::new(glide::blocks::continuous::Integrator::new(10.0)));
+    b.add(
+        "height",
+        Box::new(glide::blocks::continuous::Integrator::new(10.0)),
+    );
     b.add("rebound", Box::new(glide::blocks::math::Gain::scalar(-0.8)));
     b.add("probe", Box::new(CrossingProbe(times.clone())));
-    for (s, d) in [("g", "velocity.u"), ("height", "velocity.reset"), ("velocity", "height"), ("velocity", "rebound"), ("rebound", "velocity.x0"), ("height", "probe")] {
+    for (s, d) in [
+        ("g", "velocity.u"),
+        ("height", "velocity.reset"),
+        ("velocity", "height"),
+        ("velocity", "rebound"),
+        ("rebound", "velocity.x0"),
+        ("height", "probe"),
+    ] {
         b.connect_str(s, d).unwrap();
     }
     let m = b.compile().unwrap();
     let mut ctx = Context::new(&m);
-    let o = SimOptions { stop_time: 9.0, solver: l.options.solver, output_interval: Some(0.01), ..Default::default() };
+    let o = SimOptions {
+        stop_time: 9.0,
+        solver: l.options.solver,
+        output_interval: Some(0.01),
+        ..Default::default()
+    };
     let out = simulate(&m, &mut ctx, &o, &mut ());
     assert!(out.is_ok(), "{:?}", out.error);
     let (h0, g, e) = (10.0f64, 9.81f64, 0.8f64);
@@ -261,7 +396,10 @@ fn bouncing_ball_bounce_times_match_the_analytic_values() {
     for (a, b) in got.iter().zip(&expected) {
         assert!((a - b).abs() < 1e-6, "bounce at {a}, analytic {b}");
     }
-    assert_eq!(out.stats.zero_crossings, 10, "integrator reset and probe, five times each");
+    assert_eq!(
+        out.stats.zero_crossings, 10,
+        "integrator reset and probe, five times each"
+    );
 }
 
 #[test]
@@ -274,7 +412,11 @@ fn pi_loop_matches_its_analytic_closed_loop_response() {
     let rec = ctx.recording();
     let y = rec.column("plant.y[0]").unwrap();
     for (&t, &yi) in rec.times().iter().zip(&y) {
-        let exact = if t < 1.0 { 0.0 } else { 1.0 - (-0.5 * (t - 1.0)).exp() };
+        let exact = if t < 1.0 {
+            0.0
+        } else {
+            1.0 - (-0.5 * (t - 1.0)).exp()
+        };
         assert!((yi - exact).abs() < 1e-9, "t = {t}: {yi} vs {exact}");
     }
     assert_eq!(out.stats.time_events, 1, "the step is a time event");
@@ -285,7 +427,9 @@ fn subsystems_flatten_and_take_their_variables() {
     // Prefilter 10/(s+10) and closed loop 0.5/(s+0.5): y = 1 - (10/9.5) e^{-0.5 t'} + (0.5/9.5) e^{-10 t'},
     // t' = t - 1 (partial fractions of 5 / ((s+10)(s+0.5)) / s).
     let l = load("pi_subsystem.ron");
-    assert!(l.model.block_index("plant/x").is_some() && l.model.block_index("prefilter/x").is_some());
+    assert!(
+        l.model.block_index("plant/x").is_some() && l.model.block_index("prefilter/x").is_some()
+    );
     let mut ctx = Context::new(&l.model);
     let out = simulate(&l.model, &mut ctx, &l.options, &mut ());
     assert!(out.is_ok());
@@ -294,7 +438,11 @@ fn subsystems_flatten_and_take_their_variables() {
     let mut worst: f64 = 0.0;
     for (&t, &yi) in rec.times().iter().zip(&y) {
         let tp = t - 1.0;
-        let exact = if tp < 0.0 { 0.0 } else { 1.0 - 10.0 / 9.5 * (-0.5 * tp).exp() + 0.5 / 9.5 * (-10.0 * tp).exp() };
+        let exact = if tp < 0.0 {
+            0.0
+        } else {
+            1.0 - 10.0 / 9.5 * (-0.5 * tp).exp() + 0.5 / 9.5 * (-10.0 * tp).exp()
+        };
         worst = worst.max((yi - exact).abs());
     }
     assert!(worst < 1e-6, "max error {worst}");
@@ -348,5 +496,9 @@ fn two_contexts_of_one_model_run_concurrently_and_match_sequential_runs() {
             assert_eq!(p.row(i), q.row(i));
         }
     }
-    assert_ne!(seq[0].row(seq[0].len() - 1), seq[1].row(seq[1].len() - 1), "the two cases differ");
+    assert_ne!(
+        seq[0].row(seq[0].len() - 1),
+        seq[1].row(seq[1].len() - 1),
+        "the two cases differ"
+    );
 }

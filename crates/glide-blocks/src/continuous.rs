@@ -1,8 +1,8 @@
 //! Continuous blocks: Integrator with limits, external reset and external initial condition.
 
 use glide_core::{
-    Block, BlockDoc, BlockError, Cx, Event, Interface, Layout, Outputs, ParamDoc, ParamError, Params, PortDecl,
-    PortDoc, SampleTime, StateMut, Width, ZcDirection,
+    Block, BlockDoc, BlockError, Cx, Event, Interface, Layout, Outputs, ParamDoc, ParamError,
+    Params, PortDecl, PortDoc, SampleTime, StateMut, Width, ZcDirection,
 };
 
 use crate::expand_width;
@@ -39,7 +39,13 @@ pub struct Integrator {
 impl Integrator {
     /// A plain integrator from `x0`.
     pub fn new(x0: f64) -> Self {
-        Integrator { initial: vec![x0], upper: vec![f64::INFINITY], lower: vec![f64::NEG_INFINITY], reset: Reset::None, external_ic: false }
+        Integrator {
+            initial: vec![x0],
+            upper: vec![f64::INFINITY],
+            lower: vec![f64::NEG_INFINITY],
+            reset: Reset::None,
+            external_ic: false,
+        }
     }
 
     fn has_upper(&self) -> bool {
@@ -55,7 +61,8 @@ impl Integrator {
     }
 
     fn ic_port(&self) -> Option<usize> {
-        self.external_ic.then_some(1 + usize::from(self.reset != Reset::None))
+        self.external_ic
+            .then_some(1 + usize::from(self.reset != Reset::None))
     }
 }
 
@@ -106,11 +113,17 @@ impl Block for Integrator {
             };
             zc.extend(std::iter::repeat_n(d, w[p]));
         }
-        Ok(Layout::outputs(vec![n]).continuous("x", n).zero_crossings(zc))
+        Ok(Layout::outputs(vec![n])
+            .continuous("x", n)
+            .zero_crossings(zc))
     }
 
-    fn assumed_input_widths(&self) -> Option<Vec<usize>> {
-        let n = self.initial.len().max(self.upper.len()).max(self.lower.len());
+    fn assumed_input_widths(&self, _known: &[Option<usize>]) -> Option<Vec<usize>> {
+        let n = self
+            .initial
+            .len()
+            .max(self.upper.len())
+            .max(self.lower.len());
         let mut w = vec![n];
         if self.reset_port().is_some() {
             w.push(n);
@@ -146,7 +159,11 @@ impl Block for Integrator {
         let x = cx.x();
         for (i, d) in dx.iter_mut().enumerate() {
             let ui = u[i];
-            *d = if (x[i] >= at(up, i) && ui > 0.0) || (x[i] <= at(lo, i) && ui < 0.0) { 0.0 } else { ui };
+            *d = if (x[i] >= at(up, i) && ui > 0.0) || (x[i] <= at(lo, i) && ui < 0.0) {
+                0.0
+            } else {
+                ui
+            };
         }
         Ok(())
     }
@@ -219,18 +236,64 @@ pub(crate) fn integrator_doc() -> BlockDoc {
                   zero the state is set to `initial`, or to the `x0` input when `ic_source: \"external\"` (at the \
                   start time `initial` applies).",
         params: vec![
-            ParamDoc { name: "initial", kind: "number or vector", default: "0", units: "", meaning: "initial condition (tunable)" },
-            ParamDoc { name: "upper", kind: "number or vector", default: "inf", units: "", meaning: "upper saturation limit (tunable; whether a limit exists is fixed at load)" },
-            ParamDoc { name: "lower", kind: "number or vector", default: "-inf", units: "", meaning: "lower saturation limit (tunable)" },
-            ParamDoc { name: "reset", kind: "string", default: "\"none\"", units: "", meaning: "none, rising, falling or either" },
-            ParamDoc { name: "ic_source", kind: "string", default: "\"internal\"", units: "", meaning: "internal or external (adds the x0 port)" },
+            ParamDoc {
+                name: "initial",
+                kind: "number or vector",
+                default: "0",
+                units: "",
+                meaning: "initial condition (tunable)",
+            },
+            ParamDoc {
+                name: "upper",
+                kind: "number or vector",
+                default: "inf",
+                units: "",
+                meaning: "upper saturation limit (tunable; whether a limit exists is fixed at load)",
+            },
+            ParamDoc {
+                name: "lower",
+                kind: "number or vector",
+                default: "-inf",
+                units: "",
+                meaning: "lower saturation limit (tunable)",
+            },
+            ParamDoc {
+                name: "reset",
+                kind: "string",
+                default: "\"none\"",
+                units: "",
+                meaning: "none, rising, falling or either",
+            },
+            ParamDoc {
+                name: "ic_source",
+                kind: "string",
+                default: "\"internal\"",
+                units: "",
+                meaning: "internal or external (adds the x0 port)",
+            },
         ],
         inputs: vec![
-            PortDoc { name: "u", width: "n (inherited)", meaning: "the derivative" },
-            PortDoc { name: "reset", width: "1 or n", meaning: "reset trigger (only with `reset`)" },
-            PortDoc { name: "x0", width: "1 or n", meaning: "value after a reset (only with ic_source external)" },
+            PortDoc {
+                name: "u",
+                width: "n (inherited)",
+                meaning: "the derivative",
+            },
+            PortDoc {
+                name: "reset",
+                width: "1 or n",
+                meaning: "reset trigger (only with `reset`)",
+            },
+            PortDoc {
+                name: "x0",
+                width: "1 or n",
+                meaning: "value after a reset (only with ic_source external)",
+            },
         ],
-        outputs: vec![PortDoc { name: "y", width: "n", meaning: "the state" }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "the state",
+        }],
         sample_time: "continuous",
         feedthrough: "none",
     }
@@ -242,16 +305,28 @@ pub(crate) fn build_integrator(p: &Params) -> Result<Box<dyn Block>, ParamError>
     let lower = p.vector_or("lower", &[f64::NEG_INFINITY])?;
     for (n, v) in [("initial", &initial), ("upper", &upper), ("lower", &lower)] {
         if v.is_empty() || v.iter().any(|x| x.is_nan()) {
-            return Err(ParamError::param(n, p.span(n), "must be one or more numbers"));
+            return Err(ParamError::param(
+                n,
+                p.span(n),
+                "must be one or more numbers",
+            ));
         }
     }
     if initial.iter().any(|x| !x.is_finite()) {
-        return Err(ParamError::param("initial", p.span("initial"), "must be finite"));
+        return Err(ParamError::param(
+            "initial",
+            p.span("initial"),
+            "must be finite",
+        ));
     }
     let n = initial.len().max(upper.len()).max(lower.len());
     for i in 0..n {
         if at(&lower, i.min(lower.len() - 1)) > at(&upper, i.min(upper.len() - 1)) {
-            return Err(ParamError::param("lower", p.span("lower"), "must not exceed `upper`"));
+            return Err(ParamError::param(
+                "lower",
+                p.span("lower"),
+                "must not exceed `upper`",
+            ));
         }
     }
     let reset = match p.choice("reset", &["none", "rising", "falling", "either"], "none")? {
@@ -268,5 +343,11 @@ pub(crate) fn build_integrator(p: &Params) -> Result<Box<dyn Block>, ParamError>
             "an external initial condition is read at resets; set `reset` too",
         ));
     }
-    Ok(Box::new(Integrator { initial, upper, lower, reset, external_ic }))
+    Ok(Box::new(Integrator {
+        initial,
+        upper,
+        lower,
+        reset,
+        external_ic,
+    }))
 }

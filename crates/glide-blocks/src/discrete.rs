@@ -1,8 +1,8 @@
 //! Discrete blocks: UnitDelay and ZeroOrderHold.
 
 use glide_core::{
-    Block, BlockDoc, BlockError, Cx, Interface, Layout, Outputs, ParamDoc, ParamError, Params, PortDecl, PortDoc,
-    SampleTime, StateMut, Width,
+    Block, BlockDoc, BlockError, Cx, Interface, Layout, Outputs, ParamDoc, ParamError, Params,
+    PortDecl, PortDoc, SampleTime, StateMut, Width,
 };
 
 use crate::{expand_width, sample_time, sample_time_doc};
@@ -18,9 +18,12 @@ pub struct UnitDelay {
 
 impl Block for UnitDelay {
     fn interface(&self) -> Interface {
-        Interface::new(vec![PortDecl::input("u", Width::Inherited, false)], vec![PortDecl::output("y", Width::Inherited)])
-            .sample_time(self.sample_time)
-            .param("initial", self.initial.clone())
+        Interface::new(
+            vec![PortDecl::input("u", Width::Inherited, false)],
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .sample_time(self.sample_time)
+        .param("initial", self.initial.clone())
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -28,7 +31,7 @@ impl Block for UnitDelay {
         Ok(Layout::outputs(vec![w[0]]).discrete("x", w[0]))
     }
 
-    fn assumed_input_widths(&self) -> Option<Vec<usize>> {
+    fn assumed_input_widths(&self, _known: &[Option<usize>]) -> Option<Vec<usize>> {
         Some(vec![self.initial.len()])
     }
 
@@ -56,11 +59,25 @@ pub(crate) fn unit_delay_doc() -> BlockDoc {
         category: "Discrete",
         summary: "Delays its input by one sample period: y[k] = u[k-1], y[0] = initial.",
         params: vec![
-            ParamDoc { name: "initial", kind: "number or vector", default: "0", units: "", meaning: "output before the first update (tunable)" },
+            ParamDoc {
+                name: "initial",
+                kind: "number or vector",
+                default: "0",
+                units: "",
+                meaning: "output before the first update (tunable)",
+            },
             sample_time_doc("-1 (must resolve to discrete)"),
         ],
-        inputs: vec![PortDoc { name: "u", width: "n (inherited)", meaning: "input" }],
-        outputs: vec![PortDoc { name: "y", width: "n", meaning: "input one sample ago" }],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n (inherited)",
+            meaning: "input",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "input one sample ago",
+        }],
         sample_time: "discrete: give `sample_time` or drive it from a discrete block",
         feedthrough: "none",
     }
@@ -69,13 +86,24 @@ pub(crate) fn unit_delay_doc() -> BlockDoc {
 pub(crate) fn build_unit_delay(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     let initial = p.vector_or("initial", &[0.0])?;
     if initial.is_empty() || initial.iter().any(|x| !x.is_finite()) {
-        return Err(ParamError::param("initial", p.span("initial"), "must be one or more finite numbers"));
+        return Err(ParamError::param(
+            "initial",
+            p.span("initial"),
+            "must be one or more finite numbers",
+        ));
     }
     let st = sample_time(p, SampleTime::Inherited)?;
     if matches!(st, SampleTime::Continuous | SampleTime::Constant) {
-        return Err(ParamError::param("sample_time", p.span("sample_time"), "a unit delay needs a discrete sample time"));
+        return Err(ParamError::param(
+            "sample_time",
+            p.span("sample_time"),
+            "a unit delay needs a discrete sample time",
+        ));
     }
-    Ok(Box::new(UnitDelay { initial, sample_time: st }))
+    Ok(Box::new(UnitDelay {
+        initial,
+        sample_time: st,
+    }))
 }
 
 /// Samples its input at each hit and holds it until the next.
@@ -87,8 +115,11 @@ pub struct ZeroOrderHold {
 
 impl Block for ZeroOrderHold {
     fn interface(&self) -> Interface {
-        Interface::new(vec![PortDecl::input("u", Width::Inherited, true)], vec![PortDecl::output("y", Width::Inherited)])
-            .sample_time(self.sample_time)
+        Interface::new(
+            vec![PortDecl::input("u", Width::Inherited, true)],
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .sample_time(self.sample_time)
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -102,8 +133,16 @@ pub(crate) fn zoh_doc() -> BlockDoc {
         category: "Discrete",
         summary: "Zero-order hold: samples its input at every sample hit and holds the value in between.",
         params: vec![sample_time_doc("required, discrete")],
-        inputs: vec![PortDoc { name: "u", width: "n (inherited)", meaning: "input" }],
-        outputs: vec![PortDoc { name: "y", width: "n", meaning: "held sample" }],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n (inherited)",
+            meaning: "input",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "held sample",
+        }],
         sample_time: "discrete",
         feedthrough: "u (at sample hits)",
     }

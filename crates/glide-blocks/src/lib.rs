@@ -11,7 +11,11 @@ pub mod sources;
 use glide_core::{Block, BlockDoc, ParamError, Params, Registry, RegistryError};
 
 /// A block type of this library: its name, documentation and constructor from parameters.
-type Entry = (&'static str, fn() -> BlockDoc, fn(&Params) -> Result<Box<dyn Block>, ParamError>);
+type Entry = (
+    &'static str,
+    fn() -> BlockDoc,
+    fn(&Params) -> Result<Box<dyn Block>, ParamError>,
+);
 
 fn entries() -> Vec<Entry> {
     vec![
@@ -20,8 +24,16 @@ fn entries() -> Vec<Entry> {
         ("Sine", sources::sine_doc, sources::build_sine),
         ("Gain", math::gain_doc, math::build_gain),
         ("Sum", math::sum_doc, math::build_sum),
-        ("Integrator", continuous::integrator_doc, continuous::build_integrator),
-        ("UnitDelay", discrete::unit_delay_doc, discrete::build_unit_delay),
+        (
+            "Integrator",
+            continuous::integrator_doc,
+            continuous::build_integrator,
+        ),
+        (
+            "UnitDelay",
+            discrete::unit_delay_doc,
+            discrete::build_unit_delay,
+        ),
         ("ZeroOrderHold", discrete::zoh_doc, discrete::build_zoh),
         ("Scope", sinks::scope_doc, sinks::build_scope),
     ]
@@ -36,7 +48,10 @@ pub fn register(reg: &mut Registry) -> Result<(), RegistryError> {
 }
 
 /// Reads the common `sample_time` parameter.
-pub(crate) fn sample_time(p: &Params, default: glide_core::SampleTime) -> Result<glide_core::SampleTime, ParamError> {
+pub(crate) fn sample_time(
+    p: &Params,
+    default: glide_core::SampleTime,
+) -> Result<glide_core::SampleTime, ParamError> {
     p.sample_time_or("sample_time", default)
 }
 
@@ -56,6 +71,8 @@ pub(crate) fn expand_width(what: &str, len: usize, n: usize) -> Result<(), Strin
     if len == 1 || len == n {
         Ok(())
     } else {
-        Err(format!("{what} has {len} elements but the signal has width {n}; give 1 or {n}"))
+        Err(format!(
+            "{what} has {len} elements but the signal has width {n}; give 1 or {n}"
+        ))
     }
 }

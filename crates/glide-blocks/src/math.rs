@@ -1,8 +1,8 @@
 //! Math blocks: Gain (scalar, element-wise or matrix) and Sum (sign list, scalar expansion).
 
 use glide_core::{
-    Block, BlockDoc, BlockError, Cx, Interface, Layout, Outputs, ParamDoc, ParamError, ParamValue, Params, PortDecl,
-    PortDoc, SampleTime, Width,
+    Block, BlockDoc, BlockError, Cx, Interface, Layout, Outputs, ParamDoc, ParamError, ParamValue,
+    Params, PortDecl, PortDoc, SampleTime, Width,
 };
 
 use crate::{expand_width, sample_time, sample_time_doc};
@@ -21,15 +21,22 @@ pub struct Gain {
 impl Gain {
     /// A scalar gain.
     pub fn scalar(k: f64) -> Self {
-        Gain { k: vec![k], matrix: None, sample_time: SampleTime::Inherited }
+        Gain {
+            k: vec![k],
+            matrix: None,
+            sample_time: SampleTime::Inherited,
+        }
     }
 }
 
 impl Block for Gain {
     fn interface(&self) -> Interface {
-        Interface::new(vec![PortDecl::input("u", Width::Inherited, true)], vec![PortDecl::output("y", Width::Inherited)])
-            .sample_time(self.sample_time)
-            .param("k", self.k.clone())
+        Interface::new(
+            vec![PortDecl::input("u", Width::Inherited, true)],
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .sample_time(self.sample_time)
+        .param("k", self.k.clone())
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -37,14 +44,19 @@ impl Block for Gain {
         match self.matrix {
             Some((r, c)) => {
                 if n != c {
-                    return Err(format!("matrix gain is {r}×{c} but the input has width {n}; it needs width {c}"));
+                    return Err(format!(
+                        "matrix gain is {r}×{c} but the input has width {n}; it needs width {c}"
+                    ));
                 }
                 Ok(Layout::outputs(vec![r]))
             }
             None if self.k.len() == 1 => Ok(Layout::outputs(vec![n])),
             None => {
                 if n != 1 && n != self.k.len() {
-                    return Err(format!("element-wise gain has {} elements but the input has width {n}", self.k.len()));
+                    return Err(format!(
+                        "element-wise gain has {} elements but the input has width {n}",
+                        self.k.len()
+                    ));
                 }
                 Ok(Layout::outputs(vec![self.k.len()]))
             }
@@ -59,7 +71,11 @@ impl Block for Gain {
         match self.matrix {
             Some((_, c)) => {
                 for (i, yi) in y.iter_mut().enumerate() {
-                    *yi = k[i * c..(i + 1) * c].iter().zip(u).map(|(a, b)| a * b).sum();
+                    *yi = k[i * c..(i + 1) * c]
+                        .iter()
+                        .zip(u)
+                        .map(|(a, b)| a * b)
+                        .sum();
                 }
             }
             None if k.len() == 1 => {
@@ -84,11 +100,25 @@ pub(crate) fn gain_doc() -> BlockDoc {
         summary: "Multiplies its input by a gain: a scalar, a vector (element-wise) or a matrix given as a list \
                   of rows (y = K u).",
         params: vec![
-            ParamDoc { name: "k", kind: "number, vector or matrix", default: "1", units: "", meaning: "the gain (tunable)" },
+            ParamDoc {
+                name: "k",
+                kind: "number, vector or matrix",
+                default: "1",
+                units: "",
+                meaning: "the gain (tunable)",
+            },
             sample_time_doc("-1"),
         ],
-        inputs: vec![PortDoc { name: "u", width: "n (inherited)", meaning: "input" }],
-        outputs: vec![PortDoc { name: "y", width: "n, len(k), or rows of K", meaning: "k u" }],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n (inherited)",
+            meaning: "input",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n, len(k), or rows of K",
+            meaning: "k u",
+        }],
         sample_time: "inherited",
         feedthrough: "u",
     }
@@ -103,9 +133,17 @@ pub(crate) fn build_gain(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         (p.vector_or("k", &[1.0])?, None)
     };
     if k.is_empty() || k.iter().any(|v| !v.is_finite()) {
-        return Err(ParamError::param("k", p.span("k"), "must be one or more finite numbers"));
+        return Err(ParamError::param(
+            "k",
+            p.span("k"),
+            "must be one or more finite numbers",
+        ));
     }
-    Ok(Box::new(Gain { k, matrix, sample_time: sample_time(p, SampleTime::Inherited)? }))
+    Ok(Box::new(Gain {
+        k,
+        matrix,
+        sample_time: sample_time(p, SampleTime::Inherited)?,
+    }))
 }
 
 /// Adds and subtracts its inputs: `y = Σ s_i u_i` with signs `s_i = ±1`; scalar inputs are expanded.
@@ -119,8 +157,11 @@ pub struct Sum {
 
 impl Block for Sum {
     fn interface(&self) -> Interface {
-        let ins = (0..self.signs.len()).map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true)).collect();
-        Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)]).sample_time(self.sample_time)
+        let ins = (0..self.signs.len())
+            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true))
+            .collect();
+        Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)])
+            .sample_time(self.sample_time)
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -159,12 +200,32 @@ pub(crate) fn sum_doc() -> BlockDoc {
                   (`|` is ignored, as in Simulink); ports are named in1, in2, ... Scalar inputs are expanded \
                   to the width of the others.",
         params: vec![
-            ParamDoc { name: "signs", kind: "string", default: "\"++\"", units: "", meaning: "one sign per input" },
-            ParamDoc { name: "inputs", kind: "whole number", default: "", units: "", meaning: "alternative to `signs`: that many `+` inputs" },
+            ParamDoc {
+                name: "signs",
+                kind: "string",
+                default: "\"++\"",
+                units: "",
+                meaning: "one sign per input",
+            },
+            ParamDoc {
+                name: "inputs",
+                kind: "whole number",
+                default: "",
+                units: "",
+                meaning: "alternative to `signs`: that many `+` inputs",
+            },
             sample_time_doc("-1"),
         ],
-        inputs: vec![PortDoc { name: "in1, in2, ...", width: "n or 1", meaning: "terms" }],
-        outputs: vec![PortDoc { name: "y", width: "n", meaning: "the sum" }],
+        inputs: vec![PortDoc {
+            name: "in1, in2, ...",
+            width: "n or 1",
+            meaning: "terms",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "the sum",
+        }],
         sample_time: "inherited",
         feedthrough: "all inputs",
     }
@@ -173,7 +234,11 @@ pub(crate) fn sum_doc() -> BlockDoc {
 pub(crate) fn build_sum(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     let signs: Vec<f64> = match (p.string("signs")?, p.count_or("inputs", 0)?) {
         (Some(_), n) if n > 0 => {
-            return Err(ParamError::param("inputs", p.span("inputs"), "give either `signs` or `inputs`, not both"));
+            return Err(ParamError::param(
+                "inputs",
+                p.span("inputs"),
+                "give either `signs` or `inputs`, not both",
+            ));
         }
         (Some(s), _) => {
             let mut v = Vec::new();
@@ -197,7 +262,14 @@ pub(crate) fn build_sum(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         (None, n) => vec![1.0; n],
     };
     if signs.is_empty() {
-        return Err(ParamError::param("signs", p.span("signs"), "needs at least one `+` or `-`"));
+        return Err(ParamError::param(
+            "signs",
+            p.span("signs"),
+            "needs at least one `+` or `-`",
+        ));
     }
-    Ok(Box::new(Sum { signs, sample_time: sample_time(p, SampleTime::Inherited)? }))
+    Ok(Box::new(Sum {
+        signs,
+        sample_time: sample_time(p, SampleTime::Inherited)?,
+    }))
 }

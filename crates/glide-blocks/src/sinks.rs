@@ -5,8 +5,8 @@ use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use glide_core::{
-    Block, BlockDoc, BlockError, BlockLog, Cx, Interface, Layout, Outputs, ParamDoc, ParamError, Params, PortDecl,
-    PortDoc, Width,
+    Block, BlockDoc, BlockError, BlockLog, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
+    Params, PortDecl, PortDoc, Width,
 };
 
 /// Logs its inputs; after the run writes `time` and one column per signal element, named `block.port[i]` after
@@ -21,7 +21,9 @@ pub struct Scope {
 
 impl Block for Scope {
     fn interface(&self) -> Interface {
-        let ins = (0..self.inputs).map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, false)).collect();
+        let ins = (0..self.inputs)
+            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, false))
+            .collect();
         Interface::new(ins, vec![]).logging()
     }
 
@@ -34,7 +36,10 @@ impl Block for Scope {
     }
 
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {
-        let name = self.file.clone().unwrap_or_else(|| format!("{}.csv", log.label.replace('/', "_")));
+        let name = self
+            .file
+            .clone()
+            .unwrap_or_else(|| format!("{}.csv", log.label.replace('/', "_")));
         let path = dir.join(name);
         write_csv(&path, log).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
         Ok(vec![path])
@@ -44,7 +49,11 @@ impl Block for Scope {
 /// Formats a number so that it reads back exactly, without very long fixed-point strings.
 pub fn fmt_number(v: f64) -> String {
     let a = v.abs();
-    if v == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() { format!("{v}") } else { format!("{v:e}") }
+    if v == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
 }
 
 /// Writes a log as CSV: `time`, then the group's columns.
@@ -71,10 +80,26 @@ pub(crate) fn scope_doc() -> BlockDoc {
                   one column per signal element named after its source, `block.port[i]`. Results logged before \
                   a failure are written too.",
         params: vec![
-            ParamDoc { name: "inputs", kind: "whole number", default: "1", units: "", meaning: "number of input ports in1, in2, ..." },
-            ParamDoc { name: "file", kind: "string", default: "\"<name>.csv\"", units: "", meaning: "CSV file name in the output directory" },
+            ParamDoc {
+                name: "inputs",
+                kind: "whole number",
+                default: "1",
+                units: "",
+                meaning: "number of input ports in1, in2, ...",
+            },
+            ParamDoc {
+                name: "file",
+                kind: "string",
+                default: "\"<name>.csv\"",
+                units: "",
+                meaning: "CSV file name in the output directory",
+            },
         ],
-        inputs: vec![PortDoc { name: "in1, in2, ...", width: "any (inherited)", meaning: "signals to log" }],
+        inputs: vec![PortDoc {
+            name: "in1, in2, ...",
+            width: "any (inherited)",
+            meaning: "signals to log",
+        }],
         outputs: vec![],
         sample_time: "inherited (logging follows the output grid)",
         feedthrough: "none",
@@ -84,13 +109,21 @@ pub(crate) fn scope_doc() -> BlockDoc {
 pub(crate) fn build_scope(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     let inputs = p.count_or("inputs", 1)?;
     if inputs == 0 {
-        return Err(ParamError::param("inputs", p.span("inputs"), "must be at least 1"));
+        return Err(ParamError::param(
+            "inputs",
+            p.span("inputs"),
+            "must be at least 1",
+        ));
     }
     let file = p.string("file")?.map(str::to_string);
-    if let Some(f) = &file {
-        if f.is_empty() || f.contains(['/', '\\']) || f.starts_with('.') {
-            return Err(ParamError::param("file", p.span("file"), "must be a plain file name, e.g. \"tracking.csv\""));
-        }
+    if let Some(f) = &file
+        && (f.is_empty() || f.contains(['/', '\\']) || f.starts_with('.'))
+    {
+        return Err(ParamError::param(
+            "file",
+            p.span("file"),
+            "must be a plain file name, e.g. \"tracking.csv\"",
+        ));
     }
     Ok(Box::new(Scope { inputs, file }))
 }

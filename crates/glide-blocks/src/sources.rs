@@ -1,8 +1,8 @@
 //! Source blocks: Constant, Step, Sine.
 
 use glide_core::{
-    Block, BlockDoc, BlockError, Cx, Event, Interface, Layout, Outputs, ParamDoc, ParamError, Params, PortDecl,
-    PortDoc, SampleTime, StateMut, Width,
+    Block, BlockDoc, BlockError, Cx, Event, Interface, Layout, Outputs, ParamDoc, ParamError,
+    Params, PortDecl, PortDoc, SampleTime, StateMut, Width,
 };
 
 use crate::{sample_time, sample_time_doc};
@@ -18,9 +18,12 @@ pub struct Constant {
 
 impl Block for Constant {
     fn interface(&self) -> Interface {
-        Interface::new(vec![], vec![PortDecl::output("y", Width::Fixed(self.value.len()))])
-            .sample_time(self.sample_time)
-            .param("value", self.value.clone())
+        Interface::new(
+            vec![],
+            vec![PortDecl::output("y", Width::Fixed(self.value.len()))],
+        )
+        .sample_time(self.sample_time)
+        .param("value", self.value.clone())
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -34,11 +37,21 @@ pub(crate) fn constant_doc() -> BlockDoc {
         category: "Sources",
         summary: "Outputs a constant scalar or vector.",
         params: vec![
-            ParamDoc { name: "value", kind: "number or vector", default: "1", units: "", meaning: "the output value (tunable)" },
+            ParamDoc {
+                name: "value",
+                kind: "number or vector",
+                default: "1",
+                units: "",
+                meaning: "the output value (tunable)",
+            },
             sample_time_doc("inf"),
         ],
         inputs: vec![],
-        outputs: vec![PortDoc { name: "y", width: "len(value)", meaning: "the value" }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "len(value)",
+            meaning: "the value",
+        }],
         sample_time: "constant unless `sample_time` says otherwise",
         feedthrough: "none (no inputs)",
     }
@@ -47,12 +60,23 @@ pub(crate) fn constant_doc() -> BlockDoc {
 pub(crate) fn build_constant(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     let value = p.vector_or("value", &[1.0])?;
     if value.is_empty() {
-        return Err(ParamError::param("value", p.span("value"), "must have at least one element"));
+        return Err(ParamError::param(
+            "value",
+            p.span("value"),
+            "must have at least one element",
+        ));
     }
     if value.iter().any(|v| !v.is_finite()) {
-        return Err(ParamError::param("value", p.span("value"), "must be finite"));
+        return Err(ParamError::param(
+            "value",
+            p.span("value"),
+            "must be finite",
+        ));
     }
-    Ok(Box::new(Constant { value, sample_time: sample_time(p, SampleTime::Constant)? }))
+    Ok(Box::new(Constant {
+        value,
+        sample_time: sample_time(p, SampleTime::Constant)?,
+    }))
 }
 
 /// A step from `before` to `after` at `time`.
@@ -86,7 +110,11 @@ impl Block for Step {
             .param("time", vec![self.time])
             .param("before", self.before.clone())
             .param("after", self.after.clone());
-        if self.continuous() { f.with_time_events() } else { f }
+        if self.continuous() {
+            f.with_time_events()
+        } else {
+            f
+        }
     }
 
     fn configure(&self, _: &[usize]) -> Result<Layout, String> {
@@ -100,7 +128,11 @@ impl Block for Step {
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
         // Continuous: the switch happens at the time event, so solver stages before it see `before`.
-        let on = if self.continuous() { cx.work()[0] > 0.5 } else { cx.t() >= cx.scalar(0) };
+        let on = if self.continuous() {
+            cx.work()[0] > 0.5
+        } else {
+            cx.t() >= cx.scalar(0)
+        };
         let v = if on { cx.param(2) } else { cx.param(1) };
         let y = y.port(0);
         for (i, yi) in y.iter_mut().enumerate() {
@@ -127,13 +159,35 @@ pub(crate) fn step_doc() -> BlockDoc {
         summary: "Steps from `before` to `after` at `time`. Continuous steps are time events: the solver lands \
                   exactly on the step time and no solver stage sees the new value early.",
         params: vec![
-            ParamDoc { name: "time", kind: "number", default: "1", units: "s", meaning: "step time (tunable)" },
-            ParamDoc { name: "before", kind: "number or vector", default: "0", units: "", meaning: "initial value (tunable)" },
-            ParamDoc { name: "after", kind: "number or vector", default: "1", units: "", meaning: "final value (tunable)" },
+            ParamDoc {
+                name: "time",
+                kind: "number",
+                default: "1",
+                units: "s",
+                meaning: "step time (tunable)",
+            },
+            ParamDoc {
+                name: "before",
+                kind: "number or vector",
+                default: "0",
+                units: "",
+                meaning: "initial value (tunable)",
+            },
+            ParamDoc {
+                name: "after",
+                kind: "number or vector",
+                default: "1",
+                units: "",
+                meaning: "final value (tunable)",
+            },
             sample_time_doc("0"),
         ],
         inputs: vec![],
-        outputs: vec![PortDoc { name: "y", width: "max(len(before), len(after))", meaning: "the step" }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "max(len(before), len(after))",
+            meaning: "the step",
+        }],
         sample_time: "continuous unless `sample_time` says otherwise",
         feedthrough: "none (no inputs)",
     }
@@ -147,12 +201,21 @@ pub(crate) fn build_step(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         return Err(ParamError::param(
             "after",
             p.span("after"),
-            format!("has {} elements but `before` has {}; they must match or one must be a scalar", after.len(), before.len()),
+            format!(
+                "has {} elements but `before` has {}; they must match or one must be a scalar",
+                after.len(),
+                before.len()
+            ),
         ));
     }
     let n = before.len().max(after.len());
     let widen = |v: Vec<f64>| if v.len() == n { v } else { vec![v[0]; n] };
-    Ok(Box::new(Step { time, before: widen(before), after: widen(after), sample_time: sample_time(p, SampleTime::Continuous)? }))
+    Ok(Box::new(Step {
+        time,
+        before: widen(before),
+        after: widen(after),
+        sample_time: sample_time(p, SampleTime::Continuous)?,
+    }))
 }
 
 /// `bias + amplitude * sin(frequency * t + phase)`, element-wise over vector parameters.
@@ -172,18 +235,25 @@ pub struct Sine {
 
 impl Sine {
     fn width(&self) -> usize {
-        [&self.amplitude, &self.frequency, &self.phase, &self.bias].iter().map(|v| v.len()).max().unwrap_or(1)
+        [&self.amplitude, &self.frequency, &self.phase, &self.bias]
+            .iter()
+            .map(|v| v.len())
+            .max()
+            .unwrap_or(1)
     }
 }
 
 impl Block for Sine {
     fn interface(&self) -> Interface {
-        Interface::new(vec![], vec![PortDecl::output("y", Width::Fixed(self.width()))])
-            .sample_time(self.sample_time)
-            .param("amplitude", self.amplitude.clone())
-            .param("frequency", self.frequency.clone())
-            .param("phase", self.phase.clone())
-            .param("bias", self.bias.clone())
+        Interface::new(
+            vec![],
+            vec![PortDecl::output("y", Width::Fixed(self.width()))],
+        )
+        .sample_time(self.sample_time)
+        .param("amplitude", self.amplitude.clone())
+        .param("frequency", self.frequency.clone())
+        .param("phase", self.phase.clone())
+        .param("bias", self.bias.clone())
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -203,14 +273,42 @@ pub(crate) fn sine_doc() -> BlockDoc {
         summary: "A sine wave `bias + amplitude*sin(frequency*t + phase)`; phase pi/2 gives a cosine. Vector \
                   parameters give a vector of waves.",
         params: vec![
-            ParamDoc { name: "amplitude", kind: "number or vector", default: "1", units: "", meaning: "amplitude (tunable)" },
-            ParamDoc { name: "frequency", kind: "number or vector", default: "1", units: "rad/s", meaning: "angular frequency, as Simulink's Sine Wave (tunable)" },
-            ParamDoc { name: "phase", kind: "number or vector", default: "0", units: "rad", meaning: "phase (tunable)" },
-            ParamDoc { name: "bias", kind: "number or vector", default: "0", units: "", meaning: "offset (tunable)" },
+            ParamDoc {
+                name: "amplitude",
+                kind: "number or vector",
+                default: "1",
+                units: "",
+                meaning: "amplitude (tunable)",
+            },
+            ParamDoc {
+                name: "frequency",
+                kind: "number or vector",
+                default: "1",
+                units: "rad/s",
+                meaning: "angular frequency, as Simulink's Sine Wave (tunable)",
+            },
+            ParamDoc {
+                name: "phase",
+                kind: "number or vector",
+                default: "0",
+                units: "rad",
+                meaning: "phase (tunable)",
+            },
+            ParamDoc {
+                name: "bias",
+                kind: "number or vector",
+                default: "0",
+                units: "",
+                meaning: "offset (tunable)",
+            },
             sample_time_doc("0"),
         ],
         inputs: vec![],
-        outputs: vec![PortDoc { name: "y", width: "longest parameter", meaning: "the wave" }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "longest parameter",
+            meaning: "the wave",
+        }],
         sample_time: "continuous unless `sample_time` says otherwise",
         feedthrough: "none (no inputs)",
     }
@@ -223,14 +321,22 @@ pub(crate) fn build_sine(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     for (n, d) in names.iter().zip(defaults) {
         let v = p.vector_or(n, &[d])?;
         if v.is_empty() || v.iter().any(|x| !x.is_finite()) {
-            return Err(ParamError::param(n, p.span(n), "must be one or more finite numbers"));
+            return Err(ParamError::param(
+                n,
+                p.span(n),
+                "must be one or more finite numbers",
+            ));
         }
         vals.push(v);
     }
     let w = vals.iter().map(Vec::len).max().unwrap_or(1);
     for (n, v) in names.iter().zip(&vals) {
         if v.len() != 1 && v.len() != w {
-            return Err(ParamError::param(n, p.span(n), format!("has {} elements; the widest parameter has {w}", v.len())));
+            return Err(ParamError::param(
+                n,
+                p.span(n),
+                format!("has {} elements; the widest parameter has {w}", v.len()),
+            ));
         }
     }
     let mut it = vals.into_iter();

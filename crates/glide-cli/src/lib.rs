@@ -99,7 +99,11 @@ pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            let code = if e.use_stderr() { EXIT_BAD_INPUT } else { EXIT_OK };
+            let code = if e.use_stderr() {
+                EXIT_BAD_INPUT
+            } else {
+                EXIT_OK
+            };
             let _ = e.print();
             return ExitCode::from(code);
         }
@@ -110,7 +114,15 @@ pub fn main() -> ExitCode {
 fn dispatch(cli: Cli) -> u8 {
     let reg = registry();
     match cli.cmd {
-        Cmd::Run { file, out, stop_time, solver, step, set, quiet } => run(&reg, &file, out, stop_time, solver, step, set, quiet),
+        Cmd::Run {
+            file,
+            out,
+            stop_time,
+            solver,
+            step,
+            set,
+            quiet,
+        } => run(&reg, &file, out, stop_time, solver, step, set, quiet),
         Cmd::Check { file, set } => match load(&reg, &file, set) {
             Ok(l) => {
                 println!(
@@ -141,7 +153,11 @@ fn dispatch(cli: Cli) -> u8 {
 fn load(reg: &Registry, file: &Path, set: Vec<String>) -> Result<Loaded, u8> {
     load_file(file, reg, &LoadOptions { overrides: set }).map_err(|e| {
         eprint!("{}", e.render());
-        eprintln!("error: {} problem(s) in {}", e.diagnostics.len(), file.display());
+        eprintln!(
+            "error: {} problem(s) in {}",
+            e.diagnostics.len(),
+            file.display()
+        );
         EXIT_BAD_INPUT
     })
 }
@@ -158,14 +174,16 @@ struct Progress {
 impl Observer for Progress {
     fn on_step(&mut self, t: f64) -> bool {
         self.n = self.n.wrapping_add(1);
-        if !self.enabled || self.n % 256 != 0 {
+        if !self.enabled || !self.n.is_multiple_of(256) {
             return true;
         }
         if self.bar.is_none() && self.start.elapsed() > Duration::from_secs(1) {
             let bar = indicatif::ProgressBar::new(1000);
             bar.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% t = {msg} s, eta {eta}")
-                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {percent:>3}% t = {msg} s, eta {eta}",
+                )
+                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
             self.bar = Some(bar);
         }
@@ -211,7 +229,10 @@ fn run(
     }
     let out_dir = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.name));
     if let Err(e) = std::fs::create_dir_all(&out_dir) {
-        eprintln!("error: cannot create output directory {}: {e}", out_dir.display());
+        eprintln!(
+            "error: cannot create output directory {}: {e}",
+            out_dir.display()
+        );
         return EXIT_BAD_INPUT;
     }
     let mut ctx = Context::new(&loaded.model);
@@ -236,21 +257,36 @@ fn run(
     let written = save_results(&loaded, &ctx, &out_dir);
     let summary = summary_json(&loaded, &opts, &outcome, wall, &written);
     let summary_path = out_dir.join("summary.json");
-    if let Err(e) = std::fs::write(&summary_path, serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n") {
+    if let Err(e) = std::fs::write(
+        &summary_path,
+        serde_json::to_string_pretty(&summary).unwrap_or_default() + "\n",
+    ) {
         eprintln!("error: cannot write {}: {e}", summary_path.display());
     }
     let simulated = outcome.stats.t_end - opts.start_time;
     if !quiet {
         let s = &outcome.stats;
         let mut o = std::io::stdout().lock();
-        let _ = writeln!(o, "{}: simulated {simulated:.6} s with {}", loaded.name, opts.solver.method);
+        let _ = writeln!(
+            o,
+            "{}: simulated {simulated:.6} s with {}",
+            loaded.name, opts.solver.method
+        );
         let _ = writeln!(
             o,
             "  steps {} (rejected {}), derivative evaluations {}, zero crossings {}, time events {}, sample hits {}",
             s.steps, s.rejected, s.rhs_evals, s.zero_crossings, s.time_events, s.sample_hits
         );
-        let rtf = if wall > 0.0 { simulated / wall } else { f64::INFINITY };
-        let _ = writeln!(o, "  wall time {:.3} ms, real-time factor {rtf:.1}", wall * 1e3);
+        let rtf = if wall > 0.0 {
+            simulated / wall
+        } else {
+            f64::INFINITY
+        };
+        let _ = writeln!(
+            o,
+            "  wall time {:.3} ms, real-time factor {rtf:.1}",
+            wall * 1e3
+        );
         for p in &written {
             let _ = writeln!(o, "  wrote {}", p.display());
         }
@@ -262,7 +298,11 @@ fn run(
     match outcome.error {
         Some(e) => {
             eprintln!("error: simulation failed: {e}");
-            eprintln!("note: results up to t = {} are in {}", outcome.stats.t_end, out_dir.display());
+            eprintln!(
+                "note: results up to t = {} are in {}",
+                outcome.stats.t_end,
+                out_dir.display()
+            );
             EXIT_SIM_FAILED
         }
         None => EXIT_OK,
@@ -290,7 +330,13 @@ fn save_results(l: &Loaded, ctx: &Context, dir: &Path) -> Vec<PathBuf> {
     written
 }
 
-fn summary_json(l: &Loaded, o: &glide_core::SimOptions, r: &RunOutcome, wall: f64, files: &[PathBuf]) -> serde_json::Value {
+fn summary_json(
+    l: &Loaded,
+    o: &glide_core::SimOptions,
+    r: &RunOutcome,
+    wall: f64,
+    files: &[PathBuf],
+) -> serde_json::Value {
     let s = &r.stats;
     let simulated = s.t_end - o.start_time;
     serde_json::json!({
@@ -322,12 +368,22 @@ fn dot_id(s: &str) -> String {
 /// The diagram as Graphviz DOT: one node per block (name, type, execution index), one edge per connection,
 /// solid when the destination input has direct feedthrough, dashed otherwise.
 fn dot(l: &Loaded) -> String {
-    let mut s = format!("digraph {} {{\n  rankdir=LR;\n  node [shape=box, fontname=\"Helvetica\"];\n", dot_id(&l.name));
+    let mut s = format!(
+        "digraph {} {{\n  rankdir=LR;\n  node [shape=box, fontname=\"Helvetica\"];\n",
+        dot_id(&l.name)
+    );
     let order = l.model.execution_order();
     for (i, b) in l.blocks.iter().enumerate() {
         let pos = order.iter().position(|&k| k == i).unwrap_or(0);
         let st = l.model.sample_time(i);
-        s += &format!("  {} [label=\"{}\\n{} #{}\\n{}\"];\n", dot_id(&b.name), b.name, b.type_name, pos + 1, st);
+        s += &format!(
+            "  {} [label=\"{}\\n{} #{}\\n{}\"];\n",
+            dot_id(&b.name),
+            b.name,
+            b.type_name,
+            pos + 1,
+            st
+        );
     }
     for link in &l.links {
         let dst = l.model.block_index(&link.dst.block);
@@ -338,7 +394,9 @@ fn dot(l: &Loaded) -> String {
                 .inputs
                 .iter()
                 .enumerate()
-                .find(|(k, p)| port.is_none_or(|q| q == p.name || q.parse::<usize>().ok() == Some(k + 1)))
+                .find(|(k, p)| {
+                    port.is_none_or(|q| q == p.name || q.parse::<usize>().ok() == Some(k + 1))
+                })
                 .is_some_and(|(_, p)| p.feedthrough)
         });
         s += &format!(
@@ -373,8 +431,15 @@ pub fn doc_text(name: &str, d: &BlockDoc) -> String {
         s += "  none\n";
     }
     for p in &d.params {
-        let units = if p.units.is_empty() { String::new() } else { format!(" [{}]", p.units) };
-        s += &format!("  {:<12} {} = {}{units}: {}\n", p.name, p.kind, p.default, p.meaning);
+        let units = if p.units.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", p.units)
+        };
+        s += &format!(
+            "  {:<12} {} = {}{units}: {}\n",
+            p.name, p.kind, p.default, p.meaning
+        );
     }
     s += "Inputs:\n";
     if d.inputs.is_empty() {
@@ -390,7 +455,10 @@ pub fn doc_text(name: &str, d: &BlockDoc) -> String {
     for p in &d.outputs {
         s += &format!("  {:<12} width {}: {}\n", p.name, p.width, p.meaning);
     }
-    s += &format!("Sample time: {}\nDirect feedthrough: {}\n", d.sample_time, d.feedthrough);
+    s += &format!(
+        "Sample time: {}\nDirect feedthrough: {}\n",
+        d.sample_time, d.feedthrough
+    );
     s
 }
 
@@ -399,7 +467,11 @@ fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
         Some(t) => match reg.get(t) {
             Ok(bt) => {
                 if json {
-                    println!("{}", serde_json::to_string_pretty(&doc_json(&bt.name, &bt.doc)).unwrap_or_default());
+                    println!(
+                        "{}",
+                        serde_json::to_string_pretty(&doc_json(&bt.name, &bt.doc))
+                            .unwrap_or_default()
+                    );
                 } else {
                     print!("{}", doc_text(&bt.name, &bt.doc));
                 }
@@ -416,7 +488,13 @@ fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
                 println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
             } else {
                 for bt in reg.types() {
-                    let first = bt.doc.summary.split(". ").next().unwrap_or("").trim_end_matches('.');
+                    let first = bt
+                        .doc
+                        .summary
+                        .split(". ")
+                        .next()
+                        .unwrap_or("")
+                        .trim_end_matches('.');
                     println!("{:<16} {:<11} {first}", bt.name, bt.doc.category);
                 }
             }

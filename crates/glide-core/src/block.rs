@@ -30,12 +30,20 @@ pub struct PortDecl {
 impl PortDecl {
     /// An input port.
     pub fn input(name: &str, width: Width, feedthrough: bool) -> Self {
-        PortDecl { name: name.to_string(), width, feedthrough }
+        PortDecl {
+            name: name.to_string(),
+            width,
+            feedthrough,
+        }
     }
 
     /// An output port.
     pub fn output(name: &str, width: Width) -> Self {
-        PortDecl { name: name.to_string(), width, feedthrough: false }
+        PortDecl {
+            name: name.to_string(),
+            width,
+            feedthrough: false,
+        }
     }
 }
 
@@ -52,7 +60,10 @@ pub struct ParamDecl {
 impl ParamDecl {
     /// A parameter with its initial value.
     pub fn new(name: &str, value: Vec<f64>) -> Self {
-        ParamDecl { name: name.to_string(), value }
+        ParamDecl {
+            name: name.to_string(),
+            value,
+        }
     }
 }
 
@@ -68,7 +79,10 @@ pub struct VarDecl {
 impl VarDecl {
     /// A named variable.
     pub fn new(name: &str, width: usize) -> Self {
-        VarDecl { name: name.to_string(), width }
+        VarDecl {
+            name: name.to_string(),
+            width,
+        }
     }
 }
 
@@ -156,7 +170,10 @@ pub struct Layout {
 impl Layout {
     /// A layout with these output widths and nothing else.
     pub fn outputs(outputs: Vec<usize>) -> Self {
-        Layout { outputs, ..Layout::default() }
+        Layout {
+            outputs,
+            ..Layout::default()
+        }
     }
 
     /// Adds a continuous state.
@@ -207,12 +224,18 @@ pub struct BlockError {
 impl BlockError {
     /// A failure with a message.
     pub fn new(message: impl Into<String>) -> Self {
-        BlockError { message: message.into(), stop: false }
+        BlockError {
+            message: message.into(),
+            stop: false,
+        }
     }
 
     /// A request to end the run normally (not a failure).
     pub fn stop(message: impl Into<String>) -> Self {
-        BlockError { message: message.into(), stop: true }
+        BlockError {
+            message: message.into(),
+            stop: true,
+        }
     }
 }
 
@@ -352,19 +375,25 @@ pub trait Block: Send + Sync + fmt::Debug {
         for p in &iface.outputs {
             outs.push(match p.width {
                 Width::Fixed(n) => n,
-                Width::Inherited => *input_widths
-                    .first()
-                    .ok_or_else(|| format!("output `{}` inherits its width but the block has no input", p.name))?,
+                Width::Inherited => *input_widths.first().ok_or_else(|| {
+                    format!(
+                        "output `{}` inherits its width but the block has no input",
+                        p.name
+                    )
+                })?,
             });
         }
         Ok(Layout::outputs(outs))
     }
 
-    /// Input widths to assume when a feedback loop leaves them undetermined (e.g. an Integrator assumes the
-    /// width of its initial condition). The compiler configures the block with them, propagates, and once
-    /// the real widths are known requires [`Block::configure`] to give the same layout.
-    fn assumed_input_widths(&self) -> Option<Vec<usize>> {
-        None
+    /// Input widths to assume when a feedback loop leaves some undetermined (`known` holds those already
+    /// found). The compiler configures the block with them, propagates, and once the real widths are known
+    /// requires [`Block::configure`] to give the same layout, so a wrong guess is reported, never used. The
+    /// default assumes the widest known input for the unknown ones (right for element-wise blocks); an
+    /// Integrator assumes the width of its initial condition.
+    fn assumed_input_widths(&self, known: &[Option<usize>]) -> Option<Vec<usize>> {
+        let widest = known.iter().flatten().copied().max()?;
+        Some(known.iter().map(|w| w.unwrap_or(widest)).collect())
     }
 
     /// Sets initial states and work memory (all zero on entry).
@@ -395,7 +424,12 @@ pub trait Block: Send + Sync + fmt::Debug {
     }
 
     /// Handles a time event or zero crossings at `cx.t()`: may reset states and work memory.
-    fn event(&self, _cx: &Cx<'_>, _ev: &Event<'_>, _s: &mut StateMut<'_>) -> Result<(), BlockError> {
+    fn event(
+        &self,
+        _cx: &Cx<'_>,
+        _ev: &Event<'_>,
+        _s: &mut StateMut<'_>,
+    ) -> Result<(), BlockError> {
         Ok(())
     }
 

@@ -35,7 +35,9 @@ impl Endpoint {
                     .strip_suffix(']')
                     .ok_or_else(|| format!("`{s}`: an element selection must end with `]`"))?;
                 let num = |t: &str| {
-                    t.trim().parse::<usize>().map_err(|_| format!("`{s}`: `{t}` is not an element index"))
+                    t.trim()
+                        .parse::<usize>()
+                        .map_err(|_| format!("`{s}`: `{t}` is not an element index"))
                 };
                 let range = match inner.split_once(':') {
                     Some((a, b)) => {
@@ -64,7 +66,11 @@ impl Endpoint {
         if port.as_deref() == Some("") {
             return Err(format!("`{s}`: missing port name after `.`"));
         }
-        Ok(Endpoint { block: block.to_string(), port, range })
+        Ok(Endpoint {
+            block: block.to_string(),
+            port,
+            range,
+        })
     }
 }
 
@@ -145,7 +151,11 @@ impl DiagramBuilder {
                 errs.push(e);
             }
             if let Err(m) = ifaces[i].sample_time.validate() {
-                errs.push(CompileError::new(K::SampleTime, Subject::Block(i), format!("block `{}`: {m}", self.blocks[i].0)));
+                errs.push(CompileError::new(
+                    K::SampleTime,
+                    Subject::Block(i),
+                    format!("block `{}`: {m}", self.blocks[i].0),
+                ));
             }
         }
         let find = |name: &str| self.blocks.iter().position(|(b, _)| b == name);
@@ -156,7 +166,13 @@ impl DiagramBuilder {
             let src = self.resolve(&ifaces, s, true, Subject::Link(li), &find);
             let dst = self.resolve(&ifaces, d, false, Subject::Link(li), &find);
             match (src, dst) {
-                (Ok((sb, sp)), Ok((db, dp))) => res.push(Resolved { src: sb, src_port: sp, dst: db, dst_port: dp, link: li }),
+                (Ok((sb, sp)), Ok((db, dp))) => res.push(Resolved {
+                    src: sb,
+                    src_port: sp,
+                    dst: db,
+                    dst_port: dp,
+                    link: li,
+                }),
                 (a, b) => {
                     errs.extend(a.err());
                     errs.extend(b.err());
@@ -172,7 +188,10 @@ impl DiagramBuilder {
         }
 
         // Group links by destination port.
-        let mut feeds: Vec<Vec<Vec<usize>>> = ifaces.iter().map(|f| vec![Vec::new(); f.inputs.len()]).collect();
+        let mut feeds: Vec<Vec<Vec<usize>>> = ifaces
+            .iter()
+            .map(|f| vec![Vec::new(); f.inputs.len()])
+            .collect();
         for (ri, r) in res.iter().enumerate() {
             feeds[r.dst][r.dst_port].push(ri);
         }
@@ -186,7 +205,11 @@ impl DiagramBuilder {
                         Subject::Block(b),
                         format!("input `{bname}.{pname}` is not connected"),
                     ));
-                } else if list.len() > 1 && list.iter().any(|&ri| self.links[res[ri].link].1.range.is_none()) {
+                } else if list.len() > 1
+                    && list
+                        .iter()
+                        .any(|&ri| self.links[res[ri].link].1.range.is_none())
+                {
                     let mut e = CompileError::new(
                         K::Unconnected,
                         Subject::Link(res[list[1]].link),
@@ -207,9 +230,21 @@ impl DiagramBuilder {
         // Width propagation.
         let mut out_w: Vec<Vec<Option<usize>>> = ifaces
             .iter()
-            .map(|f| f.outputs.iter().map(|p| if let Width::Fixed(w) = p.width { Some(w) } else { None }).collect())
+            .map(|f| {
+                f.outputs
+                    .iter()
+                    .map(|p| {
+                        if let Width::Fixed(w) = p.width {
+                            Some(w)
+                        } else {
+                            None
+                        }
+                    })
+                    .collect()
+            })
             .collect();
-        let mut in_w: Vec<Vec<Option<usize>>> = ifaces.iter().map(|f| vec![None; f.inputs.len()]).collect();
+        let mut in_w: Vec<Vec<Option<usize>>> =
+            ifaces.iter().map(|f| vec![None; f.inputs.len()]).collect();
         let mut layouts: Vec<Option<Layout>> = (0..n).map(|_| None).collect();
         let mut failed = vec![false; n];
         let mut assumed: Vec<Option<Vec<usize>>> = vec![None; n];
@@ -262,14 +297,15 @@ impl DiagramBuilder {
                     if !ok {
                         continue;
                     }
-                    let width = if list.len() == 1 && self.links[res[list[0]].link].1.range.is_none() {
-                        total
-                    } else {
-                        match ifaces[b].inputs[p].width {
-                            Width::Fixed(w) => w,
-                            Width::Inherited => max_end,
-                        }
-                    };
+                    let width =
+                        if list.len() == 1 && self.links[res[list[0]].link].1.range.is_none() {
+                            total
+                        } else {
+                            match ifaces[b].inputs[p].width {
+                                Width::Fixed(w) => w,
+                                Width::Inherited => max_end,
+                            }
+                        };
                     if list.len() > 1 || self.links[res[list[0]].link].1.range.is_some() {
                         // Coverage of element-wise connections.
                         let mut cover = vec![0u32; width];
@@ -282,7 +318,10 @@ impl DiagramBuilder {
                                     errs.push(CompileError::new(
                                         K::BadConnection,
                                         Subject::Link(res[ri].link),
-                                        format!("`{}` is outside the port's width {width}", self.links[res[ri].link].1),
+                                        format!(
+                                            "`{}` is outside the port's width {width}",
+                                            self.links[res[ri].link].1
+                                        ),
                                     ));
                                     failed[b] = true;
                                 }
@@ -307,20 +346,21 @@ impl DiagramBuilder {
                             failed[b] = true;
                         }
                     }
-                    if let Width::Fixed(w) = ifaces[b].inputs[p].width {
-                        if w != width && !failed[b] {
-                            let mut e = CompileError::new(
-                                K::WidthMismatch,
-                                Subject::Link(res[list[0]].link),
-                                format!(
-                                    "width mismatch: input `{}.{}` has width {w} but is driven by a signal of width {width}",
-                                    self.blocks[b].0, ifaces[b].inputs[p].name
-                                ),
-                            );
-                            e.related.push(Subject::Block(b));
-                            errs.push(e);
-                            failed[b] = true;
-                        }
+                    if let Width::Fixed(w) = ifaces[b].inputs[p].width
+                        && w != width
+                        && !failed[b]
+                    {
+                        let mut e = CompileError::new(
+                            K::WidthMismatch,
+                            Subject::Link(res[list[0]].link),
+                            format!(
+                                "width mismatch: input `{}.{}` has width {w} but is driven by a signal of width {width}",
+                                self.blocks[b].0, ifaces[b].inputs[p].name
+                            ),
+                        );
+                        e.related.push(Subject::Block(b));
+                        errs.push(e);
+                        failed[b] = true;
                     }
                     in_w[b][p] = Some(width);
                     progress = true;
@@ -349,9 +389,10 @@ impl DiagramBuilder {
                             continue;
                         }
                         for (p, &w) in l.outputs.iter().enumerate() {
-                            if let Some(fixed) = out_w[b][p] {
-                                if fixed != w {
-                                    errs.push(CompileError::new(
+                            if let Some(fixed) = out_w[b][p]
+                                && fixed != w
+                            {
+                                errs.push(CompileError::new(
                                         K::WidthMismatch,
                                         Subject::Block(b),
                                         format!(
@@ -359,8 +400,7 @@ impl DiagramBuilder {
                                             self.blocks[b].0, ifaces[b].outputs[p].name
                                         ),
                                     ));
-                                    failed[b] = true;
-                                }
+                                failed[b] = true;
                             }
                             out_w[b][p] = Some(w);
                         }
@@ -368,7 +408,11 @@ impl DiagramBuilder {
                         progress = true;
                     }
                     Err(m) => {
-                        errs.push(CompileError::new(K::Configure, Subject::Block(b), format!("block `{}`: {m}", self.blocks[b].0)));
+                        errs.push(CompileError::new(
+                            K::Configure,
+                            Subject::Block(b),
+                            format!("block `{}`: {m}", self.blocks[b].0),
+                        ));
                         failed[b] = true;
                     }
                 }
@@ -380,7 +424,10 @@ impl DiagramBuilder {
                     if layouts[b].is_some() || failed[b] {
                         return None;
                     }
-                    self.blocks[b].1.assumed_input_widths().map(|w| (b, w))
+                    self.blocks[b]
+                        .1
+                        .assumed_input_widths(&in_w[b])
+                        .map(|w| (b, w))
                 });
                 let Some((b, w)) = pick else { break };
                 match self.blocks[b].1.configure(&w) {
@@ -394,7 +441,11 @@ impl DiagramBuilder {
                         assumed[b] = Some(w);
                     }
                     Err(m) => {
-                        errs.push(CompileError::new(K::Configure, Subject::Block(b), format!("block `{}`: {m}", self.blocks[b].0)));
+                        errs.push(CompileError::new(
+                            K::Configure,
+                            Subject::Block(b),
+                            format!("block `{}`: {m}", self.blocks[b].0),
+                        ));
                         failed[b] = true;
                     }
                 }
@@ -421,14 +472,23 @@ impl DiagramBuilder {
                     failed[b] = true;
                 }
                 Err(m) => {
-                    errs.push(CompileError::new(K::Configure, Subject::Block(b), format!("block `{}`: {m}", self.blocks[b].0)));
+                    errs.push(CompileError::new(
+                        K::Configure,
+                        Subject::Block(b),
+                        format!("block `{}`: {m}", self.blocks[b].0),
+                    ));
                     failed[b] = true;
                 }
             }
         }
-        let unresolved: Vec<usize> = (0..n).filter(|&b| layouts[b].is_none() && !failed[b]).collect();
+        let unresolved: Vec<usize> = (0..n)
+            .filter(|&b| layouts[b].is_none() && !failed[b])
+            .collect();
         if !unresolved.is_empty() {
-            let names: Vec<&str> = unresolved.iter().map(|&b| self.blocks[b].0.as_str()).collect();
+            let names: Vec<&str> = unresolved
+                .iter()
+                .map(|&b| self.blocks[b].0.as_str())
+                .collect();
             let mut e = CompileError::new(
                 K::UnresolvedWidth,
                 Subject::Block(unresolved[0]),
@@ -447,13 +507,15 @@ impl DiagramBuilder {
 
         // Sample times.
         let rates_of = resolve_rates(&self.blocks, &ifaces, &layouts, &res, &mut errs);
-        let Some((block_rate, rates)) = rates_of else { return Err(errs) };
+        let Some((block_rate, rates)) = rates_of else {
+            return Err(errs);
+        };
 
         // Execution order over direct-feedthrough edges.
         let mut g: DiGraph<usize, usize> = DiGraph::with_capacity(n, res.len());
         let nodes: Vec<NodeIndex> = (0..n).map(|i| g.add_node(i)).collect();
         for (ri, r) in res.iter().enumerate() {
-            if ifaces[r.dst].inputs[r.dst_port].feedthrough && block_rate[r.dst] != Rate::Constant {
+            if ifaces[r.dst].inputs[r.dst_port].feedthrough {
                 g.add_edge(nodes[r.src], nodes[r.dst], ri);
             }
         }
@@ -490,7 +552,8 @@ impl DiagramBuilder {
                             )
                         })
                         .collect();
-                    let names: Vec<&str> = blocks.iter().map(|&b| self.blocks[b].0.as_str()).collect();
+                    let names: Vec<&str> =
+                        blocks.iter().map(|&b| self.blocks[b].0.as_str()).collect();
                     let mut e = CompileError::new(
                         K::AlgebraicLoop,
                         Subject::Block(blocks[0]),
@@ -500,7 +563,10 @@ impl DiagramBuilder {
                             path.join(", ")
                         ),
                     );
-                    e.related = links.iter().map(|&ri| Subject::Link(res[ri].link)).collect();
+                    e.related = links
+                        .iter()
+                        .map(|&ri| Subject::Link(res[ri].link))
+                        .collect();
                     e.related.extend(blocks.iter().map(|&b| Subject::Block(b)));
                     errs.push(e);
                 }
@@ -528,8 +594,11 @@ impl DiagramBuilder {
         }
         let mut copies: Vec<Copy> = Vec::new();
         let mut max_local = 0;
-        for (b, ((name, block), (iface, layout))) in
-            self.blocks.into_iter().zip(ifaces.into_iter().zip(layouts)).enumerate()
+        for (b, ((name, block), (iface, layout))) in self
+            .blocks
+            .into_iter()
+            .zip(ifaces.into_iter().zip(layouts))
+            .enumerate()
         {
             let input_widths: Vec<usize> = in_w[b].iter().map(|w| w.unwrap_or(0)).collect();
             let u_start = nu;
@@ -542,7 +611,9 @@ impl DiagramBuilder {
                 list.sort_by_key(|r| self.links[r.link].1.range.map_or(0, |r| r.0));
                 for r in list {
                     let (se, de) = (&self.links[r.link].0, &self.links[r.link].1);
-                    let (sa, sb) = se.range.unwrap_or((0, out_w[r.src][r.src_port].unwrap_or(0)));
+                    let (sa, sb) = se
+                        .range
+                        .unwrap_or((0, out_w[r.src][r.src_port].unwrap_or(0)));
                     let da = de.range.map_or(0, |r| r.0);
                     let c = Copy {
                         dst: u_start + acc + da,
@@ -551,7 +622,11 @@ impl DiagramBuilder {
                     };
                     let n_here = copies.len() - g_start;
                     match copies.last_mut() {
-                        Some(last) if n_here > 0 && last.dst + last.len == c.dst && last.src + last.len == c.src => {
+                        Some(last)
+                            if n_here > 0
+                                && last.dst + last.len == c.dst
+                                && last.src + last.len == c.src =>
+                        {
                             last.len += c.len
                         }
                         _ => copies.push(c),
@@ -571,7 +646,12 @@ impl DiagramBuilder {
                 np += d.value.len();
                 offsets.push(np - p_start);
             }
-            let (cx, cd, cw, cz) = (layout.n_continuous(), layout.n_discrete(), layout.work, layout.zero_crossings.len());
+            let (cx, cd, cw, cz) = (
+                layout.n_continuous(),
+                layout.n_discrete(),
+                layout.work,
+                layout.zero_crossings.len(),
+            );
             max_local = max_local.max(cx).max(cd).max(cw);
             zc_dirs.extend_from_slice(&layout.zero_crossings);
             let y = y_base[b]..y_base[b] + y_offs[b].last().copied().unwrap_or(0);
@@ -617,7 +697,9 @@ impl DiagramBuilder {
                 list.sort_by_key(|r| self.links[r.link].1.range.map_or(0, |r| r.0));
                 for r in list {
                     let se = &self.links[r.link].0;
-                    let (sa, sb) = se.range.unwrap_or((0, out_w[r.src][r.src_port].unwrap_or(0)));
+                    let (sa, sb) = se
+                        .range
+                        .unwrap_or((0, out_w[r.src][r.src_port].unwrap_or(0)));
                     for k in sa..sb {
                         log_names.push(signal_name(&slots, r.src, r.src_port, k));
                         log_src.push(slots[r.src].y.start + y_offs[r.src][r.src_port] + k);
@@ -635,7 +717,10 @@ impl DiagramBuilder {
                     errs.push(CompileError::new(
                         K::BadConnection,
                         Subject::Log(*gi),
-                        format!("`{}` selects elements {sa}..{sb} but the signal has width {w}", self.logs[*gi]),
+                        format!(
+                            "`{}` selects elements {sa}..{sb} but the signal has width {w}",
+                            self.logs[*gi]
+                        ),
                     ));
                     continue;
                 }
@@ -650,7 +735,13 @@ impl DiagramBuilder {
             return Err(errs);
         }
 
-        let by_order = |f: &dyn Fn(&Slot) -> bool| order.iter().copied().filter(|&b| f(&slots[b])).collect::<Vec<_>>();
+        let by_order = |f: &dyn Fn(&Slot) -> bool| {
+            order
+                .iter()
+                .copied()
+                .filter(|&b| f(&slots[b]))
+                .collect::<Vec<_>>()
+        };
         let cont_order = by_order(&|s| s.rate == Rate::Continuous);
         let const_order = by_order(&|s| s.rate == Rate::Constant);
         let update_blocks = by_order(&|s| matches!(s.rate, Rate::Discrete(_)) && !s.xd.is_empty());
@@ -659,7 +750,13 @@ impl DiagramBuilder {
         let with_te = by_order(&|s| s.iface.time_events);
         let with_work = by_order(&|s| !s.work.is_empty());
         let ticks = base_tick(&rates).map(|b| {
-            (b, rates.iter().map(|&(p, o)| ((p / b).round() as u64, (o / b).round() as u64)).collect())
+            (
+                b,
+                rates
+                    .iter()
+                    .map(|&(p, o)| ((p / b).round() as u64, (o / b).round() as u64))
+                    .collect(),
+            )
         });
         Ok(Model {
             id: next_model_id(),
@@ -709,14 +806,30 @@ impl DiagramBuilder {
                 .min_by_key(|(d, _)| *d)
                 .map(|(_, k)| format!(" (did you mean `{k}`?)"))
                 .unwrap_or_default();
-            CompileError::new(K::UnknownBlock, subject, format!("`{e}` names no block `{}`{nearest}", e.block))
+            CompileError::new(
+                K::UnknownBlock,
+                subject,
+                format!("`{e}` names no block `{}`{nearest}", e.block),
+            )
         })?;
-        let ports = if output { &ifaces[b].outputs } else { &ifaces[b].inputs };
+        let ports = if output {
+            &ifaces[b].outputs
+        } else {
+            &ifaces[b].inputs
+        };
         let names = || {
             if ports.is_empty() {
                 format!("block `{}` has no {side}s", e.block)
             } else {
-                format!("{side}s of `{}`: {}", e.block, ports.iter().map(|p| p.name.as_str()).collect::<Vec<_>>().join(", "))
+                format!(
+                    "{side}s of `{}`: {}",
+                    e.block,
+                    ports
+                        .iter()
+                        .map(|p| p.name.as_str())
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
             }
         };
         let p = match &e.port {
@@ -746,16 +859,21 @@ impl DiagramBuilder {
     }
 }
 
+/// Each block's rate and the distinct discrete rates `(period, offset)`.
+type ResolvedRates = (Vec<Rate>, Vec<(f64, f64)>);
+
 fn resolve_rates(
     blocks: &[(String, Box<dyn Block>)],
     ifaces: &[Interface],
     layouts: &[Layout],
     res: &[Resolved],
     errs: &mut Vec<CompileError>,
-) -> Option<(Vec<Rate>, Vec<(f64, f64)>)> {
+) -> Option<ResolvedRates> {
     let n = blocks.len();
-    let mut st: Vec<Option<SampleTime>> =
-        ifaces.iter().map(|f| (f.sample_time != SampleTime::Inherited).then_some(f.sample_time)).collect();
+    let mut st: Vec<Option<SampleTime>> = ifaces
+        .iter()
+        .map(|f| (f.sample_time != SampleTime::Inherited).then_some(f.sample_time))
+        .collect();
     let mut sources: Vec<Vec<usize>> = vec![Vec::new(); n];
     let mut sinks: Vec<Vec<usize>> = vec![Vec::new(); n];
     for r in res {
@@ -763,8 +881,10 @@ fn resolve_rates(
         sinks[r.src].push(r.dst);
     }
     let mut bad = vec![false; n];
-    // Forward propagation from sources, then backward from destinations for what is left.
+    // Forward propagation from sources, then backward from destinations for what is left. When a feedback
+    // loop stalls propagation, a block takes its time from the connected blocks already resolved.
     for backward in [false, true] {
+        let mut partial = false;
         loop {
             let mut progress = false;
             for b in 0..n {
@@ -772,10 +892,8 @@ fn resolve_rates(
                     continue;
                 }
                 let from = if backward { &sinks[b] } else { &sources[b] };
-                if from.is_empty() || from.iter().any(|&s| st[s].is_none()) {
-                    if !backward && sources[b].is_empty() {
-                        // A source block with inherited time: decided by its destinations.
-                    }
+                let known = from.iter().filter(|&&s| st[s].is_some()).count();
+                if from.is_empty() || known == 0 || (!partial && known < from.len()) {
                     continue;
                 }
                 let list: Vec<SampleTime> = from.iter().filter_map(|&s| st[s]).collect();
@@ -791,9 +909,13 @@ fn resolve_rates(
                     }
                 }
                 progress = true;
+                partial = false;
             }
             if !progress {
-                break;
+                if partial {
+                    break;
+                }
+                partial = true;
             }
         }
     }
@@ -813,7 +935,10 @@ fn resolve_rates(
             }
             Some(SampleTime::Continuous) => Rate::Continuous,
             Some(SampleTime::Constant) => {
-                if let Some(&s) = sources[b].iter().find(|&&s| !matches!(st[s], Some(SampleTime::Constant) | None)) {
+                if let Some(&s) = sources[b]
+                    .iter()
+                    .find(|&&s| !matches!(st[s], Some(SampleTime::Constant) | None))
+                {
                     errs.push(CompileError::new(
                         K::SampleTime,
                         Subject::Block(b),
@@ -823,10 +948,13 @@ fn resolve_rates(
                 Rate::Constant
             }
             Some(SampleTime::Discrete { period, offset }) => {
-                let r = rates.iter().position(|&(p, o)| p == period && o == offset).unwrap_or_else(|| {
-                    rates.push((period, offset));
-                    rates.len() - 1
-                });
+                let r = rates
+                    .iter()
+                    .position(|&(p, o)| p == period && o == offset)
+                    .unwrap_or_else(|| {
+                        rates.push((period, offset));
+                        rates.len() - 1
+                    });
                 Rate::Discrete(r)
             }
             Some(SampleTime::Inherited) => Rate::Continuous,
@@ -849,18 +977,28 @@ fn resolve_rates(
             errs.push(CompileError::new(
                 K::SampleTime,
                 Subject::Block(b),
-                format!("block `{name}` has zero-crossing functions and needs a continuous sample time"),
+                format!(
+                    "block `{name}` has zero-crossing functions and needs a continuous sample time"
+                ),
             ));
         }
         out.push(rate);
     }
-    if errs.is_empty() { Some((out, rates)) } else { None }
+    if errs.is_empty() {
+        Some((out, rates))
+    } else {
+        None
+    }
 }
 
 /// The fundamental sample time: the largest `base` of which every period and offset is a whole multiple
 /// (within 1e-9 relative), like Simulink's fundamental step. `None` if the rates are not commensurate.
 pub(crate) fn base_tick(rates: &[(f64, f64)]) -> Option<f64> {
-    let vals: Vec<f64> = rates.iter().flat_map(|&(p, o)| [p, o]).filter(|v| *v > 0.0).collect();
+    let vals: Vec<f64> = rates
+        .iter()
+        .flat_map(|&(p, o)| [p, o])
+        .filter(|v| *v > 0.0)
+        .collect();
     let smallest = vals.iter().copied().fold(f64::INFINITY, f64::min);
     if !smallest.is_finite() {
         return None;
@@ -893,7 +1031,11 @@ pub(crate) fn base_tick(rates: &[(f64, f64)]) -> Option<f64> {
 
 /// The sample time an inherited block takes from the blocks it is connected to.
 fn combine(list: &[SampleTime]) -> Result<SampleTime, String> {
-    let live: Vec<SampleTime> = list.iter().copied().filter(|s| *s != SampleTime::Constant).collect();
+    let live: Vec<SampleTime> = list
+        .iter()
+        .copied()
+        .filter(|s| *s != SampleTime::Constant)
+        .collect();
     if live.is_empty() {
         return Ok(SampleTime::Constant);
     }
@@ -902,13 +1044,20 @@ fn combine(list: &[SampleTime]) -> Result<SampleTime, String> {
     }
     let mut fastest = live[0];
     for s in &live {
-        if let (SampleTime::Discrete { period: p, .. }, SampleTime::Discrete { period: q, .. }) = (s, fastest) {
-            if *p < q {
-                fastest = *s;
-            }
+        if let (SampleTime::Discrete { period: p, .. }, SampleTime::Discrete { period: q, .. }) =
+            (s, fastest)
+            && *p < q
+        {
+            fastest = *s;
         }
     }
-    let SampleTime::Discrete { period: pf, offset: of } = fastest else { return Ok(SampleTime::Continuous) };
+    let SampleTime::Discrete {
+        period: pf,
+        offset: of,
+    } = fastest
+    else {
+        return Ok(SampleTime::Continuous);
+    };
     for s in &live {
         if let SampleTime::Discrete { period, offset } = *s {
             let ratio = period / pf;
@@ -930,7 +1079,14 @@ mod tests {
     #[test]
     fn endpoint_parsing() {
         let e = Endpoint::parse("mux.u[2]").unwrap();
-        assert_eq!(e, Endpoint { block: "mux".into(), port: Some("u".into()), range: Some((2, 3)) });
+        assert_eq!(
+            e,
+            Endpoint {
+                block: "mux".into(),
+                port: Some("u".into()),
+                range: Some((2, 3))
+            }
+        );
         let e = Endpoint::parse("plant/int.y[0:3]").unwrap();
         assert_eq!(e.block, "plant/int");
         assert_eq!(e.range, Some((0, 3)));
@@ -943,9 +1099,15 @@ mod tests {
 
     #[test]
     fn inherited_rates_take_the_fastest_compatible_input() {
-        let d = |p| SampleTime::Discrete { period: p, offset: 0.0 };
+        let d = |p| SampleTime::Discrete {
+            period: p,
+            offset: 0.0,
+        };
         assert_eq!(combine(&[d(0.01), d(0.001)]), Ok(d(0.001)));
-        assert_eq!(combine(&[d(0.01), SampleTime::Continuous]), Ok(SampleTime::Continuous));
+        assert_eq!(
+            combine(&[d(0.01), SampleTime::Continuous]),
+            Ok(SampleTime::Continuous)
+        );
         assert_eq!(combine(&[SampleTime::Constant]), Ok(SampleTime::Constant));
         assert!(combine(&[d(0.003), d(0.002)]).is_err());
     }

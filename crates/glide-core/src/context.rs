@@ -120,7 +120,9 @@ impl Context {
 
     pub(crate) fn check_model(&self, model: &Model) -> Result<(), SimError> {
         if self.model_id != model.id {
-            return Err(SimError::Options("this context was created for a different model".into()));
+            return Err(SimError::Options(
+                "this context was created for a different model".into(),
+            ));
         }
         Ok(())
     }
@@ -158,6 +160,14 @@ impl Context {
     pub fn take_recording(&mut self) -> Recording {
         let names = self.rec.names.clone();
         let groups = self.rec.groups.clone();
-        std::mem::replace(&mut self.rec, Recording { names, groups, time: Vec::new(), data: Vec::new() })
+        std::mem::replace(
+            &mut self.rec,
+            Recording {
+                names,
+                groups,
+                time: Vec::new(),
+                data: Vec::new(),
+            },
+        )
     }
 }

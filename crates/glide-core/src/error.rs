@@ -54,8 +54,17 @@ pub struct CompileError {
 }
 
 impl CompileError {
-    pub(crate) fn new(kind: CompileErrorKind, subject: Subject, message: impl Into<String>) -> Self {
-        CompileError { kind, subject, related: Vec::new(), message: message.into() }
+    pub(crate) fn new(
+        kind: CompileErrorKind,
+        subject: Subject,
+        message: impl Into<String>,
+    ) -> Self {
+        CompileError {
+            kind,
+            subject,
+            related: Vec::new(),
+            message: message.into(),
+        }
     }
 }
 

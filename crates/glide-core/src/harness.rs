@@ -26,7 +26,12 @@ pub struct Inputs {
 impl Inputs {
     /// A block without inputs.
     pub fn none() -> Self {
-        Inputs { widths: Vec::new(), times: vec![0.0], rows: Vec::new(), linear: false }
+        Inputs {
+            widths: Vec::new(),
+            times: vec![0.0],
+            rows: Vec::new(),
+            linear: false,
+        }
     }
 
     /// Constant inputs, one vector per port.
@@ -49,18 +54,35 @@ impl Inputs {
         Self::table(widths, times, rows, true)
     }
 
-    fn table(widths: &[usize], times: &[f64], rows: &[Vec<f64>], linear: bool) -> Result<Self, String> {
+    fn table(
+        widths: &[usize],
+        times: &[f64],
+        rows: &[Vec<f64>],
+        linear: bool,
+    ) -> Result<Self, String> {
         let w: usize = widths.iter().sum();
         if times.is_empty() || times.len() != rows.len() {
             return Err(format!("{} times but {} rows", times.len(), rows.len()));
         }
         if let Some(i) = (1..times.len()).find(|&i| times[i] <= times[i - 1]) {
-            return Err(format!("times must increase: {} then {}", times[i - 1], times[i]));
+            return Err(format!(
+                "times must increase: {} then {}",
+                times[i - 1],
+                times[i]
+            ));
         }
         if let Some(r) = rows.iter().find(|r| r.len() != w) {
-            return Err(format!("each row must have {w} values (the input widths added up), found {}", r.len()));
+            return Err(format!(
+                "each row must have {w} values (the input widths added up), found {}",
+                r.len()
+            ));
         }
-        Ok(Inputs { widths: widths.to_vec(), times: times.to_vec(), rows: rows.concat(), linear })
+        Ok(Inputs {
+            widths: widths.to_vec(),
+            times: times.to_vec(),
+            rows: rows.concat(),
+            linear,
+        })
     }
 }
 
@@ -76,7 +98,13 @@ impl Feed {
 
 impl Block for Feed {
     fn interface(&self) -> Interface {
-        let outs = self.0.widths.iter().enumerate().map(|(i, &w)| PortDecl::output(&format!("u{i}"), Width::Fixed(w))).collect();
+        let outs = self
+            .0
+            .widths
+            .iter()
+            .enumerate()
+            .map(|(i, &w)| PortDecl::output(&format!("u{i}"), Width::Fixed(w)))
+            .collect();
         let mut f = Interface::new(Vec::new(), outs).sample_time(SampleTime::Continuous);
         if !self.0.linear && self.0.times.len() > 1 {
             f = f.with_time_events();
@@ -113,7 +141,11 @@ impl Block for Feed {
         Ok(())
     }
 
-    fn initialize(&self, cx: &Cx<'_>, s: &mut crate::block::StateMut<'_>) -> Result<(), BlockError> {
+    fn initialize(
+        &self,
+        cx: &Cx<'_>,
+        s: &mut crate::block::StateMut<'_>,
+    ) -> Result<(), BlockError> {
         let i = self.0.times.partition_point(|&x| x <= cx.t());
         s.work[0] = i.saturating_sub(1) as f64;
         Ok(())
@@ -124,9 +156,17 @@ impl Block for Feed {
         self.0.times.get(i).copied()
     }
 
-    fn event(&self, cx: &Cx<'_>, ev: &crate::block::Event<'_>, s: &mut crate::block::StateMut<'_>) -> Result<(), BlockError> {
+    fn event(
+        &self,
+        cx: &Cx<'_>,
+        ev: &crate::block::Event<'_>,
+        s: &mut crate::block::StateMut<'_>,
+    ) -> Result<(), BlockError> {
         if ev.time_event {
-            let i = self.0.times.partition_point(|&x| x <= cx.t() * (1.0 + 4.0 * f64::EPSILON) + f64::MIN_POSITIVE);
+            let i = self
+                .0
+                .times
+                .partition_point(|&x| x <= cx.t() * (1.0 + 4.0 * f64::EPSILON) + f64::MIN_POSITIVE);
             s.work[0] = i.saturating_sub(1) as f64;
         }
         Ok(())
@@ -165,16 +205,32 @@ impl Harness {
         }
         for (i, p) in iface.inputs.iter().enumerate().take(n_in) {
             b.connect(
-                Endpoint { block: "in".into(), port: Some(format!("u{i}")), range: None },
-                Endpoint { block: DUT.into(), port: Some(p.name.clone()), range: None },
+                Endpoint {
+                    block: "in".into(),
+                    port: Some(format!("u{i}")),
+                    range: None,
+                },
+                Endpoint {
+                    block: DUT.into(),
+                    port: Some(p.name.clone()),
+                    range: None,
+                },
             );
         }
         for p in &iface.outputs {
-            b.log(Endpoint { block: DUT.into(), port: Some(p.name.clone()), range: None });
+            b.log(Endpoint {
+                block: DUT.into(),
+                port: Some(p.name.clone()),
+                range: None,
+            });
         }
         let model = b.compile()?;
         let ctx = Context::new(&model);
-        Ok(Harness { model, ctx, outputs: iface.outputs.iter().map(|p| p.name.clone()).collect() })
+        Ok(Harness {
+            model,
+            ctx,
+            outputs: iface.outputs.iter().map(|p| p.name.clone()).collect(),
+        })
     }
 
     /// The compiled two-block model.
@@ -184,7 +240,8 @@ impl Harness {
 
     /// Sets one of the block's parameters for the following runs.
     pub fn set_param(&mut self, name: &str, value: &[f64]) -> Result<(), SimError> {
-        self.ctx.set_param(&self.model, &format!("{DUT}.{name}"), value)
+        self.ctx
+            .set_param(&self.model, &format!("{DUT}.{name}"), value)
     }
 
     /// Runs the block.
@@ -193,15 +250,28 @@ impl Harness {
         if let Some(e) = out.error {
             return Err(e);
         }
-        Ok(HarnessRun { stats: out.stats, stopped: out.stopped, h: self })
+        Ok(HarnessRun {
+            stats: out.stats,
+            stopped: out.stopped,
+            h: self,
+        })
     }
 
     /// Runs with a fixed-step solver from 0 to `stop` with step `h`, logging every step.
-    pub fn run_fixed(&mut self, method: crate::solver::Method, h: f64, stop: f64) -> Result<HarnessRun<'_>, SimError> {
+    pub fn run_fixed(
+        &mut self,
+        method: crate::solver::Method,
+        h: f64,
+        stop: f64,
+    ) -> Result<HarnessRun<'_>, SimError> {
         let opts = SimOptions {
             start_time: 0.0,
             stop_time: stop,
-            solver: crate::solver::SolverOptions { method, step: Some(h), ..Default::default() },
+            solver: crate::solver::SolverOptions {
+                method,
+                step: Some(h),
+                ..Default::default()
+            },
             output_interval: Some(h),
         };
         self.run(&opts)
@@ -216,13 +286,25 @@ impl HarnessRun<'_> {
 
     /// Element `i` of output `port` at every logged time.
     pub fn output(&self, port: &str, i: usize) -> Vec<f64> {
-        assert!(self.h.outputs.iter().any(|p| p == port), "the block has no output `{port}`: {:?}", self.h.outputs);
-        self.h.ctx.recording().column(&format!("{DUT}.{port}[{i}]")).unwrap_or_default()
+        assert!(
+            self.h.outputs.iter().any(|p| p == port),
+            "the block has no output `{port}`: {:?}",
+            self.h.outputs
+        );
+        self.h
+            .ctx
+            .recording()
+            .column(&format!("{DUT}.{port}[{i}]"))
+            .unwrap_or_default()
     }
 
     /// Element `i` of output `port` at the last logged time.
     pub fn last(&self, port: &str, i: usize) -> f64 {
-        self.h.ctx.recording().last(&format!("{DUT}.{port}[{i}]")).unwrap_or(f64::NAN)
+        self.h
+            .ctx
+            .recording()
+            .last(&format!("{DUT}.{port}[{i}]"))
+            .unwrap_or(f64::NAN)
     }
 
     /// The block's continuous states at the end.

@@ -148,7 +148,10 @@ impl Model {
         match self.slots[i].rate {
             Rate::Continuous => SampleTime::Continuous,
             Rate::Constant => SampleTime::Constant,
-            Rate::Discrete(r) => SampleTime::Discrete { period: self.rates[r].0, offset: self.rates[r].1 },
+            Rate::Discrete(r) => SampleTime::Discrete {
+                period: self.rates[r].0,
+                offset: self.rates[r].1,
+            },
         }
     }
 
@@ -193,19 +196,39 @@ impl Model {
 
     /// Finds a parameter by `block.param`.
     pub fn param_ref(&self, name: &str) -> Result<ParamRef, SimError> {
-        let err = |m: String| SimError::Param { name: name.to_string(), message: m };
-        let (b, p) = name.rsplit_once('.').ok_or_else(|| err("expected `block.param`".into()))?;
-        let bi = self.block_index(b).ok_or_else(|| err(format!("no block `{b}`")))?;
+        let err = |m: String| SimError::Param {
+            name: name.to_string(),
+            message: m,
+        };
+        let (b, p) = name
+            .rsplit_once('.')
+            .ok_or_else(|| err("expected `block.param`".into()))?;
+        let bi = self
+            .block_index(b)
+            .ok_or_else(|| err(format!("no block `{b}`")))?;
         let s = &self.slots[bi];
-        let pi = s.iface.params.iter().position(|d| d.name == p).ok_or_else(|| {
-            let known: Vec<&str> = s.iface.params.iter().map(|d| d.name.as_str()).collect();
-            err(format!(
-                "block `{b}` has no tunable parameter `{p}`; tunable: {}",
-                if known.is_empty() { "none".to_string() } else { known.join(", ") }
-            ))
-        })?;
+        let pi = s
+            .iface
+            .params
+            .iter()
+            .position(|d| d.name == p)
+            .ok_or_else(|| {
+                let known: Vec<&str> = s.iface.params.iter().map(|d| d.name.as_str()).collect();
+                err(format!(
+                    "block `{b}` has no tunable parameter `{p}`; tunable: {}",
+                    if known.is_empty() {
+                        "none".to_string()
+                    } else {
+                        known.join(", ")
+                    }
+                ))
+            })?;
         let offs = &self.offsets[s.p_off.clone()];
-        Ok(ParamRef { block: bi, index: pi, range: (s.p.start + offs[pi], s.p.start + offs[pi + 1]) })
+        Ok(ParamRef {
+            block: bi,
+            index: pi,
+            range: (s.p.start + offs[pi], s.p.start + offs[pi + 1]),
+        })
     }
 
     /// Default value of a parameter.
@@ -216,10 +239,23 @@ impl Model {
 
     /// Names of every tunable parameter, `block.param`.
     pub fn param_names(&self) -> Vec<String> {
-        self.slots.iter().flat_map(|s| s.iface.params.iter().map(move |p| format!("{}.{}", s.name, p.name))).collect()
+        self.slots
+            .iter()
+            .flat_map(|s| {
+                s.iface
+                    .params
+                    .iter()
+                    .map(move |p| format!("{}.{}", s.name, p.name))
+            })
+            .collect()
     }
 
-    pub(crate) fn check_param(&self, r: ParamRef, name: &str, value: &[f64]) -> Result<(), SimError> {
+    pub(crate) fn check_param(
+        &self,
+        r: ParamRef,
+        name: &str,
+        value: &[f64],
+    ) -> Result<(), SimError> {
         let want = r.range.1 - r.range.0;
         if value.len() != want {
             return Err(SimError::Param {
@@ -230,7 +266,10 @@ impl Model {
         self.slots[r.block]
             .block
             .check_param(r.index, value)
-            .map_err(|m| SimError::Param { name: name.to_string(), message: m })
+            .map_err(|m| SimError::Param {
+                name: name.to_string(),
+                message: m,
+            })
     }
 
     /// Sets a parameter's default value (before any run), with the block's validation.

@@ -106,12 +106,20 @@ pub struct ParamError {
 impl ParamError {
     /// An error about a named parameter.
     pub fn param(name: &str, span: Option<Span>, message: impl Into<String>) -> Self {
-        ParamError { param: Some(name.to_string()), span, message: message.into() }
+        ParamError {
+            param: Some(name.to_string()),
+            span,
+            message: message.into(),
+        }
     }
 
     /// An error about the block as a whole.
     pub fn block(message: impl Into<String>) -> Self {
-        ParamError { param: None, span: None, message: message.into() }
+        ParamError {
+            param: None,
+            span: None,
+            message: message.into(),
+        }
     }
 }
 
@@ -138,7 +146,12 @@ impl Params {
         I: IntoIterator<Item = (K, ParamValue)>,
         K: Into<String>,
     {
-        Params::new(pairs.into_iter().map(|(k, v)| (k.into(), Spanned::new(v, Span::default()))).collect())
+        Params::new(
+            pairs
+                .into_iter()
+                .map(|(k, v)| (k.into(), Spanned::new(v, Span::default())))
+                .collect(),
+        )
     }
 
     /// All entries in source order.
@@ -179,7 +192,10 @@ impl Params {
 
     /// The span of a parameter's value, if given.
     pub fn span(&self, name: &str) -> Option<Span> {
-        self.entries.iter().find(|(k, _)| k == name).map(|(_, v)| v.span)
+        self.entries
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.span)
     }
 
     /// A number, or `default` when absent.
@@ -195,9 +211,17 @@ impl Params {
                 ParamValue::Number(x) => Ok(Some(*x)),
                 ParamValue::List(items) if items.len() == 1 => match items[0].value {
                     ParamValue::Number(x) => Ok(Some(x)),
-                    _ => Err(Self::err(name, v, format!("expected a number, found {}", v.value.kind()))),
+                    _ => Err(Self::err(
+                        name,
+                        v,
+                        format!("expected a number, found {}", v.value.kind()),
+                    )),
                 },
-                other => Err(Self::err(name, v, format!("expected a number, found {}", other.kind()))),
+                other => Err(Self::err(
+                    name,
+                    v,
+                    format!("expected a number, found {}", other.kind()),
+                )),
             },
         }
     }
@@ -206,14 +230,19 @@ impl Params {
     pub fn finite_or(&self, name: &str, default: f64) -> Result<f64, ParamError> {
         let x = self.number_or(name, default)?;
         if !x.is_finite() {
-            return Err(ParamError::param(name, self.span(name), format!("must be finite, got {x}")));
+            return Err(ParamError::param(
+                name,
+                self.span(name),
+                format!("must be finite, got {x}"),
+            ));
         }
         Ok(x)
     }
 
     /// A required number.
     pub fn required_number(&self, name: &str) -> Result<f64, ParamError> {
-        self.number(name)?.ok_or_else(|| ParamError::param(name, None, "is required but missing"))
+        self.number(name)?
+            .ok_or_else(|| ParamError::param(name, None, "is required but missing"))
     }
 
     /// A vector of numbers (a scalar is a vector of one), if given.
@@ -243,16 +272,27 @@ impl Params {
                     )),
                 })
                 .collect(),
-            other => Err(Self::err(name, v, format!("expected a number or a list of numbers, found {}", other.kind()))),
+            other => Err(Self::err(
+                name,
+                v,
+                format!(
+                    "expected a number or a list of numbers, found {}",
+                    other.kind()
+                ),
+            )),
         }
     }
 
     /// A matrix given as a list of rows, returned as `(rows, cols, row-major data)`; a scalar is 1×1 and a flat
     /// list is one row.
     pub fn matrix(&self, name: &str) -> Result<Option<(usize, usize, Vec<f64>)>, ParamError> {
-        let Some(v) = self.get(name) else { return Ok(None) };
+        let Some(v) = self.get(name) else {
+            return Ok(None);
+        };
         match &v.value {
-            ParamValue::List(rows) if rows.iter().any(|r| matches!(r.value, ParamValue::List(_))) => {
+            ParamValue::List(rows)
+                if rows.iter().any(|r| matches!(r.value, ParamValue::List(_))) =>
+            {
                 let mut data = Vec::new();
                 let mut cols = None;
                 for r in rows {
@@ -263,7 +303,10 @@ impl Params {
                             return Err(ParamError::param(
                                 name,
                                 Some(r.span),
-                                format!("rows of a matrix must have equal length: {c} then {}", row.len()),
+                                format!(
+                                    "rows of a matrix must have equal length: {c} then {}",
+                                    row.len()
+                                ),
                             ));
                         }
                         _ => {}
@@ -285,18 +328,35 @@ impl Params {
             None => Ok(None),
             Some(v) => match &v.value {
                 ParamValue::Str(s) => Ok(Some(s.as_str())),
-                other => Err(Self::err(name, v, format!("expected a string, found {}", other.kind()))),
+                other => Err(Self::err(
+                    name,
+                    v,
+                    format!("expected a string, found {}", other.kind()),
+                )),
             },
         }
     }
 
     /// One of a fixed set of strings, or `default` when absent.
-    pub fn choice<'a>(&self, name: &str, choices: &[&'a str], default: &'a str) -> Result<&'a str, ParamError> {
+    pub fn choice<'a>(
+        &self,
+        name: &str,
+        choices: &[&'a str],
+        default: &'a str,
+    ) -> Result<&'a str, ParamError> {
         match self.string(name)? {
             None => Ok(default),
-            Some(s) => choices.iter().find(|c| c.eq_ignore_ascii_case(s)).copied().ok_or_else(|| {
-                ParamError::param(name, self.span(name), format!("must be one of {}, got {s:?}", choices.join(", ")))
-            }),
+            Some(s) => choices
+                .iter()
+                .find(|c| c.eq_ignore_ascii_case(s))
+                .copied()
+                .ok_or_else(|| {
+                    ParamError::param(
+                        name,
+                        self.span(name),
+                        format!("must be one of {}, got {s:?}", choices.join(", ")),
+                    )
+                }),
         }
     }
 
@@ -306,7 +366,11 @@ impl Params {
             None => Ok(default),
             Some(v) => match v.value {
                 ParamValue::Bool(b) => Ok(b),
-                ref other => Err(Self::err(name, v, format!("expected true or false, found {}", other.kind()))),
+                ref other => Err(Self::err(
+                    name,
+                    v,
+                    format!("expected true or false, found {}", other.kind()),
+                )),
             },
         }
     }
@@ -316,20 +380,36 @@ impl Params {
         match self.number(name)? {
             None => Ok(default),
             Some(x) if x >= 0.0 && x.fract() == 0.0 && x < 1e9 => Ok(x as usize),
-            Some(x) => Err(ParamError::param(name, self.span(name), format!("expected a whole number >= 0, got {x}"))),
+            Some(x) => Err(ParamError::param(
+                name,
+                self.span(name),
+                format!("expected a whole number >= 0, got {x}"),
+            )),
         }
     }
 
     /// A sample time in Simulink notation: `0` continuous, `-1` inherited, `inf` constant, `T` or `[T, offset]`
     /// discrete; `default` when absent.
-    pub fn sample_time_or(&self, name: &str, default: SampleTime) -> Result<SampleTime, ParamError> {
-        let Some(v) = self.vector(name)? else { return Ok(default) };
+    pub fn sample_time_or(
+        &self,
+        name: &str,
+        default: SampleTime,
+    ) -> Result<SampleTime, ParamError> {
+        let Some(v) = self.vector(name)? else {
+            return Ok(default);
+        };
         let st = match v.as_slice() {
             [x] if *x == 0.0 => SampleTime::Continuous,
             [x] if *x == -1.0 => SampleTime::Inherited,
             [x] if x.is_infinite() && *x > 0.0 => SampleTime::Constant,
-            [p] => SampleTime::Discrete { period: *p, offset: 0.0 },
-            [p, o] => SampleTime::Discrete { period: *p, offset: *o },
+            [p] => SampleTime::Discrete {
+                period: *p,
+                offset: 0.0,
+            },
+            [p, o] => SampleTime::Discrete {
+                period: *p,
+                offset: *o,
+            },
             _ => {
                 return Err(ParamError::param(
                     name,
@@ -338,7 +418,8 @@ impl Params {
                 ));
             }
         };
-        st.validate().map_err(|m| ParamError::param(name, self.span(name), m))?;
+        st.validate()
+            .map_err(|m| ParamError::param(name, self.span(name), m))?;
         Ok(st)
     }
 }

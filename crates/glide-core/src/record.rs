@@ -56,7 +56,13 @@ impl Recording {
     /// The log of one sink block, or of the diagram-level `log` list (`block == None`).
     pub fn group(&self, block: Option<usize>) -> Option<BlockLog<'_>> {
         let (label, _, cols) = self.groups.iter().find(|g| g.1 == block)?;
-        Some(BlockLog { label, time: &self.time, names: &self.names[cols.clone()], cols: cols.clone(), rec: self })
+        Some(BlockLog {
+            label,
+            time: &self.time,
+            names: &self.names[cols.clone()],
+            cols: cols.clone(),
+            rec: self,
+        })
     }
 
     /// All groups: `(label, block index or None)`.

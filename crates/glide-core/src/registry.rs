@@ -68,7 +68,9 @@ pub struct BlockType {
 
 impl fmt::Debug for BlockType {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.debug_struct("BlockType").field("name", &self.name).finish_non_exhaustive()
+        f.debug_struct("BlockType")
+            .field("name", &self.name)
+            .finish_non_exhaustive()
     }
 }
 
@@ -103,21 +105,37 @@ impl Registry {
     }
 
     /// Registers a block type.
-    pub fn register<F>(&mut self, name: &str, doc: BlockDoc, factory: F) -> Result<(), RegistryError>
+    pub fn register<F>(
+        &mut self,
+        name: &str,
+        doc: BlockDoc,
+        factory: F,
+    ) -> Result<(), RegistryError>
     where
         F: Fn(&Params) -> Result<Box<dyn Block>, ParamError> + Send + Sync + 'static,
     {
         if self.types.contains_key(name) {
             return Err(RegistryError::Duplicate(name.to_string()));
         }
-        self.types.insert(name.to_string(), BlockType { name: name.to_string(), doc, factory: Arc::new(factory) });
+        self.types.insert(
+            name.to_string(),
+            BlockType {
+                name: name.to_string(),
+                doc,
+                factory: Arc::new(factory),
+            },
+        );
         Ok(())
     }
 
     /// Marks a name as reserved by a front end (e.g. `Subsystem`) so no block can take it.
     pub fn reserve(&mut self, name: &str, doc: BlockDoc) -> Result<(), RegistryError> {
         let n = name.to_string();
-        self.register(name, doc, move |_| Err(ParamError::block(format!("`{n}` is handled by the diagram loader"))))
+        self.register(name, doc, move |_| {
+            Err(ParamError::block(format!(
+                "`{n}` is handled by the diagram loader"
+            )))
+        })
     }
 
     /// Looks a type up; an unknown name gives the known names and the nearest one.
@@ -130,7 +148,11 @@ impl Registry {
                 .filter(|(d, k)| *d <= (k.len().max(name.len()) / 2).max(2))
                 .min_by_key(|(d, _)| *d)
                 .map(|(_, k)| k.clone());
-            RegistryError::Unknown { name: name.to_string(), nearest, known }
+            RegistryError::Unknown {
+                name: name.to_string(),
+                nearest,
+                known,
+            }
         })
     }
 
@@ -158,7 +180,9 @@ pub fn edit_distance(a: &str, b: &str) -> usize {
     for (i, ca) in a.chars().enumerate() {
         cur[0] = i + 1;
         for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != *cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
         }
         std::mem::swap(&mut prev, &mut cur);
     }

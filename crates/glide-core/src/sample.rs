@@ -23,17 +23,24 @@ pub enum SampleTime {
 impl SampleTime {
     /// A discrete sample time with zero offset.
     pub fn discrete(period: f64) -> Self {
-        SampleTime::Discrete { period, offset: 0.0 }
+        SampleTime::Discrete {
+            period,
+            offset: 0.0,
+        }
     }
 
     /// Checks that a discrete period and offset are usable.
     pub fn validate(&self) -> Result<(), String> {
         if let SampleTime::Discrete { period, offset } = *self {
             if !(period.is_finite() && period > 0.0) {
-                return Err(format!("sample period must be finite and > 0, got {period}"));
+                return Err(format!(
+                    "sample period must be finite and > 0, got {period}"
+                ));
             }
             if !(offset.is_finite() && offset >= 0.0 && offset < period) {
-                return Err(format!("sample offset must satisfy 0 <= offset < period ({period}), got {offset}"));
+                return Err(format!(
+                    "sample offset must satisfy 0 <= offset < period ({period}), got {offset}"
+                ));
             }
         }
         Ok(())
@@ -44,7 +51,9 @@ impl fmt::Display for SampleTime {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             SampleTime::Continuous => write!(f, "continuous"),
-            SampleTime::Discrete { period, offset } if *offset == 0.0 => write!(f, "discrete {period} s"),
+            SampleTime::Discrete { period, offset } if *offset == 0.0 => {
+                write!(f, "discrete {period} s")
+            }
             SampleTime::Discrete { period, offset } => write!(f, "discrete [{period}, {offset}] s"),
             SampleTime::Inherited => write!(f, "inherited"),
             SampleTime::Constant => write!(f, "constant"),

@@ -24,7 +24,12 @@ pub struct SimOptions {
 
 impl Default for SimOptions {
     fn default() -> Self {
-        SimOptions { start_time: 0.0, stop_time: 10.0, solver: SolverOptions::default(), output_interval: None }
+        SimOptions {
+            start_time: 0.0,
+            stop_time: 10.0,
+            solver: SolverOptions::default(),
+            output_interval: None,
+        }
     }
 }
 
@@ -97,7 +102,11 @@ fn block_err(s: &Slot, t: f64, e: BlockError) -> Halt {
     if e.stop {
         Halt::Stop(format!("{}: {}", s.name, e.message))
     } else {
-        Halt::Fail(SimError::Block { block: s.name.clone(), time: t, message: e.message })
+        Halt::Fail(SimError::Block {
+            block: s.name.clone(),
+            time: t,
+            message: e.message,
+        })
     }
 }
 
@@ -140,13 +149,25 @@ fn make_cx<'a>(
 }
 
 #[inline]
-fn eval_outputs(m: &Model, b: usize, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
+fn eval_outputs(
+    m: &Model,
+    b: usize,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    major: bool,
+) -> Result<(), Halt> {
     let s = &m.slots[b];
     let Signals { y, u, xd, work, p } = sig;
     gather(m, s, u, y);
     let cx = make_cx(m, s, t, major, u, x, xd, work, p);
-    let mut out = Outputs { y: &mut y[s.y.clone()], off: &m.offsets[s.y_off.clone()] };
-    s.block.outputs(&cx, &mut out).map_err(|e| block_err(s, t, e))
+    let mut out = Outputs {
+        y: &mut y[s.y.clone()],
+        off: &m.offsets[s.y_off.clone()],
+    };
+    s.block
+        .outputs(&cx, &mut out)
+        .map_err(|e| block_err(s, t, e))
 }
 
 /// Outputs of the continuous blocks (discrete outputs are held).
@@ -158,7 +179,13 @@ fn outputs_cont(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) ->
 }
 
 /// Outputs at a major time: continuous blocks and the discrete blocks whose rate hits now, in sorted order.
-fn outputs_major(m: &Model, sig: &mut Signals, t: f64, x: &[f64], hits: &[bool]) -> Result<(), Halt> {
+fn outputs_major(
+    m: &Model,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    hits: &[bool],
+) -> Result<(), Halt> {
     for &b in &m.order {
         match m.slots[b].rate {
             Rate::Continuous => eval_outputs(m, b, sig, t, x, true)?,
@@ -175,7 +202,9 @@ fn derivs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], dx: &mut [f64]) -> Re
         let Signals { y, u, xd, work, p } = sig;
         gather(m, s, u, y);
         let cx = make_cx(m, s, t, false, u, x, xd, work, p);
-        s.block.derivatives(&cx, &mut dx[s.x.clone()]).map_err(|e| block_err(s, t, e))?;
+        s.block
+            .derivatives(&cx, &mut dx[s.x.clone()])
+            .map_err(|e| block_err(s, t, e))?;
     }
     Ok(())
 }
@@ -210,7 +239,11 @@ fn with_states(
         let Signals { y, u, xd, work, p } = &mut *sig;
         gather(m, s, u, y);
         let cx = make_cx(m, s, t, true, u, x, xd, work, p);
-        let mut st = StateMut { x: &mut scr.x[..nx], xd: &mut scr.xd[..nd], work: &mut scr.work[..nw] };
+        let mut st = StateMut {
+            x: &mut scr.x[..nx],
+            xd: &mut scr.xd[..nd],
+            work: &mut scr.work[..nw],
+        };
         f(&cx, &mut st).map_err(|e| block_err(s, t, e))?;
     }
     x[s.x.clone()].copy_from_slice(&scr.x[..nx]);
@@ -263,15 +296,24 @@ fn plan(m: &Model, o: &SimOptions) -> Result<Plan, SimError> {
         return Err(bad("start and stop time must be finite".into()));
     }
     if o.stop_time < o.start_time {
-        return Err(bad(format!("stop time {} is before start time {}", o.stop_time, o.start_time)));
+        return Err(bad(format!(
+            "stop time {} is before start time {}",
+            o.stop_time, o.start_time
+        )));
     }
     o.solver.validate().map_err(bad)?;
     let span = o.stop_time - o.start_time;
     let fastest = m.rates.iter().map(|r| r.0).fold(f64::INFINITY, f64::min);
-    let h_fixed = o.solver.step.unwrap_or(if fastest.is_finite() { fastest } else { (span / 1000.0).max(1e-12) });
+    let h_fixed = o.solver.step.unwrap_or(if fastest.is_finite() {
+        fastest
+    } else {
+        (span / 1000.0).max(1e-12)
+    });
     let max_step = o.solver.max_step.unwrap_or((span / 50.0).max(1e-12));
     let interval = match o.output_interval {
-        Some(i) if !(i.is_finite() && i > 0.0) => return Err(bad(format!("output interval must be > 0, got {i}"))),
+        Some(i) if !(i.is_finite() && i > 0.0) => {
+            return Err(bad(format!("output interval must be > 0, got {i}")));
+        }
         Some(i) => i,
         None if o.solver.method.is_variable() => (span / 1000.0).max(1e-12),
         None => h_fixed,
@@ -312,7 +354,13 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
 fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         let (block, signal) = m.state_name(i);
-        return Err(SimError::NonFinite { what: "state", block, signal, value: x[i], time: t });
+        return Err(SimError::NonFinite {
+            what: "state",
+            block,
+            signal,
+            value: x[i],
+            time: t,
+        });
     }
     for &b in &m.order {
         let s = &m.slots[b];
@@ -342,7 +390,12 @@ fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimEr
 
 /// Runs `model` in `ctx` from `opts.start_time` to `opts.stop_time`. The context is reset first (states,
 /// recording); its parameter values are used as they are.
-pub fn simulate(model: &Model, ctx: &mut Context, opts: &SimOptions, obs: &mut dyn Observer) -> RunOutcome {
+pub fn simulate(
+    model: &Model,
+    ctx: &mut Context,
+    opts: &SimOptions,
+    obs: &mut dyn Observer,
+) -> RunOutcome {
     let mut stats = RunStats::default();
     let r = run(model, ctx, opts, obs, &mut stats);
     // Terminate every block, also after a failure.
@@ -355,9 +408,21 @@ pub fn simulate(model: &Model, ctx: &mut Context, opts: &SimOptions, obs: &mut d
     stats.t_end = ctx.t;
     stats.rows = ctx.rec.time.len() as u64;
     match r {
-        Ok(()) => RunOutcome { stats, error: None, stopped: None },
-        Err(Halt::Stop(msg)) => RunOutcome { stats, error: None, stopped: Some(msg) },
-        Err(Halt::Fail(e)) => RunOutcome { stats, error: Some(e), stopped: None },
+        Ok(()) => RunOutcome {
+            stats,
+            error: None,
+            stopped: None,
+        },
+        Err(Halt::Stop(msg)) => RunOutcome {
+            stats,
+            error: None,
+            stopped: Some(msg),
+        },
+        Err(Halt::Fail(e)) => RunOutcome {
+            stats,
+            error: Some(e),
+            stopped: None,
+        },
     }
 }
 
@@ -402,11 +467,19 @@ impl Major<'_> {
         if has_zc {
             zcs(m, sig, t, x, &mut ev.z);
             for i in 0..m.n_zc {
-                ev.fired[i] = if first { None } else { crossed(ev.sign[i], ev.z[i], m.zc_dirs[i]) };
+                ev.fired[i] = if first {
+                    None
+                } else {
+                    crossed(ev.sign[i], ev.z[i], m.zc_dirs[i])
+                };
                 any |= ev.fired[i].is_some();
             }
         }
-        let te_due = m.with_te.iter().enumerate().any(|(i, _)| ev.te[i] <= t + snap);
+        let te_due = m
+            .with_te
+            .iter()
+            .enumerate()
+            .any(|(i, _)| ev.te[i] <= t + snap);
         if any || te_due {
             for &b in m.order.iter() {
                 let s = &m.slots[b];
@@ -421,8 +494,13 @@ impl Major<'_> {
                 }
                 stats.time_events += u64::from(due);
                 stats.zero_crossings += fired.iter().filter(|f| f.is_some()).count() as u64;
-                let e = Event { time_event: due, crossings: fired };
-                with_states(m, b, t, x, sig, scr, &mut |cx, st| s.block.event(cx, &e, st))?;
+                let e = Event {
+                    time_event: due,
+                    crossings: fired,
+                };
+                with_states(m, b, t, x, sig, scr, &mut |cx, st| {
+                    s.block.event(cx, &e, st)
+                })?;
                 if let Some(i) = ti {
                     ev.te[i] = f64::INFINITY;
                 }
@@ -464,16 +542,20 @@ impl Major<'_> {
             if !ev.hits[r] {
                 continue;
             }
-            with_states(m, b, t, x, sig, scr, &mut |cx, st| s.block.update(cx, st.xd))?;
+            with_states(m, b, t, x, sig, scr, &mut |cx, st| {
+                s.block.update(cx, st.xd)
+            })?;
         }
         for &b in &m.with_work {
             let s = &m.slots[b];
-            if let Rate::Discrete(r) = s.rate {
-                if !ev.hits[r] {
-                    continue;
-                }
+            if let Rate::Discrete(r) = s.rate
+                && !ev.hits[r]
+            {
+                continue;
             }
-            with_states(m, b, t, x, sig, scr, &mut |cx, st| s.block.major_step(cx, st.work))?;
+            with_states(m, b, t, x, sig, scr, &mut |cx, st| {
+                s.block.major_step(cx, st.work)
+            })?;
         }
         for r in 0..m.rates.len() {
             if ev.hits[r] {
@@ -503,10 +585,25 @@ impl Major<'_> {
     }
 }
 
-fn run(m: &Model, ctx: &mut Context, o: &SimOptions, obs: &mut dyn Observer, stats: &mut RunStats) -> Result<(), Halt> {
+fn run(
+    m: &Model,
+    ctx: &mut Context,
+    o: &SimOptions,
+    obs: &mut dyn Observer,
+    stats: &mut RunStats,
+) -> Result<(), Halt> {
     ctx.check_model(m)?;
     let p = plan(m, o)?;
-    let Context { t: ctx_t, x, sig, w, ev, scr, rec, .. } = ctx;
+    let Context {
+        t: ctx_t,
+        x,
+        sig,
+        w,
+        ev,
+        scr,
+        rec,
+        ..
+    } = ctx;
     // Reset.
     let mut t = p.start;
     *ctx_t = t;
@@ -533,18 +630,30 @@ fn run(m: &Model, ctx: &mut Context, o: &SimOptions, obs: &mut dyn Observer, sta
     // Initial states, then constant outputs.
     for &b in &m.order {
         let s = &m.slots[b];
-        with_states(m, b, t, x, sig, scr, &mut |cx, st| s.block.initialize(cx, st))?;
+        with_states(m, b, t, x, sig, scr, &mut |cx, st| {
+            s.block.initialize(cx, st)
+        })?;
     }
     for &b in &m.const_order {
         eval_outputs(m, b, sig, t, x, true)?;
     }
     for (i, &b) in m.with_te.iter().enumerate() {
         let s = &m.slots[b];
-        let Signals { u, xd, work, p: pp, .. } = &*sig;
+        let Signals {
+            u, xd, work, p: pp, ..
+        } = &*sig;
         let cx = make_cx(m, s, t, true, u, x, xd, work, pp);
-        ev.te[i] = s.block.next_time_event(&cx).filter(|&te| te > t).unwrap_or(f64::INFINITY);
+        ev.te[i] = s
+            .block
+            .next_time_event(&cx)
+            .filter(|&te| te > t)
+            .unwrap_or(f64::INFINITY);
     }
-    let mut major = Major { m, p: &p, grid_i: 0 };
+    let mut major = Major {
+        m,
+        p: &p,
+        grid_i: 0,
+    };
     major.run(t, true, x, sig, ev, scr, rec, stats)?;
     if !obs.on_step(t) {
         return Err(Halt::Stop("cancelled".into()));
@@ -553,9 +662,14 @@ fn run(m: &Model, ctx: &mut Context, o: &SimOptions, obs: &mut dyn Observer, sta
     let tab = p.method.tableau();
     let variable = p.method.is_variable();
     let nx = x.len();
-    let mut h = if variable { o.solver.initial_step.unwrap_or(0.0) } else { p.h_fixed };
+    let mut h = if variable {
+        o.solver.initial_step.unwrap_or(0.0)
+    } else {
+        p.h_fixed
+    };
     let q = f64::from(tab.err_order);
     let mut rhs_evals = 0u64;
+    let mut last_worst = 0;
     while t < p.stop {
         // Where this step must land: stop time, next sample hit, next time event, next grid point (fixed step).
         let mut target = p.stop;
@@ -587,34 +701,70 @@ fn run(m: &Model, ctx: &mut Context, o: &SimOptions, obs: &mut dyn Observer, sta
             h = h.max(16.0 * f64::EPSILON * t.abs().max(1.0));
         }
         let mut rejected_here = false;
+        if variable {
+            let min_step = p.min_step.unwrap_or(16.0 * f64::EPSILON * t.abs().max(1.0));
+            if h < min_step {
+                let (block, state) = m.state_name(last_worst);
+                return Err(Halt::Fail(SimError::StepTooSmall {
+                    time: t,
+                    step: h,
+                    min_step,
+                    block,
+                    state,
+                }));
+            }
+        }
         let (h_step, t1, err) = loop {
             let h_try = if variable { h.min(p.max_step) } else { h };
-            let land = if variable { t + 1.1 * h_try >= target } else { t + h_try >= target - 1e-9 * h_try };
-            let (h_step, t1) = if land { (target - t, target) } else { (h_try, t + h_try) };
+            let land = if variable {
+                t + 1.1 * h_try >= target
+            } else {
+                t + h_try >= target - 1e-9 * h_try
+            };
+            let (h_step, t1) = if land {
+                (target - t, target)
+            } else {
+                (h_try, t + h_try)
+            };
             let mut f = |tt: f64, xx: &[f64], dx: &mut [f64]| -> Result<(), Halt> {
                 outputs_cont(m, sig, tt, xx, false)?;
                 derivs(m, sig, tt, xx, dx)
             };
-            let (err, worst) = solver::rk_step(tab, &mut f, t, h_step, x, w, p.rtol, p.atol)?;
+            let (err, worst) = solver::rk_step(tab, &mut f, t, h_step, x, w, (p.rtol, p.atol))?;
+            last_worst = worst;
             rhs_evals += tab.stages as u64 - 1;
             if !variable || err <= 1.0 {
                 break (h_step, t1, err);
             }
             stats.rejected += 1;
             rejected_here = true;
-            let factor = if err.is_finite() { (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.1, 0.5) } else { 0.1 };
+            let factor = if err.is_finite() {
+                (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.1, 0.5)
+            } else {
+                0.1
+            };
             h = h_step * factor;
             let min_step = p.min_step.unwrap_or(16.0 * f64::EPSILON * t.abs().max(1.0));
             if h < min_step {
                 let (block, state) = m.state_name(worst);
-                return Err(Halt::Fail(SimError::StepTooSmall { time: t, step: h, min_step, block, state }));
+                return Err(Halt::Fail(SimError::StepTooSmall {
+                    time: t,
+                    step: h,
+                    min_step,
+                    block,
+                    state,
+                }));
             }
             // Outputs at (t, x) were overwritten by the stages; k1 is unchanged.
         };
         stats.steps += 1;
         stats.step = h_step;
         if variable {
-            let grow = if err == 0.0 { 5.0 } else { (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.2, 5.0) };
+            let grow = if err == 0.0 {
+                5.0
+            } else {
+                (0.9 * err.powf(-1.0 / (q + 1.0))).clamp(0.2, 5.0)
+            };
             h = h_step * if rejected_here { grow.min(1.0) } else { grow };
         }
         // Zero crossings inside the step: locate the first on the dense output.
@@ -622,7 +772,9 @@ fn run(m: &Model, ctx: &mut Context, o: &SimOptions, obs: &mut dyn Observer, sta
         if m.n_zc > 0 {
             outputs_cont(m, sig, t1, &w.x1, false)?;
             zcs(m, sig, t1, &w.x1, &mut ev.zhi);
-            let fires = |ev: &Events, z: &[f64]| (0..m.n_zc).any(|i| crossed(ev.sign_lo[i], z[i], m.zc_dirs[i]).is_some());
+            let fires = |ev: &Events, z: &[f64]| {
+                (0..m.n_zc).any(|i| crossed(ev.sign_lo[i], z[i], m.zc_dirs[i]).is_some())
+            };
             ev.sign_lo.copy_from_slice(&ev.sign);
             ev.zlo.copy_from_slice(&ev.z_base);
             let zhi = std::mem::take(&mut ev.zhi);
@@ -638,7 +790,11 @@ fn run(m: &Model, ctx: &mut Context, o: &SimOptions, obs: &mut dyn Observer, sta
                         for i in 0..m.n_zc {
                             if crossed(ev.sign_lo[i], ev.zhi[i], m.zc_dirs[i]).is_some() {
                                 let (a, b) = (ev.zlo[i], ev.zhi[i]);
-                                let est = if a != b { lo + (hi - lo) * a / (a - b) } else { hi };
+                                let est = if a != b {
+                                    lo + (hi - lo) * a / (a - b)
+                                } else {
+                                    hi
+                                };
                                 th = th.min(est);
                             }
                         }
@@ -673,7 +829,11 @@ fn run(m: &Model, ctx: &mut Context, o: &SimOptions, obs: &mut dyn Observer, sta
                 theta_e = hi;
             }
         }
-        let t_e = if theta_e < 1.0 { t + theta_e * h_step } else { t1 };
+        let t_e = if theta_e < 1.0 {
+            t + theta_e * h_step
+        } else {
+            t1
+        };
         // Grid points strictly inside the (possibly truncated) step come from the dense output.
         while major.grid_i < p.rows {
             let g = major.grid_time(major.grid_i);

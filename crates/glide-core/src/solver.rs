@@ -22,8 +22,12 @@ pub enum Method {
 
 impl Method {
     /// All methods with their names.
-    pub const ALL: [(&'static str, Method); 4] =
-        [("euler", Method::Euler), ("rk4", Method::Rk4), ("ode23", Method::Ode23), ("ode45", Method::Ode45)];
+    pub const ALL: [(&'static str, Method); 4] = [
+        ("euler", Method::Euler),
+        ("rk4", Method::Rk4),
+        ("ode23", Method::Ode23),
+        ("ode45", Method::Ode45),
+    ];
 
     /// Whether the method adapts its step to a tolerance.
     pub fn is_variable(self) -> bool {
@@ -52,7 +56,10 @@ impl Method {
 
 impl fmt::Display for Method {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let name = Method::ALL.iter().find(|(_, m)| m == self).map_or("?", |(n, _)| n);
+        let name = Method::ALL
+            .iter()
+            .find(|(_, m)| m == self)
+            .map_or("?", |(n, _)| n);
         f.write_str(name)
     }
 }
@@ -60,12 +67,20 @@ impl fmt::Display for Method {
 impl FromStr for Method {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, Self::Err> {
-        Method::ALL.iter().find(|(n, _)| n.eq_ignore_ascii_case(s)).map(|(_, m)| *m).ok_or_else(|| {
-            format!(
-                "unknown solver `{s}`; known: {}",
-                Method::ALL.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", ")
-            )
-        })
+        Method::ALL
+            .iter()
+            .find(|(n, _)| n.eq_ignore_ascii_case(s))
+            .map(|(_, m)| *m)
+            .ok_or_else(|| {
+                format!(
+                    "unknown solver `{s}`; known: {}",
+                    Method::ALL
+                        .iter()
+                        .map(|(n, _)| *n)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            })
     }
 }
 
@@ -109,7 +124,9 @@ impl SolverOptions {
     /// Checks the numbers.
     pub fn validate(&self) -> Result<(), String> {
         let pos = |name: &str, v: Option<f64>| match v {
-            Some(x) if !(x.is_finite() && x > 0.0) => Err(format!("{name} must be finite and > 0, got {x}")),
+            Some(x) if !(x.is_finite() && x > 0.0) => {
+                Err(format!("{name} must be finite and > 0, got {x}"))
+            }
             _ => Ok(()),
         };
         pos("step", self.step)?;
@@ -137,7 +154,14 @@ pub(crate) struct Tableau {
     pub err_order: u32,
 }
 
-const EULER: Tableau = Tableau { stages: 1, c: &[0.0], a: &[&[]], b: &[1.0], e: None, err_order: 1 };
+const EULER: Tableau = Tableau {
+    stages: 1,
+    c: &[0.0],
+    a: &[&[]],
+    b: &[1.0],
+    e: None,
+    err_order: 1,
+};
 
 const RK4: Tableau = Tableau {
     stages: 4,
@@ -152,7 +176,12 @@ const RK4: Tableau = Tableau {
 const BS23: Tableau = Tableau {
     stages: 4,
     c: &[0.0, 0.5, 0.75, 1.0],
-    a: &[&[], &[0.5], &[0.0, 0.75], &[2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0]],
+    a: &[
+        &[],
+        &[0.5],
+        &[0.0, 0.75],
+        &[2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0],
+    ],
     b: &[2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0, 0.0],
     e: Some(&[-5.0 / 72.0, 1.0 / 12.0, 1.0 / 9.0, -1.0 / 8.0]),
     err_order: 2,
@@ -167,11 +196,37 @@ const DP45: Tableau = Tableau {
         &[0.2],
         &[3.0 / 40.0, 9.0 / 40.0],
         &[44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
-        &[19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0],
-        &[9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0],
-        &[35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0],
+        &[
+            19372.0 / 6561.0,
+            -25360.0 / 2187.0,
+            64448.0 / 6561.0,
+            -212.0 / 729.0,
+        ],
+        &[
+            9017.0 / 3168.0,
+            -355.0 / 33.0,
+            46732.0 / 5247.0,
+            49.0 / 176.0,
+            -5103.0 / 18656.0,
+        ],
+        &[
+            35.0 / 384.0,
+            0.0,
+            500.0 / 1113.0,
+            125.0 / 192.0,
+            -2187.0 / 6784.0,
+            11.0 / 84.0,
+        ],
     ],
-    b: &[35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0],
+    b: &[
+        35.0 / 384.0,
+        0.0,
+        500.0 / 1113.0,
+        125.0 / 192.0,
+        -2187.0 / 6784.0,
+        11.0 / 84.0,
+        0.0,
+    ],
     e: Some(&[
         71.0 / 57600.0,
         0.0,
@@ -207,22 +262,30 @@ pub(crate) struct Work {
 
 impl Work {
     pub fn new(n: usize) -> Self {
-        Work { k: (0..7).map(|_| vec![0.0; n]).collect(), xs: vec![0.0; n], x1: vec![0.0; n], xi: vec![0.0; n] }
+        Work {
+            k: (0..7).map(|_| vec![0.0; n]).collect(),
+            xs: vec![0.0; n],
+            x1: vec![0.0; n],
+            xi: vec![0.0; n],
+        }
     }
 }
 
 /// One step of `tab` from `(t, x0)` with step `h`, given `k[0] = f(t, x0)`. Writes `w.x1` and returns the
 /// scaled error norm (0 for fixed-step methods) and the index of the worst state.
-pub(crate) fn rk_step<E>(
+pub(crate) fn rk_step<E, F>(
     tab: &Tableau,
-    f: &mut dyn FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    f: &mut F,
     t: f64,
     h: f64,
     x0: &[f64],
     w: &mut Work,
-    rel_tol: f64,
-    abs_tol: f64,
-) -> Result<(f64, usize), E> {
+    tol: (f64, f64),
+) -> Result<(f64, usize), E>
+where
+    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+{
+    let (rel_tol, abs_tol) = tol;
     let n = x0.len();
     for s in 1..tab.stages {
         let a = tab.a[s];
@@ -264,7 +327,15 @@ pub(crate) fn rk_step<E>(
 }
 
 /// Interpolates the state at `t + theta * h` (`0 <= theta <= 1`) after a step from `x0` to `x1`.
-pub(crate) fn interpolate(method: Method, theta: f64, h: f64, x0: &[f64], x1: &[f64], k: &[Vec<f64>], out: &mut [f64]) {
+pub(crate) fn interpolate(
+    method: Method,
+    theta: f64,
+    h: f64,
+    x0: &[f64],
+    x1: &[f64],
+    k: &[Vec<f64>],
+    out: &mut [f64],
+) {
     let s = theta;
     match method {
         Method::Euler => {
@@ -324,7 +395,10 @@ mod tests {
         }
         assert!((t.b.iter().sum::<f64>() - 1.0).abs() < 1e-14);
         if let Some(e) = t.e {
-            assert!(e.iter().sum::<f64>().abs() < 1e-14, "both solutions must be consistent");
+            assert!(
+                e.iter().sum::<f64>().abs() < 1e-14,
+                "both solutions must be consistent"
+            );
         }
     }
 

@@ -58,7 +58,14 @@ pub struct Diagnostic {
 impl Diagnostic {
     /// A diagnostic at a span.
     pub fn new(file: usize, span: Span, message: impl Into<String>) -> Self {
-        Diagnostic { file, span, message: message.into(), block: None, related: Vec::new(), notes: Vec::new() }
+        Diagnostic {
+            file,
+            span,
+            message: message.into(),
+            block: None,
+            related: Vec::new(),
+            notes: Vec::new(),
+        }
     }
 
     /// Sets the block.
@@ -104,11 +111,17 @@ impl LoadError {
                 Some(b) => format!("{}: block `{b}`: {}", self.location(i), d.message),
                 None => format!("{}: {}", self.location(i), d.message),
             };
-            let mut labels = vec![Label::primary(d.file, d.span.start..d.span.end.max(d.span.start))];
+            let mut labels = vec![Label::primary(
+                d.file,
+                d.span.start..d.span.end.max(d.span.start),
+            )];
             for (f, s, n) in &d.related {
                 labels.push(Label::secondary(*f, s.start..s.end).with_message(n.clone()));
             }
-            let cs = CsDiagnostic::error().with_message(head).with_labels(labels).with_notes(d.notes.clone());
+            let cs = CsDiagnostic::error()
+                .with_message(head)
+                .with_labels(labels)
+                .with_notes(d.notes.clone());
             match term::emit_into_string(&config, &files, &cs) {
                 Ok(s) => out.push_str(&s),
                 Err(_) => return self.to_string(),

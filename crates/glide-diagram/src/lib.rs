@@ -11,4 +11,7 @@ mod load;
 pub mod tree;
 
 pub use error::{Diagnostic, LoadError, Sources};
-pub use load::{FlatBlock, FlatLink, INPORT, LoadOptions, Loaded, OUTPORT, Override, SUBSYSTEM, builtin_docs, load_file, load_str};
+pub use load::{
+    FlatBlock, FlatLink, INPORT, LoadOptions, Loaded, OUTPORT, Override, SUBSYSTEM, builtin_docs,
+    load_file, load_str,
+};

@@ -5,8 +5,9 @@ use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use glide_core::{
-    Block, BlockDoc, BlockError, CompileError, Cx, DiagramBuilder, Endpoint, Interface, Method, Model, Outputs,
-    ParamValue, Params, PortDecl, Registry, SimOptions, SolverOptions, Span, Spanned, Subject, Width,
+    Block, BlockDoc, BlockError, CompileError, Cx, DiagramBuilder, Endpoint, Interface, Method,
+    Model, Outputs, ParamValue, Params, PortDecl, Registry, SimOptions, SolverOptions, Span,
+    Spanned, Subject, Width,
 };
 
 use crate::error::{Diagnostic, LoadError, Sources};
@@ -89,7 +90,7 @@ struct Ctx<'r> {
     reg: &'r Registry,
     sources: Sources,
     diags: Vec<Diagnostic>,
-    blocks: Vec<(FlatBlock, Params)>,
+    blocks: Vec<(FlatBlock, Params, Vec<(String, Span)>)>,
     links: Vec<FlatLink>,
     logs: Vec<(Endpoint, usize, Span)>,
     overrides: Vec<Override>,
@@ -118,32 +119,72 @@ pub fn load_file(path: &Path, reg: &Registry, opts: &LoadOptions) -> Result<Load
         Err(e) => {
             let id = sources.add(path.display().to_string(), String::new());
             return Err(LoadError {
-                diagnostics: vec![Diagnostic::new(id, Span::default(), format!("cannot read the diagram file: {e}"))],
+                diagnostics: vec![Diagnostic::new(
+                    id,
+                    Span::default(),
+                    format!("cannot read the diagram file: {e}"),
+                )],
                 sources,
             });
         }
     };
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let canon = path.canonicalize().unwrap_or_else(|_| path.to_path_buf());
-    load_source(path.display().to_string(), text, &dir, Some(canon), reg, opts, sources)
+    load_source(
+        path.display().to_string(),
+        text,
+        &dir,
+        Some(canon),
+        reg,
+        opts,
+        sources,
+    )
 }
 
 /// Loads a diagram from text; subsystem paths are relative to `dir`.
-pub fn load_str(name: &str, text: &str, dir: &Path, reg: &Registry, opts: &LoadOptions) -> Result<Loaded, LoadError> {
-    load_source(name.to_string(), text.to_string(), dir, None, reg, opts, Sources::default())
+pub fn load_str(
+    name: &str,
+    text: &str,
+    dir: &Path,
+    reg: &Registry,
+    opts: &LoadOptions,
+) -> Result<Loaded, LoadError> {
+    load_source(
+        name.to_string(),
+        text.to_string(),
+        dir,
+        None,
+        reg,
+        opts,
+        Sources::default(),
+    )
 }
 
 fn parse_checked(ctx: &mut Ctx<'_>, file: usize) -> Option<Node> {
     let text = ctx.sources.text(file).to_string();
     if let Err(e) = ron::from_str::<serde::de::IgnoredAny>(&text) {
         let pos = offset_of(&text, e.span.start.line, e.span.start.col);
-        ctx.diags.push(Diagnostic::new(file, Span { start: pos, end: pos }, format!("RON syntax error: {}", e.code)));
+        ctx.diags.push(Diagnostic::new(
+            file,
+            Span {
+                start: pos,
+                end: pos,
+            },
+            format!("RON syntax error: {}", e.code),
+        ));
         return None;
     }
     match tree::parse(&text) {
         Ok(n) => Some(n),
         Err(e) => {
-            ctx.diags.push(Diagnostic::new(file, Span { start: e.pos, end: e.pos }, format!("syntax error: {}", e.message)));
+            ctx.diags.push(Diagnostic::new(
+                file,
+                Span {
+                    start: e.pos,
+                    end: e.pos,
+                },
+                format!("syntax error: {}", e.message),
+            ));
             None
         }
     }
@@ -154,7 +195,10 @@ fn offset_of(text: &str, line: usize, col: usize) -> usize {
     let mut off = 0;
     for (i, l) in text.split_inclusive('\n').enumerate() {
         if i + 1 == line {
-            return off + l.char_indices().nth(col.saturating_sub(1)).map_or(l.len(), |(b, _)| b);
+            return off
+                + l.char_indices()
+                    .nth(col.saturating_sub(1))
+                    .map_or(l.len(), |(b, _)| b);
         }
         off += l.len();
     }
@@ -171,15 +215,29 @@ fn load_source(
     opts: &LoadOptions,
     sources: Sources,
 ) -> Result<Loaded, LoadError> {
-    let mut ctx = Ctx { reg, sources, diags: Vec::new(), blocks: Vec::new(), links: Vec::new(), logs: Vec::new(), overrides: Vec::new() };
+    let mut ctx = Ctx {
+        reg,
+        sources,
+        diags: Vec::new(),
+        blocks: Vec::new(),
+        links: Vec::new(),
+        logs: Vec::new(),
+        overrides: Vec::new(),
+    };
     let file = ctx.sources.add(name.clone(), text);
     parse_overrides(&mut ctx, &opts.overrides);
-    let Some(doc) = parse_checked(&mut ctx, file) else { return Err(ctx.fail()) };
+    let Some(doc) = parse_checked(&mut ctx, file) else {
+        return Err(ctx.fail());
+    };
     let top = match &doc.kind {
         Kind::Struct(Some(n), _) if n == "Diagram" => &doc,
         Kind::Struct(None, _) => &doc,
         _ => {
-            ctx.diags.push(Diagnostic::new(file, doc.span, format!("expected `Diagram(...)`, found {}", doc.describe())));
+            ctx.diags.push(Diagnostic::new(
+                file,
+                doc.span,
+                format!("expected `Diagram(...)`, found {}", doc.describe()),
+            ));
             return Err(ctx.fail());
         }
     };
@@ -188,15 +246,33 @@ fn load_source(
         file,
         top,
         "the diagram",
-        &["name", "description", "start_time", "stop_time", "solver", "output", "variables", "blocks", "connections", "log"],
+        &[
+            "name",
+            "description",
+            "start_time",
+            "stop_time",
+            "solver",
+            "output",
+            "variables",
+            "blocks",
+            "connections",
+            "log",
+        ],
     );
     let options = sim_options(&mut ctx, file, top);
     let vars = variables(&mut ctx, file, top, &HashMap::new(), "");
-    let mut scope = Scope { file, dir: dir.to_path_buf(), prefix: String::new(), vars, chain: Vec::new(), stack: canon.into_iter().collect() };
+    let mut scope = Scope {
+        file,
+        dir: dir.to_path_buf(),
+        prefix: String::new(),
+        vars,
+        chain: Vec::new(),
+        stack: canon.into_iter().collect(),
+    };
     flatten(&mut ctx, &mut scope, top);
     for o in &ctx.overrides {
         if !o.used {
-            let known: Vec<&str> = ctx.blocks.iter().map(|(b, _)| b.name.as_str()).collect();
+            let known: Vec<&str> = ctx.blocks.iter().map(|(b, _, _)| b.name.as_str()).collect();
             let msg = format!(
                 "`--set {}.{}`: no block `{}` in the diagram; blocks: {}",
                 o.block,
@@ -214,12 +290,15 @@ fn load_source(
     let mut builder = DiagramBuilder::new();
     let mut built = Vec::new();
     let entries = std::mem::take(&mut ctx.blocks);
-    for (fb, params) in &entries {
+    for (fb, params, keys) in &entries {
         let block: Option<Box<dyn Block>> = match fb.type_name.as_str() {
             INPORT | OUTPORT => port_block(&mut ctx, fb, params),
             t => match ctx.reg.get(t) {
                 Err(e) => {
-                    ctx.diags.push(chain_notes(Diagnostic::new(fb.origin.0, fb.origin.1, e.to_string()).block(&fb.name), fb));
+                    ctx.diags.push(chain_notes(
+                        Diagnostic::new(fb.origin.0, fb.origin.1, e.to_string()).block(&fb.name),
+                        fb,
+                    ));
                     None
                 }
                 Ok(bt) => match (bt.factory)(params) {
@@ -227,13 +306,30 @@ fn load_source(
                         for (p, span) in params.unused() {
                             let known: Vec<&str> = bt.doc.params.iter().map(|d| d.name).collect();
                             let file = span_file(params, p, fb.origin.0, &ctx.overrides, &fb.name);
+                            let key = keys.iter().find(|(k, _)| k == p).map(|(_, ks)| Span {
+                                start: ks.start,
+                                end: span.end.max(ks.end),
+                            });
+                            let at = if file != fb.origin.0 {
+                                span
+                            } else {
+                                key.unwrap_or(span)
+                            };
                             ctx.diags.push(chain_notes(
                                 Diagnostic::new(
                                     file,
-                                    if span == Span::default() { fb.origin.1 } else { span },
+                                    if at == Span::default() {
+                                        fb.origin.1
+                                    } else {
+                                        at
+                                    },
                                     format!(
                                         "{t} has no parameter `{p}`; its parameters: {}",
-                                        if known.is_empty() { "none".to_string() } else { known.join(", ") }
+                                        if known.is_empty() {
+                                            "none".to_string()
+                                        } else {
+                                            known.join(", ")
+                                        }
                                     ),
                                 )
                                 .block(&fb.name),
@@ -243,10 +339,16 @@ fn load_source(
                         Some(b)
                     }
                     Err(e) => {
-                        let file = e.param.as_deref().map_or(fb.origin.0, |p| span_file(params, p, fb.origin.0, &ctx.overrides, &fb.name));
-                        let span = e.span.filter(|s| *s != Span::default()).unwrap_or(fb.origin.1);
+                        let file = e.param.as_deref().map_or(fb.origin.0, |p| {
+                            span_file(params, p, fb.origin.0, &ctx.overrides, &fb.name)
+                        });
+                        let span = e
+                            .span
+                            .filter(|s| *s != Span::default())
+                            .unwrap_or(fb.origin.1);
                         let known: Vec<&str> = bt.doc.params.iter().map(|d| d.name).collect();
-                        let mut d = Diagnostic::new(file, span, format!("{t}: {e}")).block(&fb.name);
+                        let mut d =
+                            Diagnostic::new(file, span, format!("{t}: {e}")).block(&fb.name);
                         if e.param.is_some() && e.span.is_none() {
                             d = d.note(format!("parameters of {t}: {}", known.join(", ")));
                         }
@@ -276,9 +378,26 @@ fn load_source(
         Ok(model) => {
             let name = top
                 .field("name")
-                .and_then(|n| if let Kind::Str(s) = &n.kind { Some(s.clone()) } else { None })
-                .unwrap_or_else(|| Path::new(&name).file_stem().map_or(name.clone(), |s| s.to_string_lossy().into_owned()));
-            Ok(Loaded { model, options, name, blocks: built, links, sources: ctx.sources })
+                .and_then(|n| {
+                    if let Kind::Str(s) = &n.kind {
+                        Some(s.clone())
+                    } else {
+                        None
+                    }
+                })
+                .unwrap_or_else(|| {
+                    Path::new(&name)
+                        .file_stem()
+                        .map_or(name.clone(), |s| s.to_string_lossy().into_owned())
+                });
+            Ok(Loaded {
+                model,
+                options,
+                name,
+                blocks: built,
+                links,
+                sources: ctx.sources,
+            })
         }
         Err(errs) => {
             for e in errs {
@@ -292,7 +411,10 @@ fn load_source(
 
 impl Ctx<'_> {
     fn fail(&mut self) -> LoadError {
-        LoadError { diagnostics: std::mem::take(&mut self.diags), sources: std::mem::take(&mut self.sources) }
+        LoadError {
+            diagnostics: std::mem::take(&mut self.diags),
+            sources: std::mem::take(&mut self.sources),
+        }
     }
 }
 
@@ -304,15 +426,36 @@ fn chain_notes(mut d: Diagnostic, fb: &FlatBlock) -> Diagnostic {
 }
 
 /// The source a parameter's span points into: the override text if `--set` supplied it.
-fn span_file(params: &Params, p: &str, default: usize, overrides: &[Override], block: &str) -> usize {
+fn span_file(
+    params: &Params,
+    p: &str,
+    default: usize,
+    overrides: &[Override],
+    block: &str,
+) -> usize {
     let _ = params;
-    overrides.iter().rev().find(|o| o.block == block && o.param == p).map_or(default, |o| o.file)
+    overrides
+        .iter()
+        .rev()
+        .find(|o| o.block == block && o.param == p)
+        .map_or(default, |o| o.file)
 }
 
-fn compile_diag(e: &CompileError, blocks: &[FlatBlock], links: &[FlatLink], logs: &[(Endpoint, usize, Span)], file: usize, whole: Span) -> Diagnostic {
+fn compile_diag(
+    e: &CompileError,
+    blocks: &[FlatBlock],
+    links: &[FlatLink],
+    logs: &[(Endpoint, usize, Span)],
+    file: usize,
+    whole: Span,
+) -> Diagnostic {
     let at = |s: Subject| -> (usize, Span, Option<String>) {
         match s {
-            Subject::Block(i) => (blocks[i].origin.0, blocks[i].origin.1, Some(blocks[i].name.clone())),
+            Subject::Block(i) => (
+                blocks[i].origin.0,
+                blocks[i].origin.1,
+                Some(blocks[i].name.clone()),
+            ),
             Subject::Link(i) => (links[i].origin.0, links[i].origin.1, None),
             Subject::Log(i) => (logs[i].1, logs[i].2, None),
             Subject::Diagram => (file, whole, None),
@@ -342,24 +485,47 @@ fn compile_diag(e: &CompileError, blocks: &[FlatBlock], links: &[FlatLink], logs
 fn parse_overrides(ctx: &mut Ctx<'_>, list: &[String]) {
     for s in list {
         let id = ctx.sources.add("--set".to_string(), s.clone());
-        let whole = Span { start: 0, end: s.len() };
+        let whole = Span {
+            start: 0,
+            end: s.len(),
+        };
         let Some((lhs, rhs)) = s.split_once('=') else {
-            ctx.diags.push(Diagnostic::new(id, whole, format!("`--set {s}`: expected `block.param=value`")));
+            ctx.diags.push(Diagnostic::new(
+                id,
+                whole,
+                format!("`--set {s}`: expected `block.param=value`"),
+            ));
             continue;
         };
         let Some((block, param)) = lhs.trim().rsplit_once('.') else {
-            ctx.diags.push(Diagnostic::new(id, Span { start: 0, end: lhs.len() }, format!("`--set {s}`: expected `block.param` before `=`")));
+            ctx.diags.push(Diagnostic::new(
+                id,
+                Span {
+                    start: 0,
+                    end: lhs.len(),
+                },
+                format!("`--set {s}`: expected `block.param` before `=`"),
+            ));
             continue;
         };
         let off = lhs.len() + 1;
         match tree::parse(rhs) {
             Ok(mut v) => {
                 shift(&mut v, off);
-                ctx.overrides.push(Override { block: block.trim().to_string(), param: param.trim().to_string(), value: v, file: id, used: false });
+                ctx.overrides.push(Override {
+                    block: block.trim().to_string(),
+                    param: param.trim().to_string(),
+                    value: v,
+                    file: id,
+                    used: false,
+                });
             }
             Err(e) => ctx.diags.push(Diagnostic::new(
                 id,
-                Span { start: off + e.pos, end: s.len() },
+                Span {
+                    start: off + e.pos,
+                    end: s.len(),
+                },
                 format!("`--set {s}`: the value is not valid RON: {}", e.message),
             )),
         }
@@ -388,7 +554,14 @@ fn check_fields(ctx: &mut Ctx<'_>, file: usize, n: &Node, what: &str, allowed: &
     if let Kind::Struct(_, fields) = &n.kind {
         for (k, span, _) in fields {
             if !allowed.contains(&k.as_str()) {
-                ctx.diags.push(Diagnostic::new(file, *span, format!("unknown field `{k}` in {what}; allowed: {}", allowed.join(", "))));
+                ctx.diags.push(Diagnostic::new(
+                    file,
+                    *span,
+                    format!(
+                        "unknown field `{k}` in {what}; allowed: {}",
+                        allowed.join(", ")
+                    ),
+                ));
             }
         }
     }
@@ -399,7 +572,11 @@ fn num(ctx: &mut Ctx<'_>, file: usize, n: Option<&Node>, what: &str) -> Option<f
     match n.kind {
         Kind::Num(x) => Some(x),
         _ => {
-            ctx.diags.push(Diagnostic::new(file, n.span, format!("`{what}` must be a number, found {}", n.describe())));
+            ctx.diags.push(Diagnostic::new(
+                file,
+                n.span,
+                format!("`{what}` must be a number, found {}", n.describe()),
+            ));
             None
         }
     }
@@ -416,7 +593,22 @@ fn sim_options(ctx: &mut Ctx<'_>, file: usize, top: &Node) -> SimOptions {
     if let Some(s) = top.field("solver") {
         match &s.kind {
             Kind::Struct(_, _) => {
-                check_fields(ctx, file, s, "solver", &["method", "step", "rel_tol", "abs_tol", "initial_step", "max_step", "min_step", "zc_tol"]);
+                check_fields(
+                    ctx,
+                    file,
+                    s,
+                    "solver",
+                    &[
+                        "method",
+                        "step",
+                        "rel_tol",
+                        "abs_tol",
+                        "initial_step",
+                        "max_step",
+                        "min_step",
+                        "zc_tol",
+                    ],
+                );
                 let mut so = SolverOptions::default();
                 if let Some(m) = s.field("method") {
                     match &m.kind {
@@ -424,7 +616,11 @@ fn sim_options(ctx: &mut Ctx<'_>, file: usize, top: &Node) -> SimOptions {
                             Ok(me) => so.method = me,
                             Err(e) => ctx.diags.push(Diagnostic::new(file, m.span, e)),
                         },
-                        _ => ctx.diags.push(Diagnostic::new(file, m.span, "`method` must be a string such as \"ode45\"")),
+                        _ => ctx.diags.push(Diagnostic::new(
+                            file,
+                            m.span,
+                            "`method` must be a string such as \"ode45\"",
+                        )),
                     }
                 }
                 so.step = num(ctx, file, s.field("step"), "step");
@@ -441,25 +637,41 @@ fn sim_options(ctx: &mut Ctx<'_>, file: usize, top: &Node) -> SimOptions {
                     so.zc_tol = v;
                 }
                 if let Err(e) = so.validate() {
-                    ctx.diags.push(Diagnostic::new(file, s.span, format!("solver: {e}")));
+                    ctx.diags
+                        .push(Diagnostic::new(file, s.span, format!("solver: {e}")));
                 }
                 o.solver = so;
             }
-            _ => ctx.diags.push(Diagnostic::new(file, s.span, "`solver` must be `(method: \"ode45\", ...)`")),
+            _ => ctx.diags.push(Diagnostic::new(
+                file,
+                s.span,
+                "`solver` must be `(method: \"ode45\", ...)`",
+            )),
         }
     }
     if let Some(out) = top.field("output") {
         check_fields(ctx, file, out, "output", &["interval"]);
         o.output_interval = num(ctx, file, out.field("interval"), "interval");
-        if let Some(i) = o.output_interval {
-            if !(i.is_finite() && i > 0.0) {
-                ctx.diags.push(Diagnostic::new(file, out.span, format!("output interval must be > 0, got {i}")));
-            }
+        if let Some(i) = o.output_interval
+            && !(i.is_finite() && i > 0.0)
+        {
+            ctx.diags.push(Diagnostic::new(
+                file,
+                out.span,
+                format!("output interval must be > 0, got {i}"),
+            ));
         }
     }
     if !(o.stop_time.is_finite() && o.start_time.is_finite() && o.stop_time >= o.start_time) {
         let span = top.field("stop_time").map_or(top.span, |n| n.span);
-        ctx.diags.push(Diagnostic::new(file, span, format!("stop_time {} must be finite and not before start_time {}", o.stop_time, o.start_time)));
+        ctx.diags.push(Diagnostic::new(
+            file,
+            span,
+            format!(
+                "stop_time {} must be finite and not before start_time {}",
+                o.stop_time, o.start_time
+            ),
+        ));
     }
     o
 }
@@ -468,13 +680,23 @@ fn key_string(ctx: &mut Ctx<'_>, file: usize, k: &Node, what: &str) -> Option<St
     match &k.kind {
         Kind::Str(s) | Kind::Ident(s) => Some(s.clone()),
         _ => {
-            ctx.diags.push(Diagnostic::new(file, k.span, format!("{what} must be a string, found {}", k.describe())));
+            ctx.diags.push(Diagnostic::new(
+                file,
+                k.span,
+                format!("{what} must be a string, found {}", k.describe()),
+            ));
             None
         }
     }
 }
 
-fn variables(ctx: &mut Ctx<'_>, file: usize, top: &Node, outer: &HashMap<String, Node>, _prefix: &str) -> HashMap<String, Node> {
+fn variables(
+    ctx: &mut Ctx<'_>,
+    file: usize,
+    top: &Node,
+    outer: &HashMap<String, Node>,
+    _prefix: &str,
+) -> HashMap<String, Node> {
     let mut vars = HashMap::new();
     if let Some(v) = top.field("variables") {
         match &v.kind {
@@ -486,7 +708,11 @@ fn variables(ctx: &mut Ctx<'_>, file: usize, top: &Node, outer: &HashMap<String,
                     }
                 }
             }
-            _ => ctx.diags.push(Diagnostic::new(file, v.span, "`variables` must be a map `{ \"name\": value, ... }`")),
+            _ => ctx.diags.push(Diagnostic::new(
+                file,
+                v.span,
+                "`variables` must be a map `{ \"name\": value, ... }`",
+            )),
         }
     }
     vars
@@ -497,36 +723,67 @@ fn substitute(ctx: &mut Ctx<'_>, file: usize, n: &Node, vars: &HashMap<String, N
     match &n.kind {
         Kind::Tuple(Some(t), items) if t == "Var" => {
             let name = match items.as_slice() {
-                [Node { kind: Kind::Str(s), .. }] => s.clone(),
+                [
+                    Node {
+                        kind: Kind::Str(s), ..
+                    },
+                ] => s.clone(),
                 _ => {
-                    ctx.diags.push(Diagnostic::new(file, n.span, "expected `Var(\"name\")`"));
+                    ctx.diags
+                        .push(Diagnostic::new(file, n.span, "expected `Var(\"name\")`"));
                     return n.clone();
                 }
             };
             match vars.get(&name) {
-                Some(v) => Node { kind: v.kind.clone(), span: n.span },
+                Some(v) => Node {
+                    kind: v.kind.clone(),
+                    span: n.span,
+                },
                 None => {
                     let mut known: Vec<&str> = vars.keys().map(String::as_str).collect();
                     known.sort_unstable();
                     ctx.diags.push(Diagnostic::new(
                         file,
                         n.span,
-                        format!("no variable `{name}` here; variables: {}", if known.is_empty() { "none".into() } else { known.join(", ") }),
+                        format!(
+                            "no variable `{name}` here; variables: {}",
+                            if known.is_empty() {
+                                "none".into()
+                            } else {
+                                known.join(", ")
+                            }
+                        ),
                     ));
                     n.clone()
                 }
             }
         }
-        Kind::List(v) => Node { kind: Kind::List(v.iter().map(|c| substitute(ctx, file, c, vars)).collect()), span: n.span },
-        Kind::Tuple(name, v) => {
-            Node { kind: Kind::Tuple(name.clone(), v.iter().map(|c| substitute(ctx, file, c, vars)).collect()), span: n.span }
-        }
+        Kind::List(v) => Node {
+            kind: Kind::List(v.iter().map(|c| substitute(ctx, file, c, vars)).collect()),
+            span: n.span,
+        },
+        Kind::Tuple(name, v) => Node {
+            kind: Kind::Tuple(
+                name.clone(),
+                v.iter().map(|c| substitute(ctx, file, c, vars)).collect(),
+            ),
+            span: n.span,
+        },
         Kind::Map(v) => Node {
-            kind: Kind::Map(v.iter().map(|(k, c)| (k.clone(), substitute(ctx, file, c, vars))).collect()),
+            kind: Kind::Map(
+                v.iter()
+                    .map(|(k, c)| (k.clone(), substitute(ctx, file, c, vars)))
+                    .collect(),
+            ),
             span: n.span,
         },
         Kind::Struct(name, v) => Node {
-            kind: Kind::Struct(name.clone(), v.iter().map(|(k, s, c)| (k.clone(), *s, substitute(ctx, file, c, vars))).collect()),
+            kind: Kind::Struct(
+                name.clone(),
+                v.iter()
+                    .map(|(k, s, c)| (k.clone(), *s, substitute(ctx, file, c, vars)))
+                    .collect(),
+            ),
             span: n.span,
         },
         _ => n.clone(),
@@ -539,8 +796,12 @@ fn to_value(ctx: &mut Ctx<'_>, file: usize, n: &Node) -> Spanned<ParamValue> {
         Kind::Num(x) => ParamValue::Number(*x),
         Kind::Bool(b) => ParamValue::Bool(*b),
         Kind::Str(s) | Kind::Ident(s) => ParamValue::Str(s.clone()),
-        Kind::Tuple(Some(t), items) if t == "Some" && items.len() == 1 => return to_value(ctx, file, &items[0]),
-        Kind::List(items) | Kind::Tuple(_, items) => ParamValue::List(items.iter().map(|c| to_value(ctx, file, c)).collect()),
+        Kind::Tuple(Some(t), items) if t == "Some" && items.len() == 1 => {
+            return to_value(ctx, file, &items[0]);
+        }
+        Kind::List(items) | Kind::Tuple(_, items) => {
+            ParamValue::List(items.iter().map(|c| to_value(ctx, file, c)).collect())
+        }
         Kind::Map(items) => {
             let mut out = Vec::new();
             for (k, c) in items {
@@ -550,13 +811,20 @@ fn to_value(ctx: &mut Ctx<'_>, file: usize, n: &Node) -> Spanned<ParamValue> {
             }
             ParamValue::Map(out)
         }
-        Kind::Struct(_, fields) => ParamValue::Map(fields.iter().map(|(k, _, c)| (k.clone(), to_value(ctx, file, c))).collect()),
+        Kind::Struct(_, fields) => ParamValue::Map(
+            fields
+                .iter()
+                .map(|(k, _, c)| (k.clone(), to_value(ctx, file, c)))
+                .collect(),
+        ),
     };
     Spanned::new(v, n.span)
 }
 
 fn valid_name(s: &str) -> bool {
-    !s.is_empty() && s.chars().all(|c| c.is_alphanumeric() || c == '_' || c == '-')
+    !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_alphanumeric() || c == '_' || c == '-')
 }
 
 fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
@@ -564,20 +832,35 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
     let mut subs: BTreeMap<String, SubInfo> = BTreeMap::new();
     let mut local: Vec<String> = Vec::new();
     match top.field("blocks") {
-        None => ctx.diags.push(Diagnostic::new(file, top.span, "the diagram has no `blocks: { ... }`")),
-        Some(Node { kind: Kind::Map(items), .. }) => {
+        None => ctx.diags.push(Diagnostic::new(
+            file,
+            top.span,
+            "the diagram has no `blocks: { ... }`",
+        )),
+        Some(Node {
+            kind: Kind::Map(items),
+            ..
+        }) => {
             for (k, bnode) in items {
-                let Some(name) = key_string(ctx, file, k, "a block name") else { continue };
+                let Some(name) = key_string(ctx, file, k, "a block name") else {
+                    continue;
+                };
                 if !valid_name(&name) {
                     ctx.diags.push(Diagnostic::new(
                         file,
                         k.span,
-                        format!("block name `{name}` may contain only letters, digits, `_` and `-`"),
+                        format!(
+                            "block name `{name}` may contain only letters, digits, `_` and `-`"
+                        ),
                     ));
                     continue;
                 }
                 if local.contains(&name) {
-                    ctx.diags.push(Diagnostic::new(file, k.span, format!("duplicate block name `{name}`")));
+                    ctx.diags.push(Diagnostic::new(
+                        file,
+                        k.span,
+                        format!("duplicate block name `{name}`"),
+                    ));
                     continue;
                 }
                 local.push(name.clone());
@@ -595,7 +878,12 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                         continue;
                     }
                 };
-                let fb = FlatBlock { name: full.clone(), type_name: type_name.clone(), origin: (file, bnode.span), chain: sc.chain.clone() };
+                let fb = FlatBlock {
+                    name: full.clone(),
+                    type_name: type_name.clone(),
+                    origin: (file, bnode.span),
+                    chain: sc.chain.clone(),
+                };
                 if type_name == SUBSYSTEM {
                     if let Some(info) = subsystem(ctx, sc, &name, &full, bnode, &fields) {
                         subs.insert(name, info);
@@ -611,9 +899,11 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                     continue;
                 }
                 let mut entries = Vec::new();
-                for (pk, _pspan, pv) in &fields {
+                let mut keys = Vec::new();
+                for (pk, pspan, pv) in &fields {
                     let v = substitute(ctx, file, pv, &sc.vars);
                     entries.push((pk.clone(), to_value(ctx, file, &v)));
+                    keys.push((pk.clone(), *pspan));
                 }
                 let mut params = Params::new(entries);
                 for o in ctx.overrides.iter_mut().filter(|o| o.block == full) {
@@ -634,15 +924,23 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                     };
                     params.set(&o.param, pv);
                 }
-                ctx.blocks.push((fb, params));
+                ctx.blocks.push((fb, params, keys));
             }
         }
-        Some(n) => ctx.diags.push(Diagnostic::new(file, n.span, "`blocks` must be a map `{ \"name\": Type(...), ... }`")),
+        Some(n) => ctx.diags.push(Diagnostic::new(
+            file,
+            n.span,
+            "`blocks` must be a map `{ \"name\": Type(...), ... }`",
+        )),
     }
     // Connections.
     if let Some(c) = top.field("connections") {
         let Kind::List(items) = &c.kind else {
-            ctx.diags.push(Diagnostic::new(file, c.span, "`connections` must be a list of `(\"src.port\", \"dst.port\")`"));
+            ctx.diags.push(Diagnostic::new(
+                file,
+                c.span,
+                "`connections` must be a list of `(\"src.port\", \"dst.port\")`",
+            ));
             return;
         };
         for item in items {
@@ -657,14 +955,20 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                     continue;
                 }
             };
-            let Some(src) = endpoint(ctx, sc, &subs, pair.0, true) else { continue };
+            let Some(src) = endpoint(ctx, sc, &subs, pair.0, true) else {
+                continue;
+            };
             let dsts: Vec<&Node> = match &pair.1.kind {
                 Kind::List(v) => v.iter().collect(),
                 _ => vec![pair.1],
             };
             for d in dsts {
                 if let Some(dst) = endpoint(ctx, sc, &subs, d, false) {
-                    ctx.links.push(FlatLink { src: src.clone(), dst, origin: (file, item.span) });
+                    ctx.links.push(FlatLink {
+                        src: src.clone(),
+                        dst,
+                        origin: (file, item.span),
+                    });
                 }
             }
         }
@@ -678,15 +982,32 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                     }
                 }
             }
-            _ => ctx.diags.push(Diagnostic::new(file, l.span, "`log` must be a list of signal names such as \"plant.y\"")),
+            _ => ctx.diags.push(Diagnostic::new(
+                file,
+                l.span,
+                "`log` must be a list of signal names such as \"plant.y\"",
+            )),
         }
     }
 }
 
 /// Parses an endpoint string in a scope and rewrites references to subsystem ports.
-fn endpoint(ctx: &mut Ctx<'_>, sc: &Scope, subs: &BTreeMap<String, SubInfo>, n: &Node, output: bool) -> Option<Endpoint> {
+fn endpoint(
+    ctx: &mut Ctx<'_>,
+    sc: &Scope,
+    subs: &BTreeMap<String, SubInfo>,
+    n: &Node,
+    output: bool,
+) -> Option<Endpoint> {
     let Kind::Str(s) = &n.kind else {
-        ctx.diags.push(Diagnostic::new(sc.file, n.span, format!("expected a signal such as \"block.port\", found {}", n.describe())));
+        ctx.diags.push(Diagnostic::new(
+            sc.file,
+            n.span,
+            format!(
+                "expected a signal such as \"block.port\", found {}",
+                n.describe()
+            ),
+        ));
         return None;
     };
     let mut e = match Endpoint::parse(s) {
@@ -697,16 +1018,33 @@ fn endpoint(ctx: &mut Ctx<'_>, sc: &Scope, subs: &BTreeMap<String, SubInfo>, n: 
         }
     };
     if let Some(info) = subs.get(&e.block) {
-        let ports = if output { &info.outports } else { &info.inports };
+        let ports = if output {
+            &info.outports
+        } else {
+            &info.inports
+        };
         let kind = if output { OUTPORT } else { INPORT };
         let port = match &e.port {
-            Some(p) => match ports.iter().position(|q| q == p).or_else(|| p.parse::<usize>().ok().filter(|k| *k >= 1 && *k <= ports.len()).map(|k| k - 1)) {
+            Some(p) => match ports.iter().position(|q| q == p).or_else(|| {
+                p.parse::<usize>()
+                    .ok()
+                    .filter(|k| *k >= 1 && *k <= ports.len())
+                    .map(|k| k - 1)
+            }) {
                 Some(i) => ports[i].clone(),
                 None => {
                     ctx.diags.push(Diagnostic::new(
                         sc.file,
                         n.span,
-                        format!("subsystem `{}` has no {kind} `{p}`; its {kind}s: {}", e.block, if ports.is_empty() { "none".into() } else { ports.join(", ") }),
+                        format!(
+                            "subsystem `{}` has no {kind} `{p}`; its {kind}s: {}",
+                            e.block,
+                            if ports.is_empty() {
+                                "none".into()
+                            } else {
+                                ports.join(", ")
+                            }
+                        ),
                     ));
                     return None;
                 }
@@ -716,7 +1054,10 @@ fn endpoint(ctx: &mut Ctx<'_>, sc: &Scope, subs: &BTreeMap<String, SubInfo>, n: 
                 ctx.diags.push(Diagnostic::new(
                     sc.file,
                     n.span,
-                    format!("`{s}` must name one of the subsystem's {kind}s: {}", ports.join(", ")),
+                    format!(
+                        "`{s}` must name one of the subsystem's {kind}s: {}",
+                        ports.join(", ")
+                    ),
                 ));
                 return None;
             }
@@ -729,30 +1070,69 @@ fn endpoint(ctx: &mut Ctx<'_>, sc: &Scope, subs: &BTreeMap<String, SubInfo>, n: 
     Some(e)
 }
 
-fn subsystem(ctx: &mut Ctx<'_>, sc: &mut Scope, name: &str, full: &str, bnode: &Node, fields: &[(String, Span, Node)]) -> Option<SubInfo> {
+fn subsystem(
+    ctx: &mut Ctx<'_>,
+    sc: &mut Scope,
+    name: &str,
+    full: &str,
+    bnode: &Node,
+    fields: &[(String, Span, Node)],
+) -> Option<SubInfo> {
     let file = sc.file;
     let Some((_, _, fnode)) = fields.iter().find(|(k, _, _)| k == "file") else {
-        ctx.diags.push(Diagnostic::new(file, bnode.span, format!("subsystem `{name}` needs `file: \"path.ron\"`")).block(full));
+        ctx.diags.push(
+            Diagnostic::new(
+                file,
+                bnode.span,
+                format!("subsystem `{name}` needs `file: \"path.ron\"`"),
+            )
+            .block(full),
+        );
         return None;
     };
     let Kind::Str(rel) = &fnode.kind else {
-        ctx.diags.push(Diagnostic::new(file, fnode.span, "`file` must be a string path"));
+        ctx.diags.push(Diagnostic::new(
+            file,
+            fnode.span,
+            "`file` must be a string path",
+        ));
         return None;
     };
     let path = sc.dir.join(rel);
     let canon = path.canonicalize().unwrap_or_else(|_| path.clone());
     if sc.stack.contains(&canon) {
-        ctx.diags.push(Diagnostic::new(file, fnode.span, format!("subsystem `{name}` includes `{rel}`, which includes itself")).block(full));
+        ctx.diags.push(
+            Diagnostic::new(
+                file,
+                fnode.span,
+                format!("subsystem `{name}` includes `{rel}`, which includes itself"),
+            )
+            .block(full),
+        );
         return None;
     }
     if sc.stack.len() >= MAX_DEPTH {
-        ctx.diags.push(Diagnostic::new(file, fnode.span, format!("subsystems nested deeper than {MAX_DEPTH}")).block(full));
+        ctx.diags.push(
+            Diagnostic::new(
+                file,
+                fnode.span,
+                format!("subsystems nested deeper than {MAX_DEPTH}"),
+            )
+            .block(full),
+        );
         return None;
     }
     let text = match std::fs::read_to_string(&path) {
         Ok(t) => t,
         Err(e) => {
-            ctx.diags.push(Diagnostic::new(file, fnode.span, format!("cannot read subsystem file `{}`: {e}", path.display())).block(full));
+            ctx.diags.push(
+                Diagnostic::new(
+                    file,
+                    fnode.span,
+                    format!("cannot read subsystem file `{}`: {e}", path.display()),
+                )
+                .block(full),
+            );
             return None;
         }
     };
@@ -763,7 +1143,18 @@ fn subsystem(ctx: &mut Ctx<'_>, sc: &mut Scope, name: &str, full: &str, bnode: &
         sub_file,
         &doc,
         "the subsystem diagram",
-        &["name", "description", "start_time", "stop_time", "solver", "output", "variables", "blocks", "connections", "log"],
+        &[
+            "name",
+            "description",
+            "start_time",
+            "stop_time",
+            "solver",
+            "output",
+            "variables",
+            "blocks",
+            "connections",
+            "log",
+        ],
     );
     // Variables: the file's defaults, then the instance's values.
     let mut vars = variables(ctx, sub_file, &doc, &sc.vars, "");
@@ -775,7 +1166,14 @@ fn subsystem(ctx: &mut Ctx<'_>, sc: &mut Scope, name: &str, full: &str, bnode: &
                 Diagnostic::new(
                     file,
                     *kspan,
-                    format!("subsystem `{rel}` has no variable `{k}`; its variables: {}", if known.is_empty() { "none".into() } else { known.join(", ") }),
+                    format!(
+                        "subsystem `{rel}` has no variable `{k}`; its variables: {}",
+                        if known.is_empty() {
+                            "none".into()
+                        } else {
+                            known.join(", ")
+                        }
+                    ),
                 )
                 .block(full),
             );
@@ -790,7 +1188,11 @@ fn subsystem(ctx: &mut Ctx<'_>, sc: &mut Scope, name: &str, full: &str, bnode: &
             vars.insert(o.param.clone(), o.value.clone());
         } else {
             let (f, s) = (o.file, o.value.span);
-            ctx.diags.push(Diagnostic::new(f, s, format!("subsystem `{full}` has no variable `{}`", o.param)));
+            ctx.diags.push(Diagnostic::new(
+                f,
+                s,
+                format!("subsystem `{full}` has no variable `{}`", o.param),
+            ));
         }
     }
     let (l, c) = ctx.sources.line_col(file, bnode.span.start);
@@ -806,8 +1208,15 @@ fn subsystem(ctx: &mut Ctx<'_>, sc: &mut Scope, name: &str, full: &str, bnode: &
         chain,
         stack,
     };
-    let mut info = SubInfo { inports: Vec::new(), outports: Vec::new() };
-    if let Some(Node { kind: Kind::Map(items), .. }) = doc.field("blocks") {
+    let mut info = SubInfo {
+        inports: Vec::new(),
+        outports: Vec::new(),
+    };
+    if let Some(Node {
+        kind: Kind::Map(items),
+        ..
+    }) = doc.field("blocks")
+    {
         let mut ports: Vec<(f64, bool, String)> = Vec::new();
         for (k, b) in items {
             let t = match &b.kind {
@@ -815,7 +1224,16 @@ fn subsystem(ctx: &mut Ctx<'_>, sc: &mut Scope, name: &str, full: &str, bnode: &
                 _ => continue,
             };
             if let (Kind::Str(n) | Kind::Ident(n), true) = (&k.kind, t == INPORT || t == OUTPORT) {
-                let idx = b.field("index").and_then(|i| if let Kind::Num(x) = i.kind { Some(x) } else { None }).unwrap_or(f64::INFINITY);
+                let idx = b
+                    .field("index")
+                    .and_then(|i| {
+                        if let Kind::Num(x) = i.kind {
+                            Some(x)
+                        } else {
+                            None
+                        }
+                    })
+                    .unwrap_or(f64::INFINITY);
                 ports.push((idx, t == INPORT, n.clone()));
             }
         }
@@ -836,7 +1254,10 @@ struct PortBlock {
 impl Block for PortBlock {
     fn interface(&self) -> Interface {
         let w = self.width.map_or(Width::Inherited, Width::Fixed);
-        Interface::new(vec![PortDecl::input("u", w, true)], vec![PortDecl::output("y", w)])
+        Interface::new(
+            vec![PortDecl::input("u", w, true)],
+            vec![PortDecl::output("y", w)],
+        )
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -850,13 +1271,26 @@ fn port_block(ctx: &mut Ctx<'_>, fb: &FlatBlock, params: &Params) -> Option<Box<
         Ok(0) => None,
         Ok(w) => Some(w),
         Err(e) => {
-            ctx.diags.push(Diagnostic::new(fb.origin.0, e.span.unwrap_or(fb.origin.1), e.to_string()).block(&fb.name));
+            ctx.diags.push(
+                Diagnostic::new(fb.origin.0, e.span.unwrap_or(fb.origin.1), e.to_string())
+                    .block(&fb.name),
+            );
             return None;
         }
     };
     let _ = params.number("index");
     for (p, span) in params.unused() {
-        ctx.diags.push(Diagnostic::new(fb.origin.0, span, format!("{} has no parameter `{p}`; its parameters: index, width", fb.type_name)).block(&fb.name));
+        ctx.diags.push(
+            Diagnostic::new(
+                fb.origin.0,
+                span,
+                format!(
+                    "{} has no parameter `{p}`; its parameters: index, width",
+                    fb.type_name
+                ),
+            )
+            .block(&fb.name),
+        );
     }
     Some(Box::new(PortBlock { width }))
 }
@@ -873,9 +1307,23 @@ pub fn builtin_docs() -> Vec<(&'static str, BlockDoc)> {
                           ports (named after them, ordered by `index`). Other fields set the file's `variables`, \
                           which its blocks read as `Var(\"name\")`. Flattened at load; inner blocks are named \
                           `subsystem/block`.",
-                params: vec![ParamDoc { name: "file", kind: "string", default: "required", units: "", meaning: "path relative to the including file" }],
-                inputs: vec![PortDoc { name: "(its Inports)", width: "as inside", meaning: "" }],
-                outputs: vec![PortDoc { name: "(its Outports)", width: "as inside", meaning: "" }],
+                params: vec![ParamDoc {
+                    name: "file",
+                    kind: "string",
+                    default: "required",
+                    units: "",
+                    meaning: "path relative to the including file",
+                }],
+                inputs: vec![PortDoc {
+                    name: "(its Inports)",
+                    width: "as inside",
+                    meaning: "",
+                }],
+                outputs: vec![PortDoc {
+                    name: "(its Outports)",
+                    width: "as inside",
+                    meaning: "",
+                }],
                 sample_time: "as the blocks inside",
                 feedthrough: "as the blocks inside",
             },
@@ -886,11 +1334,27 @@ pub fn builtin_docs() -> Vec<(&'static str, BlockDoc)> {
                 category: "Structure",
                 summary: "An input port of a subsystem file; the block's name is the port's name.",
                 params: vec![
-                    ParamDoc { name: "index", kind: "number", default: "file order", units: "", meaning: "port order" },
-                    ParamDoc { name: "width", kind: "whole number", default: "inherited", units: "", meaning: "fixed width" },
+                    ParamDoc {
+                        name: "index",
+                        kind: "number",
+                        default: "file order",
+                        units: "",
+                        meaning: "port order",
+                    },
+                    ParamDoc {
+                        name: "width",
+                        kind: "whole number",
+                        default: "inherited",
+                        units: "",
+                        meaning: "fixed width",
+                    },
                 ],
                 inputs: vec![],
-                outputs: vec![PortDoc { name: "y", width: "n", meaning: "the signal entering the subsystem" }],
+                outputs: vec![PortDoc {
+                    name: "y",
+                    width: "n",
+                    meaning: "the signal entering the subsystem",
+                }],
                 sample_time: "inherited",
                 feedthrough: "yes",
             },
@@ -901,10 +1365,26 @@ pub fn builtin_docs() -> Vec<(&'static str, BlockDoc)> {
                 category: "Structure",
                 summary: "An output port of a subsystem file; the block's name is the port's name.",
                 params: vec![
-                    ParamDoc { name: "index", kind: "number", default: "file order", units: "", meaning: "port order" },
-                    ParamDoc { name: "width", kind: "whole number", default: "inherited", units: "", meaning: "fixed width" },
+                    ParamDoc {
+                        name: "index",
+                        kind: "number",
+                        default: "file order",
+                        units: "",
+                        meaning: "port order",
+                    },
+                    ParamDoc {
+                        name: "width",
+                        kind: "whole number",
+                        default: "inherited",
+                        units: "",
+                        meaning: "fixed width",
+                    },
                 ],
-                inputs: vec![PortDoc { name: "u", width: "n", meaning: "the signal leaving the subsystem" }],
+                inputs: vec![PortDoc {
+                    name: "u",
+                    width: "n",
+                    meaning: "the signal leaving the subsystem",
+                }],
                 outputs: vec![],
                 sample_time: "inherited",
                 feedthrough: "yes",

@@ -76,7 +76,11 @@ struct P<'a> {
 
 /// Parses a RON document into a spanned tree.
 pub fn parse(src: &str) -> Result<Node, SyntaxError> {
-    let mut p = P { s: src.as_bytes(), src, i: 0 };
+    let mut p = P {
+        s: src.as_bytes(),
+        src,
+        i: 0,
+    };
     p.ws()?;
     // Inner attributes such as `#![enable(implicit_some)]`.
     while p.peek() == Some(b'#') {
@@ -98,7 +102,10 @@ pub fn parse(src: &str) -> Result<Node, SyntaxError> {
 
 impl P<'_> {
     fn err(&self, m: &str) -> SyntaxError {
-        SyntaxError { pos: self.i, message: m.to_string() }
+        SyntaxError {
+            pos: self.i,
+            message: m.to_string(),
+        }
     }
 
     fn peek(&self) -> Option<u8> {
@@ -168,7 +175,9 @@ impl P<'_> {
     fn value(&mut self) -> Result<Node, SyntaxError> {
         self.ws()?;
         let start = self.i;
-        let c = self.peek().ok_or_else(|| self.err("unexpected end of input"))?;
+        let c = self
+            .peek()
+            .ok_or_else(|| self.err("unexpected end of input"))?;
         let kind = match c {
             b'[' => {
                 self.i += 1;
@@ -222,7 +231,10 @@ impl P<'_> {
             b'\'' => {
                 self.i += 1;
                 let rest = &self.src[self.i..];
-                let ch = rest.chars().next().ok_or_else(|| self.err("unterminated char"))?;
+                let ch = rest
+                    .chars()
+                    .next()
+                    .ok_or_else(|| self.err("unterminated char"))?;
                 let mut out = String::new();
                 if ch == '\\' {
                     self.i += 1;
@@ -243,7 +255,10 @@ impl P<'_> {
             }
             _ => return Err(self.err("expected a value")),
         };
-        Ok(Node { kind, span: Span { start, end: self.i } })
+        Ok(Node {
+            kind,
+            span: Span { start, end: self.i },
+        })
     }
 
     fn raw_ahead(&self) -> bool {
@@ -294,8 +309,13 @@ impl P<'_> {
                     break;
                 }
                 let fs = self.i;
-                let k = self.ident().ok_or_else(|| self.err("expected a field name"))?;
-                let fspan = Span { start: fs, end: self.i };
+                let k = self
+                    .ident()
+                    .ok_or_else(|| self.err("expected a field name"))?;
+                let fspan = Span {
+                    start: fs,
+                    end: self.i,
+                };
                 self.ws()?;
                 if !self.eat(b':') {
                     return Err(self.err("expected `:` after a field name"));
@@ -341,7 +361,11 @@ impl P<'_> {
         }
         if self.s[self.i..].starts_with(b"inf") {
             self.i += 3;
-            return Ok(Kind::Num(if neg { f64::NEG_INFINITY } else { f64::INFINITY }));
+            return Ok(Kind::Num(if neg {
+                f64::NEG_INFINITY
+            } else {
+                f64::INFINITY
+            }));
         }
         if self.s[self.i..].starts_with(b"NaN") {
             self.i += 3;
@@ -351,16 +375,21 @@ impl P<'_> {
             if self.s[self.i..].starts_with(prefix) {
                 self.i += 2;
                 let ds = self.i;
-                while self.peek().is_some_and(|c| c.is_ascii_hexdigit() || c == b'_') {
+                while self
+                    .peek()
+                    .is_some_and(|c| c.is_ascii_hexdigit() || c == b'_')
+                {
                     self.i += 1;
                 }
                 let digits: String = self.src[ds..self.i].chars().filter(|&c| c != '_').collect();
-                let v = i64::from_str_radix(&digits, radix).map_err(|_| self.err("invalid integer"))? as f64;
+                let v = i64::from_str_radix(&digits, radix)
+                    .map_err(|_| self.err("invalid integer"))? as f64;
                 return Ok(Kind::Num(if neg { -v } else { v }));
             }
         }
         while let Some(c) = self.peek() {
-            let exp_sign = matches!(c, b'+' | b'-') && matches!(self.s.get(self.i.wrapping_sub(1)), Some(b'e') | Some(b'E'));
+            let exp_sign = matches!(c, b'+' | b'-')
+                && matches!(self.s.get(self.i.wrapping_sub(1)), Some(b'e') | Some(b'E'));
             if c.is_ascii_digit() || c == b'.' || c == b'_' || c == b'e' || c == b'E' || exp_sign {
                 self.i += 1;
             } else {
@@ -369,11 +398,17 @@ impl P<'_> {
         }
         // Type suffixes such as `1i32` or `1.0f64`.
         let end = self.i;
-        if self.peek().is_some_and(|c| c == b'i' || c == b'u' || c == b'f') {
+        if self
+            .peek()
+            .is_some_and(|c| c == b'i' || c == b'u' || c == b'f')
+        {
             self.ident();
         }
         let text: String = self.src[start..end].chars().filter(|&c| c != '_').collect();
-        text.parse::<f64>().map(Kind::Num).map_err(|_| SyntaxError { pos: start, message: format!("invalid number `{text}`") })
+        text.parse::<f64>().map(Kind::Num).map_err(|_| SyntaxError {
+            pos: start,
+            message: format!("invalid number `{text}`"),
+        })
     }
 
     fn escape(&mut self) -> Result<char, SyntaxError> {
@@ -395,7 +430,8 @@ impl P<'_> {
                 while self.peek().is_some_and(|c| c != b'}') {
                     self.i += 1;
                 }
-                let code = u32::from_str_radix(&self.src[ds..self.i], 16).map_err(|_| self.err("invalid \\u escape"))?;
+                let code = u32::from_str_radix(&self.src[ds..self.i], 16)
+                    .map_err(|_| self.err("invalid \\u escape"))?;
                 self.i += 1;
                 char::from_u32(code).ok_or_else(|| self.err("invalid unicode scalar"))?
             }
@@ -414,7 +450,10 @@ impl P<'_> {
         let mut out = String::new();
         loop {
             let rest = &self.src[self.i..];
-            let ch = rest.chars().next().ok_or_else(|| self.err("unterminated string"))?;
+            let ch = rest
+                .chars()
+                .next()
+                .ok_or_else(|| self.err("unterminated string"))?;
             match ch {
                 '"' => {
                     self.i += 1;
@@ -439,9 +478,13 @@ impl P<'_> {
             hashes += 1;
         }
         self.i += 1; // "
-        let close: String = std::iter::once('"').chain(std::iter::repeat_n('#', hashes)).collect();
+        let close: String = std::iter::once('"')
+            .chain(std::iter::repeat_n('#', hashes))
+            .collect();
         let rest = &self.src[self.i..];
-        let end = rest.find(&close).ok_or_else(|| self.err("unterminated raw string"))?;
+        let end = rest
+            .find(&close)
+            .ok_or_else(|| self.err("unterminated raw string"))?;
         let s = rest[..end].to_string();
         self.i += end + close.len();
         Ok(s)
@@ -471,7 +514,9 @@ mod tests {
             t: -1.5e-3, h: 0x10, i: inf, big: 1_000, r: r#"raw "q""#, c: 'x', on: true,
         )"##;
         let n = parse(src).unwrap();
-        let Kind::Struct(Some(name), fields) = &n.kind else { panic!("{n:?}") };
+        let Kind::Struct(Some(name), fields) = &n.kind else {
+            panic!("{n:?}")
+        };
         assert_eq!(name, "Diagram");
         assert_eq!(fields.len(), 10);
         assert_eq!(n.field("t").unwrap().kind, Kind::Num(-1.5e-3));
@@ -481,7 +526,9 @@ mod tests {
         assert_eq!(n.field("r").unwrap().kind, Kind::Str("raw \"q\"".into()));
         assert_eq!(n.field("on").unwrap().kind, Kind::Bool(true));
         let blocks = n.field("blocks").unwrap();
-        let Kind::Map(entries) = &blocks.kind else { panic!() };
+        let Kind::Map(entries) = &blocks.kind else {
+            panic!()
+        };
         assert_eq!(entries[1].1.kind, Kind::Ident("Step".into()));
         // Spans point at the text.
         let b = &entries[0].1;
