@@ -1022,6 +1022,11 @@ pub(crate) fn base_tick(rates: &[(f64, f64)]) -> Option<f64> {
     if inv >= 1.0 && (1.0 / inv - g).abs() <= 1e-9 * g {
         g = 1.0 / inv;
     }
+    // Incommensurate rates drive the remainder chain to a tiny spurious divisor: a real fundamental step is
+    // not a millionth of the smallest period.
+    if g < 1e-6 * smallest {
+        return None;
+    }
     let ok = vals.iter().all(|&v| {
         let k = (v / g).round();
         k <= 1e12 && (v - k * g).abs() <= 1e-9 * v

@@ -86,11 +86,14 @@ pub struct LoadOptions {
     pub overrides: Vec<String>,
 }
 
+/// A flattened block waiting to be built: its parameters and the spans of their keys.
+type PendingBlock = (FlatBlock, Params, Vec<(String, Span)>);
+
 struct Ctx<'r> {
     reg: &'r Registry,
     sources: Sources,
     diags: Vec<Diagnostic>,
-    blocks: Vec<(FlatBlock, Params, Vec<(String, Span)>)>,
+    blocks: Vec<PendingBlock>,
     links: Vec<FlatLink>,
     logs: Vec<(Endpoint, usize, Span)>,
     overrides: Vec<Override>,
