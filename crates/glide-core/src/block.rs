@@ -4,6 +4,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use crate::model::Slot;
 use crate::record::BlockLog;
 use crate::sample::SampleTime;
 
@@ -112,6 +113,9 @@ pub struct Interface {
     pub logs_inputs: bool,
     /// Whether the block schedules time events through [`Block::next_time_event`].
     pub time_events: bool,
+    /// Whether the engine calls [`Block::major_step`] after every major step (for work memory that follows
+    /// the solution, e.g. a delay line).
+    pub major_steps: bool,
 }
 
 impl Interface {
@@ -124,6 +128,7 @@ impl Interface {
             sample_time: SampleTime::Inherited,
             logs_inputs: false,
             time_events: false,
+            major_steps: false,
         }
     }
 
@@ -148,6 +153,12 @@ impl Interface {
     /// Marks the block as scheduling time events.
     pub fn with_time_events(mut self) -> Self {
         self.time_events = true;
+        self
+    }
+
+    /// Asks for [`Block::major_step`] calls after every major step.
+    pub fn with_major_steps(mut self) -> Self {
+        self.major_steps = true;
         self
     }
 }
@@ -240,18 +251,20 @@ impl BlockError {
 }
 
 /// What a block can read while computing: time, its inputs, states, work memory and parameters.
+///
+/// Accessors slice the run's buffers on demand, so a block pays only for what it reads.
 #[derive(Debug)]
 pub struct Cx<'a> {
     pub(crate) t: f64,
     pub(crate) major: bool,
     pub(crate) hit: bool,
+    pub(crate) s: &'a Slot,
+    pub(crate) off: &'a [usize],
     pub(crate) u: &'a [f64],
-    pub(crate) u_off: &'a [usize],
     pub(crate) x: &'a [f64],
     pub(crate) xd: &'a [f64],
     pub(crate) work: &'a [f64],
     pub(crate) p: &'a [f64],
-    pub(crate) p_off: &'a [usize],
 }
 
 impl<'a> Cx<'a> {
@@ -277,43 +290,47 @@ impl<'a> Cx<'a> {
     /// Input port `i`.
     #[inline]
     pub fn input(&self, i: usize) -> &'a [f64] {
-        &self.u[self.u_off[i]..self.u_off[i + 1]]
+        let o = self.s.u_off.start + i;
+        let b = self.s.u.start;
+        &self.u[b + self.off[o]..b + self.off[o + 1]]
     }
 
     /// Number of input ports.
     #[inline]
     pub fn n_inputs(&self) -> usize {
-        self.u_off.len() - 1
+        self.s.u_off.len() - 1
     }
 
     /// Continuous states.
     #[inline]
     pub fn x(&self) -> &'a [f64] {
-        self.x
+        &self.x[self.s.x.clone()]
     }
 
     /// Discrete states.
     #[inline]
     pub fn xd(&self) -> &'a [f64] {
-        self.xd
+        &self.xd[self.s.xd.clone()]
     }
 
     /// Work memory.
     #[inline]
     pub fn work(&self) -> &'a [f64] {
-        self.work
+        &self.work[self.s.work.clone()]
     }
 
     /// Parameter `i` (in declaration order).
     #[inline]
     pub fn param(&self, i: usize) -> &'a [f64] {
-        &self.p[self.p_off[i]..self.p_off[i + 1]]
+        let o = self.s.p_off.start + i;
+        let b = self.s.p.start;
+        &self.p[b + self.off[o]..b + self.off[o + 1]]
     }
 
     /// First element of parameter `i`.
     #[inline]
     pub fn scalar(&self, i: usize) -> f64 {
-        self.p[self.p_off[i]]
+        self.p[self.s.p.start + self.off[self.s.p_off.start + i]]
     }
 }
 
@@ -434,7 +451,7 @@ pub trait Block: Send + Sync + fmt::Debug {
     }
 
     /// Called after every major step (accepted step, sample hit or event) to update work memory, e.g. a
-    /// delay line.
+    /// delay line. Only called when the interface sets `major_steps` (discrete blocks: at their hits).
     fn major_step(&self, _cx: &Cx<'_>, _work: &mut [f64]) -> Result<(), BlockError> {
         Ok(())
     }

@@ -748,7 +748,7 @@ impl DiagramBuilder {
         let with_x = by_order(&|s| !s.x.is_empty());
         let with_zc = by_order(&|s| !s.zc.is_empty());
         let with_te = by_order(&|s| s.iface.time_events);
-        let with_work = by_order(&|s| !s.work.is_empty());
+        let with_work = by_order(&|s| s.iface.major_steps);
         let ticks = base_tick(&rates).map(|b| {
             (
                 b,

@@ -15,26 +15,28 @@ pub(crate) enum Rate {
     Constant,
 }
 
-/// One block in a compiled model with its offsets into the context's buffers.
+/// One block in a compiled model with its offsets into the context's buffers. What the step loop reads
+/// comes first (`repr(C)` keeps that order), the descriptive rest after.
 #[derive(Debug)]
+#[repr(C)]
 pub(crate) struct Slot {
-    pub name: String,
-    pub block: Box<dyn Block>,
-    pub iface: Interface,
-    pub layout: Layout,
-    pub rate: Rate,
-    pub u: Range<usize>,
-    pub u_off: Range<usize>,
-    pub y: Range<usize>,
-    pub y_off: Range<usize>,
-    pub p: Range<usize>,
-    pub p_off: Range<usize>,
-    pub x: Range<usize>,
-    pub xd: Range<usize>,
-    pub work: Range<usize>,
-    pub zc: Range<usize>,
-    pub gather: Range<usize>,
-    pub input_widths: Vec<usize>,
+    pub(crate) block: Box<dyn Block>,
+    pub(crate) rate: Rate,
+    pub(crate) gather: Range<usize>,
+    pub(crate) u: Range<usize>,
+    pub(crate) u_off: Range<usize>,
+    pub(crate) y: Range<usize>,
+    pub(crate) y_off: Range<usize>,
+    pub(crate) p: Range<usize>,
+    pub(crate) p_off: Range<usize>,
+    pub(crate) x: Range<usize>,
+    pub(crate) xd: Range<usize>,
+    pub(crate) work: Range<usize>,
+    pub(crate) zc: Range<usize>,
+    pub(crate) name: String,
+    pub(crate) iface: Interface,
+    pub(crate) layout: Layout,
+    pub(crate) input_widths: Vec<usize>,
 }
 
 /// A contiguous copy from the signal buffer into a block's input buffer.

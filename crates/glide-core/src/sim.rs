@@ -138,13 +138,13 @@ fn make_cx<'a>(
         t,
         major,
         hit: true,
-        u: &u[s.u.clone()],
-        u_off: &m.offsets[s.u_off.clone()],
-        x: &x[s.x.clone()],
-        xd: &xd[s.xd.clone()],
-        work: &work[s.work.clone()],
-        p: &p[s.p.clone()],
-        p_off: &m.offsets[s.p_off.clone()],
+        s,
+        off: &m.offsets,
+        u,
+        x,
+        xd,
+        work,
+        p,
     }
 }
 
@@ -186,6 +186,9 @@ fn outputs_major(
     x: &[f64],
     hits: &[bool],
 ) -> Result<(), Halt> {
+    if !hits.iter().any(|&h| h) {
+        return outputs_cont(m, sig, t, x, true);
+    }
     for &b in &m.order {
         match m.slots[b].rate {
             Rate::Continuous => eval_outputs(m, b, sig, t, x, true)?,
@@ -232,9 +235,9 @@ fn with_states(
 ) -> Result<(), Halt> {
     let s = &m.slots[b];
     let (nx, nd, nw) = (s.x.len(), s.xd.len(), s.work.len());
-    scr.x[..nx].copy_from_slice(&x[s.x.clone()]);
-    scr.xd[..nd].copy_from_slice(&sig.xd[s.xd.clone()]);
-    scr.work[..nw].copy_from_slice(&sig.work[s.work.clone()]);
+    copy_small(&mut scr.x[..nx], &x[s.x.clone()]);
+    copy_small(&mut scr.xd[..nd], &sig.xd[s.xd.clone()]);
+    copy_small(&mut scr.work[..nw], &sig.work[s.work.clone()]);
     {
         let Signals { y, u, xd, work, p } = &mut *sig;
         gather(m, s, u, y);
@@ -246,10 +249,18 @@ fn with_states(
         };
         f(&cx, &mut st).map_err(|e| block_err(s, t, e))?;
     }
-    x[s.x.clone()].copy_from_slice(&scr.x[..nx]);
-    sig.xd[s.xd.clone()].copy_from_slice(&scr.xd[..nd]);
-    sig.work[s.work.clone()].copy_from_slice(&scr.work[..nw]);
+    copy_small(&mut x[s.x.clone()], &scr.x[..nx]);
+    copy_small(&mut sig.xd[s.xd.clone()], &scr.xd[..nd]);
+    copy_small(&mut sig.work[s.work.clone()], &scr.work[..nw]);
     Ok(())
+}
+
+/// Copies a block-sized slice; the short loop beats a `memcpy` call for the handful of values blocks have.
+#[inline]
+fn copy_small(dst: &mut [f64], src: &[f64]) {
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = *s;
+    }
 }
 
 #[inline]
@@ -352,6 +363,11 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
 }
 
 fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
+    // One contiguous pass over each buffer; the search for the culprit runs only when something is off.
+    let finite = |v: &[f64]| v.iter().fold(0.0f64, |acc, &z| acc + (z - z)) == 0.0;
+    if finite(x) && finite(&sig.y) && finite(&sig.xd) {
+        return Ok(());
+    }
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         let (block, signal) = m.state_name(i);
         return Err(SimError::NonFinite {
