@@ -364,7 +364,7 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
 
 fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
     // One contiguous pass over each buffer; the search for the culprit runs only when something is off.
-    let finite = |v: &[f64]| v.iter().fold(0.0f64, |acc, &z| acc + (z - z)) == 0.0;
+    let finite = |v: &[f64]| v.iter().all(|z| z.is_finite());
     if finite(x) && finite(&sig.y) && finite(&sig.xd) {
         return Ok(());
     }
