@@ -2,6 +2,7 @@
 //!
 //! This package provides the `glide` binary and re-exports the workspace crates for Rust users.
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub use glide_blocks as blocks;
 pub use glide_cli as cli;

@@ -1,6 +1,7 @@
 //! Glide's block library: sources, math, continuous, discrete and sink blocks, each with its documentation,
 //! registered explicitly into a [`glide_core::Registry`] by [`register`].
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 pub mod continuous;
 pub mod discrete;

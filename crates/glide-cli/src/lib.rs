@@ -3,6 +3,7 @@
 //! Exit codes: 0 success, 1 the simulation failed (results so far are written), 2 bad input (diagram, options
 //! or files).
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};

@@ -6,6 +6,7 @@
 //! [`Model`]. Everything that changes during a run lives in a [`Context`]; [`simulate`] owns the loop: solver
 //! steps, sample hits, zero crossings, time events and logging on an output grid.
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod block;
 mod compile;

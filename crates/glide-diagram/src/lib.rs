@@ -5,6 +5,7 @@
 //! subsystem files (with their `variables`), applies `--set` overrides, builds blocks from a
 //! [`glide_core::Registry`] and compiles the [`glide_core::Model`].
 #![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 mod error;
 mod load;
