@@ -178,20 +178,26 @@ impl Observer for Progress {
         if !self.enabled || !self.n.is_multiple_of(256) {
             return true;
         }
-        if self.bar.is_none() && self.start.elapsed() > Duration::from_secs(1) {
+        let elapsed = self.start.elapsed();
+        let span = (self.stop - self.t0).max(f64::MIN_POSITIVE);
+        let frac = ((t - self.t0) / span).clamp(0.0, 1.0);
+        if self.bar.is_none() && elapsed > Duration::from_secs(1) {
             let bar = indicatif::ProgressBar::new(1000);
             bar.set_style(
-                indicatif::ProgressStyle::with_template(
-                    "{bar:40} {percent:>3}% t = {msg} s, eta {eta}",
-                )
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                indicatif::ProgressStyle::with_template("{bar:40} {percent:>3}% {msg}")
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
             );
             self.bar = Some(bar);
         }
         if let Some(b) = &self.bar {
-            let span = (self.stop - self.t0).max(f64::MIN_POSITIVE);
-            b.set_position((((t - self.t0) / span) * 1000.0) as u64);
-            b.set_message(format!("{t:.3}"));
+            // Remaining wall time from the average rate so far (simulated time per wall second).
+            let eta = if frac > 0.0 {
+                elapsed.as_secs_f64() * (1.0 - frac) / frac
+            } else {
+                f64::NAN
+            };
+            b.set_message(format!("t = {t:.3} s, about {eta:.0} s left"));
+            b.set_position((frac * 1000.0) as u64);
         }
         true
     }
@@ -496,8 +502,36 @@ fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
                         .next()
                         .unwrap_or("")
                         .trim_end_matches('.');
-                    println!("{:<16} {:<11} {first}", bt.name, bt.doc.category);
+                    let d = &bt.doc;
+                    let params: Vec<String> = d
+                        .params
+                        .iter()
+                        .map(|p| format!("{}={}", p.name, p.default))
+                        .collect();
+                    let ports = |v: &[glide_core::PortDoc]| {
+                        if v.is_empty() {
+                            "-".to_string()
+                        } else {
+                            v.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+                        }
+                    };
+                    println!("{} ({}): {first}", bt.name, d.category);
+                    println!(
+                        "    params: {}",
+                        if params.is_empty() {
+                            "-".to_string()
+                        } else {
+                            params.join(", ")
+                        }
+                    );
+                    println!(
+                        "    inputs: {}; outputs: {}; sample time: {}",
+                        ports(&d.inputs),
+                        ports(&d.outputs),
+                        d.sample_time
+                    );
                 }
+                println!("\n`glide blocks TYPE` documents one type in full.");
             }
             EXIT_OK
         }
