@@ -70,6 +70,11 @@ enum Cmd {
         /// Diagram file (.ron).
         file: PathBuf,
     },
+    /// Isoglide3 robot: inverse and forward kinematics, workspace.
+    Ig3 {
+        #[command(subcommand)]
+        cmd: Ig3Cmd,
+    },
     /// List block types, or document one.
     Blocks {
         /// A block type to document.
@@ -80,11 +85,274 @@ enum Cmd {
     },
 }
 
+#[derive(clap::Args, Debug)]
+struct RobotArgs {
+    /// Robot file (RON) [default: the built-in design, as diagrams/robots/isoglide3.ron].
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Override a robot number: l1, l2, l, d, home, stroke, branch (e.g. `--set l1=0.6`), repeatable.
+    #[arg(long = "set", value_name = "NAME=VALUE")]
+    set: Vec<String>,
+    /// Assembly branch per leg, e.g. `1,-1,1`.
+    #[arg(long, allow_hyphen_values = true)]
+    branch: Option<String>,
+}
+
+#[derive(Subcommand, Debug)]
+enum Ig3Cmd {
+    /// Inverse kinematics: slider positions, passive angles and margins for a platform position.
+    #[command(after_help = AFTER_HELP)]
+    Ik {
+        /// x, m.
+        #[arg(allow_negative_numbers = true)]
+        x: f64,
+        /// y, m.
+        #[arg(allow_negative_numbers = true)]
+        y: f64,
+        /// z, m.
+        #[arg(allow_negative_numbers = true)]
+        z: f64,
+        #[command(flatten)]
+        robot: RobotArgs,
+        /// One JSON object: {"p", "d", "theta", "margin", ...}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Forward kinematics: platform position, passive angles and margins for slider positions.
+    #[command(after_help = AFTER_HELP)]
+    Fk {
+        /// d1, m.
+        #[arg(allow_negative_numbers = true)]
+        d1: f64,
+        /// d2, m.
+        #[arg(allow_negative_numbers = true)]
+        d2: f64,
+        /// d3, m.
+        #[arg(allow_negative_numbers = true)]
+        d3: f64,
+        #[command(flatten)]
+        robot: RobotArgs,
+        /// One JSON object: {"p", "d", "theta", "margin", ...}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The workspace on a grid: volume, bounding box, CSV point cloud, PNG margin maps.
+    Workspace {
+        /// Grid spacing, m.
+        #[arg(long, default_value_t = 0.01)]
+        resolution: f64,
+        /// Minimum leg margin |sin(θi2 - θi1)| for a point to count.
+        #[arg(long, default_value_t = 0.2)]
+        margin: f64,
+        /// Point the slice planes pass through, `x,y,z` [default: the home pose].
+        #[arg(long, allow_hyphen_values = true)]
+        slice: Option<String>,
+        /// Output directory [default: out/ig3_workspace].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        robot: RobotArgs,
+    },
+}
+
+fn parse_list(s: &str, what: &str) -> Result<Vec<f64>, String> {
+    s.split(',')
+        .map(|t| {
+            t.trim()
+                .parse::<f64>()
+                .map_err(|_| format!("{what}: `{t}` is not a number"))
+        })
+        .collect()
+}
+
+fn robot_of(a: &RobotArgs) -> Result<glide_ig3::Robot, String> {
+    let mut r = match &a.robot {
+        Some(p) => glide_ig3::Robot::load(p).map_err(|e| e.to_string())?,
+        None => glide_ig3::Robot::default(),
+    };
+    for s in &a.set {
+        let (k, v) = s
+            .split_once('=')
+            .ok_or_else(|| format!("--set {s}: expected NAME=VALUE"))?;
+        let vals = parse_list(
+            v.trim()
+                .trim_start_matches(['[', '('])
+                .trim_end_matches([']', ')']),
+            &format!("--set {k}"),
+        )?;
+        r.set(k.trim(), &vals).map_err(|e| e.to_string())?;
+    }
+    if let Some(b) = &a.branch {
+        let v = parse_list(b, "--branch")?;
+        r.set("branch", &v).map_err(|e| e.to_string())?;
+    }
+    Ok(r)
+}
+
+fn pose_json(r: &glide_ig3::Robot, pose: &glide_ig3::Pose) -> serde_json::Value {
+    serde_json::json!({
+        "p": pose.p,
+        "d": pose.d,
+        "theta": pose.theta,
+        "margin": pose.margin,
+        "min_margin": pose.min_margin(),
+        "reach": pose.reach,
+        "branch": r.branch,
+    })
+}
+
+fn print_pose(r: &glide_ig3::Robot, pose: &glide_ig3::Pose, json: bool) {
+    if json {
+        println!("{}", pose_json(r, pose));
+        return;
+    }
+    println!("robot: {}", r.name);
+    println!(
+        "p      = ({:.6}, {:.6}, {:.6}) m",
+        pose.p[0], pose.p[1], pose.p[2]
+    );
+    println!(
+        "d      = ({:.6}, {:.6}, {:.6}) m",
+        pose.d[0], pose.d[1], pose.d[2]
+    );
+    for i in 0..3 {
+        println!(
+            "leg {}: θ{}1 = {:+.6} rad, θ{}2 = {:+.6} rad, reach {:.6} m, margin {:.6} (branch {:+})",
+            i + 1,
+            i + 1,
+            pose.theta[i][0],
+            i + 1,
+            pose.theta[i][1],
+            pose.reach[i],
+            pose.margin[i],
+            r.branch[i]
+        );
+    }
+    println!("minimum margin {:.6}", pose.min_margin());
+}
+
+fn ig3(cmd: Ig3Cmd) -> u8 {
+    let bad = |m: String| {
+        eprintln!("error: {m}");
+        EXIT_BAD_INPUT
+    };
+    match cmd {
+        Ig3Cmd::Ik {
+            x,
+            y,
+            z,
+            robot,
+            json,
+        }
+        | Ig3Cmd::Fk {
+            d1: x,
+            d2: y,
+            d3: z,
+            robot,
+            json,
+        } => {
+            let r = match robot_of(&robot) {
+                Ok(r) => r,
+                Err(m) => return bad(m),
+            };
+            match glide_ig3::ik(&r, [x, y, z]) {
+                Ok(pose) => {
+                    print_pose(&r, &pose, json);
+                    EXIT_OK
+                }
+                Err(e) => bad(e.to_string()),
+            }
+        }
+        Ig3Cmd::Workspace {
+            resolution,
+            margin,
+            slice,
+            out,
+            robot,
+        } => {
+            let r = match robot_of(&robot) {
+                Ok(r) => r,
+                Err(m) => return bad(m),
+            };
+            if !(resolution.is_finite() && resolution > 0.0) {
+                return bad(format!("--resolution must be > 0, got {resolution}"));
+            }
+            if !(0.0..=1.0).contains(&margin) {
+                return bad(format!("--margin must be in [0, 1], got {margin}"));
+            }
+            let cells = (0..3)
+                .map(|i| (2.0 * r.stroke[i] / resolution).round().max(1.0))
+                .product::<f64>();
+            if cells > 2e9 {
+                return bad(format!(
+                    "a grid of {cells:.0} cells is too large; use a coarser --resolution"
+                ));
+            }
+            let at = match slice.as_deref().map(|s| parse_list(s, "--slice")) {
+                None => r.home,
+                Some(Ok(v)) if v.len() == 3 => [v[0], v[1], v[2]],
+                Some(Ok(v)) => return bad(format!("--slice needs x,y,z, got {} numbers", v.len())),
+                Some(Err(m)) => return bad(m),
+            };
+            let dir = out.unwrap_or_else(|| PathBuf::from("out/ig3_workspace"));
+            if let Err(e) = std::fs::create_dir_all(&dir) {
+                return bad(format!("cannot create {}: {e}", dir.display()));
+            }
+            let t0 = Instant::now();
+            let ws = glide_ig3::workspace::Workspace::compute(&r, resolution, margin);
+            let n = ws.count();
+            let elapsed = t0.elapsed();
+            println!("robot: {}", r.name);
+            println!(
+                "grid {}×{}×{} cells of {resolution} m over the stroke box, margin ≥ {margin}: computed in {:.1} ms",
+                ws.n[0],
+                ws.n[1],
+                ws.n[2],
+                elapsed.as_secs_f64() * 1e3
+            );
+            println!(
+                "workspace: {n} cells, volume {:.6} m^3 ({:.1} L)",
+                ws.volume(),
+                ws.volume() * 1e3
+            );
+            match ws.bounding_box() {
+                Some((lo, hi)) => println!(
+                    "bounding box (cell centres): x [{:.3}, {:.3}], y [{:.3}, {:.3}], z [{:.3}, {:.3}] m",
+                    lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]
+                ),
+                None => println!("bounding box: empty workspace"),
+            }
+            let csv = dir.join("workspace.csv");
+            if let Err(e) = ws.write_csv(&csv) {
+                return bad(format!("cannot write {}: {e}", csv.display()));
+            }
+            println!("wrote {}", csv.display());
+            match ws.write_slices(&dir, at) {
+                Ok(files) => {
+                    for f in files {
+                        println!(
+                            "wrote {} (slice through ({:.3}, {:.3}, {:.3}))",
+                            f.display(),
+                            at[0],
+                            at[1],
+                            at[2]
+                        );
+                    }
+                    EXIT_OK
+                }
+                Err(e) => bad(format!("cannot write slices: {e}")),
+            }
+        }
+    }
+}
+
 /// The registry of every block type the CLI knows.
 pub fn registry() -> Registry {
     let mut reg = Registry::new();
     // Both registrations are of fixed, distinct names; a failure here is a programming error caught by tests.
-    if let Err(e) = glide_blocks::register(&mut reg) {
+    if let Err(e) =
+        glide_blocks::register(&mut reg).and_then(|()| glide_ig3::blocks::register(&mut reg))
+    {
         eprintln!("internal error: {e}");
     }
     for (name, doc) in glide_diagram::builtin_docs() {
@@ -147,6 +415,7 @@ fn dispatch(cli: Cli) -> u8 {
             }
             Err(code) => code,
         },
+        Cmd::Ig3 { cmd } => ig3(cmd),
         Cmd::Blocks { r#type, json } => blocks(&reg, r#type.as_deref(), json),
     }
 }

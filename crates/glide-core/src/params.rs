@@ -131,13 +131,36 @@ impl ParamError {
 pub struct Params {
     entries: Vec<(String, Spanned<ParamValue>)>,
     used: Vec<Cell<bool>>,
+    base_dir: Option<std::path::PathBuf>,
 }
 
 impl Params {
     /// Parameters from `(name, value)` pairs in source order.
     pub fn new(entries: Vec<(String, Spanned<ParamValue>)>) -> Self {
         let used = entries.iter().map(|_| Cell::new(false)).collect();
-        Params { entries, used }
+        Params {
+            entries,
+            used,
+            base_dir: None,
+        }
+    }
+
+    /// Sets the directory relative paths in parameters are resolved against (the front end passes the
+    /// directory of the file that defines the block; the core itself never touches files).
+    pub fn with_base_dir(mut self, dir: impl Into<std::path::PathBuf>) -> Self {
+        self.base_dir = Some(dir.into());
+        self
+    }
+
+    /// A file path parameter, resolved against the base directory when relative.
+    pub fn path(&self, name: &str) -> Result<Option<std::path::PathBuf>, ParamError> {
+        Ok(self.string(name)?.map(|s| {
+            let p = std::path::Path::new(s);
+            match &self.base_dir {
+                Some(b) if p.is_relative() => b.join(p),
+                _ => p.to_path_buf(),
+            }
+        }))
     }
 
     /// Parameters from plain values without spans (for Rust callers).

@@ -908,7 +908,7 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                     entries.push((pk.clone(), to_value(ctx, file, &v)));
                     keys.push((pk.clone(), *pspan));
                 }
-                let mut params = Params::new(entries);
+                let mut params = Params::new(entries).with_base_dir(sc.dir.clone());
                 for o in ctx.overrides.iter_mut().filter(|o| o.block == full) {
                     o.used = true;
                     let v = o.value.clone();

@@ -1,0 +1,19 @@
+//! The Isoglide3 parallel robot (IG3PR) of Stan, Manic, Mătieş and Bălan: three PRRR legs with sliders along
+//! X, Y and Z, a platform that keeps its orientation, and closed-form kinematics.
+//!
+//! [`robot`] holds the design, [`kinematics`] the inverse and forward kinematics, joint rates and
+//! accelerations and singularity margins, [`workspace`] the grid workspace, [`trajectory`] Cartesian
+//! trajectories. With the default `blocks` feature, [`blocks`] makes them diagram blocks.
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
+
+#[cfg(feature = "blocks")]
+pub mod blocks;
+pub mod kinematics;
+pub mod png;
+pub mod robot;
+pub mod trajectory;
+pub mod workspace;
+
+pub use kinematics::{KinError, Pose, fk, ik, joint_accels, joint_rates, margins};
+pub use robot::{Robot, RobotError};
