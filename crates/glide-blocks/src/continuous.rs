@@ -48,10 +48,12 @@ impl Integrator {
         }
     }
 
+    #[inline]
     fn has_upper(&self) -> bool {
         self.upper.iter().any(|v| v.is_finite())
     }
 
+    #[inline]
     fn has_lower(&self) -> bool {
         self.lower.iter().any(|v| v.is_finite())
     }
@@ -144,8 +146,12 @@ impl Block for Integrator {
 
     #[inline]
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        let (up, lo) = (cx.param(1), cx.param(2));
         let x = cx.x();
+        if !self.has_upper() && !self.has_lower() {
+            y.port(0).copy_from_slice(x);
+            return Ok(());
+        }
+        let (up, lo) = (cx.param(1), cx.param(2));
         for (i, yi) in y.port(0).iter_mut().enumerate() {
             *yi = x[i].min(at(up, i)).max(at(lo, i));
         }
@@ -155,6 +161,10 @@ impl Block for Integrator {
     #[inline]
     fn derivatives(&self, cx: &Cx<'_>, dx: &mut [f64]) -> Result<(), BlockError> {
         let u = cx.input(0);
+        if !self.has_upper() && !self.has_lower() {
+            dx.copy_from_slice(u);
+            return Ok(());
+        }
         let (up, lo) = (cx.param(1), cx.param(2));
         let x = cx.x();
         for (i, d) in dx.iter_mut().enumerate() {

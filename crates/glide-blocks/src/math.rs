@@ -68,6 +68,11 @@ impl Block for Gain {
         let k = cx.param(0);
         let u = cx.input(0);
         let y = y.port(0);
+        // Scalar gain on a scalar signal: the common case, without loop set-up.
+        if let ([yi], [ui], [ki]) = (&mut *y, u, k) {
+            *yi = ki * ui;
+            return Ok(());
+        }
         match self.matrix {
             Some((_, c)) => {
                 for (i, yi) in y.iter_mut().enumerate() {
@@ -175,6 +180,15 @@ impl Block for Sum {
     #[inline]
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
         let y = y.port(0);
+        if let [yi] = y {
+            // Scalar sum: accumulate in a register.
+            let mut acc = 0.0;
+            for (i, &s) in self.signs.iter().enumerate() {
+                acc += s * cx.input(i)[0];
+            }
+            *yi = acc;
+            return Ok(());
+        }
         y.fill(0.0);
         for (i, &s) in self.signs.iter().enumerate() {
             let u = cx.input(i);

@@ -4,6 +4,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use crate::context::Bufs;
 use crate::model::Slot;
 use crate::record::BlockLog;
 use crate::sample::SampleTime;
@@ -259,78 +260,83 @@ pub struct Cx<'a> {
     pub(crate) major: bool,
     pub(crate) hit: bool,
     pub(crate) s: &'a Slot,
-    pub(crate) off: &'a [usize],
-    pub(crate) u: &'a [f64],
+    pub(crate) b: &'a Bufs,
     pub(crate) x: &'a [f64],
-    pub(crate) xd: &'a [f64],
-    pub(crate) work: &'a [f64],
-    pub(crate) p: &'a [f64],
+    /// The signal buffer below the block's own outputs (all of it outside `outputs`).
+    pub(crate) y_lo: &'a [f64],
+    /// The signal buffer above the block's own outputs, starting at `hi_start`.
+    pub(crate) y_hi: &'a [f64],
+    pub(crate) hi_start: usize,
 }
 
 impl<'a> Cx<'a> {
     /// Simulation time.
-    #[inline]
+    #[inline(always)]
     pub fn t(&self) -> f64 {
         self.t
     }
 
     /// Whether this is a major time step (a step end the solver accepted, or an event), not a solver stage or
     /// an interpolated point.
-    #[inline]
+    #[inline(always)]
     pub fn is_major(&self) -> bool {
         self.major
     }
 
     /// Whether this call is at one of the block's own sample hits (always true for continuous blocks).
-    #[inline]
+    #[inline(always)]
     pub fn is_hit(&self) -> bool {
         self.hit
     }
 
     /// Input port `i`.
-    #[inline]
+    #[inline(always)]
     pub fn input(&self, i: usize) -> &'a [f64] {
-        let o = self.s.u_off.start + i;
-        let b = self.s.u.start;
-        &self.u[b + self.off[o]..b + self.off[o + 1]]
+        let p = self.s.pins[i];
+        if !p.direct {
+            &self.b.u[p.a..p.b]
+        } else if p.b <= self.y_lo.len() {
+            &self.y_lo[p.a..p.b]
+        } else {
+            &self.y_hi[p.a - self.hi_start..p.b - self.hi_start]
+        }
     }
 
     /// Number of input ports.
-    #[inline]
+    #[inline(always)]
     pub fn n_inputs(&self) -> usize {
-        self.s.u_off.len() - 1
+        self.s.pins.len()
     }
 
     /// Continuous states.
-    #[inline]
+    #[inline(always)]
     pub fn x(&self) -> &'a [f64] {
         &self.x[self.s.x.clone()]
     }
 
     /// Discrete states.
-    #[inline]
+    #[inline(always)]
     pub fn xd(&self) -> &'a [f64] {
-        &self.xd[self.s.xd.clone()]
+        &self.b.xd[self.s.xd.clone()]
     }
 
     /// Work memory.
-    #[inline]
+    #[inline(always)]
     pub fn work(&self) -> &'a [f64] {
-        &self.work[self.s.work.clone()]
+        &self.b.work[self.s.work.clone()]
     }
 
     /// Parameter `i` (in declaration order).
-    #[inline]
+    #[inline(always)]
     pub fn param(&self, i: usize) -> &'a [f64] {
-        let o = self.s.p_off.start + i;
-        let b = self.s.p.start;
-        &self.p[b + self.off[o]..b + self.off[o + 1]]
+        let (a, b) = self.s.pars[i];
+        &self.b.p[a..b]
     }
 
     /// First element of parameter `i`.
-    #[inline]
+    #[inline(always)]
     pub fn scalar(&self, i: usize) -> f64 {
-        self.p[self.s.p.start + self.off[self.s.p_off.start + i]]
+        self.b.p[self.s.pars[i].0]
     }
 }
 
@@ -338,18 +344,19 @@ impl<'a> Cx<'a> {
 #[derive(Debug)]
 pub struct Outputs<'a> {
     pub(crate) y: &'a mut [f64],
-    pub(crate) off: &'a [usize],
+    pub(crate) r: &'a [(usize, usize)],
 }
 
 impl Outputs<'_> {
     /// Output port `i`.
-    #[inline]
+    #[inline(always)]
     pub fn port(&mut self, i: usize) -> &mut [f64] {
-        &mut self.y[self.off[i]..self.off[i + 1]]
+        let (a, b) = self.r[i];
+        &mut self.y[a..b]
     }
 
     /// All outputs, ports concatenated.
-    #[inline]
+    #[inline(always)]
     pub fn all(&mut self) -> &mut [f64] {
         self.y
     }

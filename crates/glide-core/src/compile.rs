@@ -8,7 +8,7 @@ use petgraph::graph::{DiGraph, NodeIndex};
 
 use crate::block::{Block, Interface, Layout, Width};
 use crate::error::{CompileError, CompileErrorKind as K, Subject};
-use crate::model::{Copy, Model, Rate, Slot, next_model_id};
+use crate::model::{Copy, Model, Pin, Rate, Slot, next_model_id};
 use crate::sample::SampleTime;
 
 /// One end of a connection: `block.port[range]`. The port may be omitted when the block has exactly one port
@@ -606,9 +606,24 @@ impl DiagramBuilder {
             offsets.push(0);
             let mut acc = 0;
             let g_start = copies.len();
+            let mut direct: Vec<Option<(usize, usize)>> = vec![None; input_widths.len()];
             for (p, &w) in input_widths.iter().enumerate() {
                 let mut list: Vec<&Resolved> = feeds[b][p].iter().map(|&ri| &res[ri]).collect();
                 list.sort_by_key(|r| self.links[r.link].1.range.map_or(0, |r| r.0));
+                // A port fed by one contiguous source is read in place from the signal buffer.
+                if let (true, [r]) = (DIRECT_INPUTS, list.as_slice()) {
+                    let (se, de) = (&self.links[r.link].0, &self.links[r.link].1);
+                    if de.range.is_none() {
+                        let (sa, sb) = se
+                            .range
+                            .unwrap_or((0, out_w[r.src][r.src_port].unwrap_or(0)));
+                        let a = y_base[r.src] + y_offs[r.src][r.src_port] + sa;
+                        direct[p] = Some((a, a + sb - sa));
+                        acc += w;
+                        offsets.push(acc);
+                        continue;
+                    }
+                }
                 for r in list {
                     let (se, de) = (&self.links[r.link].0, &self.links[r.link].1);
                     let (sa, sb) = se
@@ -662,6 +677,25 @@ impl DiagramBuilder {
                 rate: block_rate[b],
                 u: u_start..nu,
                 u_off: u_off_start..y_off_start,
+                pouts: y_offs[b].windows(2).map(|w| (w[0], w[1])).collect(),
+                pins: (u_off_start..y_off_start - 1)
+                    .zip(&direct)
+                    .map(|(k, d)| match d {
+                        Some((a, e)) => Pin {
+                            direct: true,
+                            a: *a,
+                            b: *e,
+                        },
+                        None => Pin {
+                            direct: false,
+                            a: u_start + offsets[k],
+                            b: u_start + offsets[k + 1],
+                        },
+                    })
+                    .collect(),
+                pars: (p_off_start..offsets.len() - 1)
+                    .map(|k| (p_start + offsets[k], p_start + offsets[k + 1]))
+                    .collect(),
                 y,
                 y_off: y_off_start..p_off_start,
                 p: p_start..np,
@@ -861,6 +895,9 @@ impl DiagramBuilder {
 
 /// Each block's rate and the distinct discrete rates `(period, offset)`.
 type ResolvedRates = (Vec<Rate>, Vec<(f64, f64)>);
+
+/// Whether single-source input ports are read in place (A/B switch for benchmarking).
+const DIRECT_INPUTS: bool = true;
 
 fn resolve_rates(
     blocks: &[(String, Box<dyn Block>)],

@@ -6,10 +6,16 @@ use crate::model::Model;
 use crate::record::Recording;
 use crate::solver::Work;
 
-/// Signal-side buffers handed to block callbacks.
+/// Signal-side buffers: block outputs `y` (written by `outputs`) apart from what blocks read through `Cx`.
 #[derive(Debug, Clone)]
 pub(crate) struct Signals {
     pub y: Vec<f64>,
+    pub b: Bufs,
+}
+
+/// The buffers a block reads through its context: gathered inputs, discrete states, work, parameters.
+#[derive(Debug, Clone)]
+pub(crate) struct Bufs {
     pub u: Vec<f64>,
     pub xd: Vec<f64>,
     pub work: Vec<f64>,
@@ -65,10 +71,12 @@ impl Context {
             x: vec![0.0; model.n_x],
             sig: Signals {
                 y: vec![0.0; model.n_y],
-                u: vec![0.0; model.n_u],
-                xd: vec![0.0; model.n_xd],
-                work: vec![0.0; model.n_work],
-                p: model.params.clone(),
+                b: Bufs {
+                    u: vec![0.0; model.n_u],
+                    xd: vec![0.0; model.n_xd],
+                    work: vec![0.0; model.n_work],
+                    p: model.params.clone(),
+                },
             },
             w: Work::new(model.n_x),
             ev: Events {
@@ -102,7 +110,7 @@ impl Context {
         self.check_model(model)?;
         let r = model.param_ref(name)?;
         model.check_param(r, name, value)?;
-        self.sig.p[r.range.0..r.range.1].copy_from_slice(value);
+        self.sig.b.p[r.range.0..r.range.1].copy_from_slice(value);
         Ok(())
     }
 
@@ -110,12 +118,12 @@ impl Context {
     pub fn param(&self, model: &Model, name: &str) -> Result<&[f64], SimError> {
         self.check_model(model)?;
         let r = model.param_ref(name)?;
-        Ok(&self.sig.p[r.range.0..r.range.1])
+        Ok(&self.sig.b.p[r.range.0..r.range.1])
     }
 
     /// Resets every parameter to the model's values.
     pub fn reset_params(&mut self, model: &Model) {
-        self.sig.p.copy_from_slice(&model.params);
+        self.sig.b.p.copy_from_slice(&model.params);
     }
 
     pub(crate) fn check_model(&self, model: &Model) -> Result<(), SimError> {
@@ -139,7 +147,7 @@ impl Context {
 
     /// Discrete states at the end of the last run.
     pub fn discrete_states(&self) -> &[f64] {
-        &self.sig.xd
+        &self.sig.b.xd
     }
 
     /// The value of every output at the end of the last run, by `block.port`.

@@ -25,6 +25,12 @@ pub(crate) struct Slot {
     pub(crate) gather: Range<usize>,
     pub(crate) u: Range<usize>,
     pub(crate) u_off: Range<usize>,
+    /// Where each input port is read from.
+    pub(crate) pins: Box<[Pin]>,
+    /// Range of each output port relative to the block's first output.
+    pub(crate) pouts: Box<[(usize, usize)]>,
+    /// Absolute range in the parameter buffer of each parameter.
+    pub(crate) pars: Box<[(usize, usize)]>,
     pub(crate) y: Range<usize>,
     pub(crate) y_off: Range<usize>,
     pub(crate) p: Range<usize>,
@@ -37,6 +43,15 @@ pub(crate) struct Slot {
     pub(crate) iface: Interface,
     pub(crate) layout: Layout,
     pub(crate) input_widths: Vec<usize>,
+}
+
+/// Where an input port's values are: in place in the signal buffer (`direct`, fed by one contiguous source)
+/// or gathered into the input buffer (assembled from several sources).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Pin {
+    pub direct: bool,
+    pub a: usize,
+    pub b: usize,
 }
 
 /// A contiguous copy from the signal buffer into a block's input buffer.

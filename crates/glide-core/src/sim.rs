@@ -2,7 +2,7 @@
 //! dense output, event handling, discrete updates, logging on the output grid, NaN/Inf detection.
 
 use crate::block::{BlockError, Cx, Event, Outputs, StateMut, ZcDirection};
-use crate::context::{Context, Events, Scratch, Signals};
+use crate::context::{Bufs, Context, Events, Scratch, Signals};
 use crate::error::SimError;
 use crate::model::{Model, Rate, Slot};
 use crate::record::Recording;
@@ -110,7 +110,7 @@ fn block_err(s: &Slot, t: f64, e: BlockError) -> Halt {
     }
 }
 
-#[inline]
+#[inline(always)]
 fn gather(m: &Model, s: &Slot, u: &mut [f64], y: &[f64]) {
     for c in &m.copies[s.gather.clone()] {
         if c.len == 1 {
@@ -121,34 +121,30 @@ fn gather(m: &Model, s: &Slot, u: &mut [f64], y: &[f64]) {
     }
 }
 
-#[inline]
-#[allow(clippy::too_many_arguments)]
+/// A block context reading inputs from the whole signal buffer `y` (for every call but `outputs`).
+#[inline(always)]
 fn make_cx<'a>(
-    m: &'a Model,
     s: &'a Slot,
     t: f64,
     major: bool,
-    u: &'a [f64],
+    b: &'a Bufs,
     x: &'a [f64],
-    xd: &'a [f64],
-    work: &'a [f64],
-    p: &'a [f64],
+    y: &'a [f64],
 ) -> Cx<'a> {
     Cx {
         t,
         major,
         hit: true,
         s,
-        off: &m.offsets,
-        u,
+        b,
         x,
-        xd,
-        work,
-        p,
+        y_lo: y,
+        y_hi: &[],
+        hi_start: y.len(),
     }
 }
 
-#[inline]
+#[inline(always)]
 fn eval_outputs(
     m: &Model,
     b: usize,
@@ -158,12 +154,25 @@ fn eval_outputs(
     major: bool,
 ) -> Result<(), Halt> {
     let s = &m.slots[b];
-    let Signals { y, u, xd, work, p } = sig;
-    gather(m, s, u, y);
-    let cx = make_cx(m, s, t, major, u, x, xd, work, p);
+    let Signals { y, b: bufs } = sig;
+    gather(m, s, &mut bufs.u, y);
+    // Split the signal buffer around the block's outputs: inputs are read in place from the rest.
+    let (lo, rest) = y.split_at_mut(s.y.start);
+    let (mine, hi) = rest.split_at_mut(s.y.len());
+    let cx = Cx {
+        t,
+        major,
+        hit: true,
+        s,
+        b: bufs,
+        x,
+        y_lo: lo,
+        y_hi: hi,
+        hi_start: s.y.end,
+    };
     let mut out = Outputs {
-        y: &mut y[s.y.clone()],
-        off: &m.offsets[s.y_off.clone()],
+        y: mine,
+        r: &s.pouts,
     };
     s.block
         .outputs(&cx, &mut out)
@@ -202,9 +211,9 @@ fn outputs_major(
 fn derivs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), Halt> {
     for &b in &m.with_x {
         let s = &m.slots[b];
-        let Signals { y, u, xd, work, p } = sig;
-        gather(m, s, u, y);
-        let cx = make_cx(m, s, t, false, u, x, xd, work, p);
+        let Signals { y, b: bufs } = sig;
+        gather(m, s, &mut bufs.u, y);
+        let cx = make_cx(s, t, false, bufs, x, y);
         s.block
             .derivatives(&cx, &mut dx[s.x.clone()])
             .map_err(|e| block_err(s, t, e))?;
@@ -215,9 +224,9 @@ fn derivs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], dx: &mut [f64]) -> Re
 fn zcs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], z: &mut [f64]) {
     for &b in &m.with_zc {
         let s = &m.slots[b];
-        let Signals { y, u, xd, work, p } = sig;
-        gather(m, s, u, y);
-        let cx = make_cx(m, s, t, false, u, x, xd, work, p);
+        let Signals { y, b: bufs } = sig;
+        gather(m, s, &mut bufs.u, y);
+        let cx = make_cx(s, t, false, bufs, x, y);
         s.block.zero_crossings(&cx, &mut z[s.zc.clone()]);
     }
 }
@@ -236,12 +245,12 @@ fn with_states(
     let s = &m.slots[b];
     let (nx, nd, nw) = (s.x.len(), s.xd.len(), s.work.len());
     copy_small(&mut scr.x[..nx], &x[s.x.clone()]);
-    copy_small(&mut scr.xd[..nd], &sig.xd[s.xd.clone()]);
-    copy_small(&mut scr.work[..nw], &sig.work[s.work.clone()]);
+    copy_small(&mut scr.xd[..nd], &sig.b.xd[s.xd.clone()]);
+    copy_small(&mut scr.work[..nw], &sig.b.work[s.work.clone()]);
     {
-        let Signals { y, u, xd, work, p } = &mut *sig;
-        gather(m, s, u, y);
-        let cx = make_cx(m, s, t, true, u, x, xd, work, p);
+        let Signals { y, b: bufs } = &mut *sig;
+        gather(m, s, &mut bufs.u, y);
+        let cx = make_cx(s, t, true, bufs, x, y);
         let mut st = StateMut {
             x: &mut scr.x[..nx],
             xd: &mut scr.xd[..nd],
@@ -250,8 +259,8 @@ fn with_states(
         f(&cx, &mut st).map_err(|e| block_err(s, t, e))?;
     }
     copy_small(&mut x[s.x.clone()], &scr.x[..nx]);
-    copy_small(&mut sig.xd[s.xd.clone()], &scr.xd[..nd]);
-    copy_small(&mut sig.work[s.work.clone()], &scr.work[..nw]);
+    copy_small(&mut sig.b.xd[s.xd.clone()], &scr.xd[..nd]);
+    copy_small(&mut sig.b.work[s.work.clone()], &scr.work[..nw]);
     Ok(())
 }
 
@@ -365,7 +374,7 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
 fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
     // One contiguous pass over each buffer; the search for the culprit runs only when something is off.
     let finite = |v: &[f64]| v.iter().all(|z| z.is_finite());
-    if finite(x) && finite(&sig.y) && finite(&sig.xd) {
+    if finite(x) && finite(&sig.y) && finite(&sig.b.xd) {
         return Ok(());
     }
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
@@ -391,12 +400,12 @@ fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimEr
                 time: t,
             });
         }
-        if let Some(k) = sig.xd[s.xd.clone()].iter().position(|v| !v.is_finite()) {
+        if let Some(k) = sig.b.xd[s.xd.clone()].iter().position(|v| !v.is_finite()) {
             return Err(SimError::NonFinite {
                 what: "discrete state",
                 block: s.name.clone(),
                 signal: format!("xd[{k}]"),
-                value: sig.xd[s.xd.start + k],
+                value: sig.b.xd[s.xd.start + k],
                 time: t,
             });
         }
@@ -417,8 +426,7 @@ pub fn simulate(
     // Terminate every block, also after a failure.
     for &b in &model.order {
         let s = &model.slots[b];
-        let Signals { u, xd, work, p, .. } = &ctx.sig;
-        let cx = make_cx(model, s, ctx.t, true, u, &ctx.x, xd, work, p);
+        let cx = make_cx(s, ctx.t, true, &ctx.sig.b, &ctx.x, &ctx.sig.y);
         s.block.terminate(&cx);
     }
     stats.t_end = ctx.t;
@@ -583,8 +591,7 @@ impl Major<'_> {
                 continue;
             }
             let s = &m.slots[b];
-            let Signals { u, xd, work, p, .. } = &*sig;
-            let cx = make_cx(m, s, t, true, u, x, xd, work, p);
+            let cx = make_cx(s, t, true, &sig.b, x, &sig.y);
             ev.te[i] = match s.block.next_time_event(&cx) {
                 Some(te) if te > t + snap => te,
                 Some(te) if te.is_nan() => {
@@ -625,9 +632,9 @@ fn run(
     *ctx_t = t;
     x.fill(0.0);
     sig.y.fill(0.0);
-    sig.u.fill(0.0);
-    sig.xd.fill(0.0);
-    sig.work.fill(0.0);
+    sig.b.u.fill(0.0);
+    sig.b.xd.fill(0.0);
+    sig.b.work.fill(0.0);
     ev.sign.fill(0);
     ev.fired.fill(None);
     ev.te.fill(f64::INFINITY);
@@ -655,10 +662,7 @@ fn run(
     }
     for (i, &b) in m.with_te.iter().enumerate() {
         let s = &m.slots[b];
-        let Signals {
-            u, xd, work, p: pp, ..
-        } = &*sig;
-        let cx = make_cx(m, s, t, true, u, x, xd, work, pp);
+        let cx = make_cx(s, t, true, &sig.b, x, &sig.y);
         ev.te[i] = s
             .block
             .next_time_event(&cx)
