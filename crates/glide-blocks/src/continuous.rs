@@ -148,7 +148,9 @@ impl Block for Integrator {
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
         let x = cx.x();
         if !self.has_upper() && !self.has_lower() {
-            y.port(0).copy_from_slice(x);
+            for (yi, xi) in y.port(0).iter_mut().zip(x) {
+                *yi = *xi;
+            }
             return Ok(());
         }
         let (up, lo) = (cx.param(1), cx.param(2));
@@ -162,7 +164,9 @@ impl Block for Integrator {
     fn derivatives(&self, cx: &Cx<'_>, dx: &mut [f64]) -> Result<(), BlockError> {
         let u = cx.input(0);
         if !self.has_upper() && !self.has_lower() {
-            dx.copy_from_slice(u);
+            for (d, ui) in dx.iter_mut().zip(u) {
+                *d = *ui;
+            }
             return Ok(());
         }
         let (up, lo) = (cx.param(1), cx.param(2));

@@ -264,9 +264,14 @@ fn with_states(
     Ok(())
 }
 
-/// Copies a block-sized slice; the short loop beats a `memcpy` call for the handful of values blocks have.
+/// Copies a slice; for the handful of values most blocks and models have, a short loop beats a `memcpy`
+/// call.
 #[inline]
 fn copy_small(dst: &mut [f64], src: &[f64]) {
+    if dst.len() > 32 {
+        dst.copy_from_slice(src);
+        return;
+    }
     for (d, s) in dst.iter_mut().zip(src) {
         *d = *s;
     }
@@ -868,9 +873,9 @@ fn run(
         }
         if theta_e < 1.0 {
             solver::interpolate(p.method, theta_e, h_step, x, &w.x1, &w.k, &mut w.xi);
-            x.copy_from_slice(&w.xi);
+            copy_small(x, &w.xi);
         } else {
-            x.copy_from_slice(&w.x1);
+            copy_small(x, &w.x1);
         }
         t = t_e;
         *ctx_t = t;

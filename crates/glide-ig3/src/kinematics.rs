@@ -6,6 +6,7 @@
 //! leg 1 (eqs. 1–2): `a = y - L`, `b = z`; leg 2 (eqs. 4–5): `a = z`, `b = x - L`;
 //! leg 3 (eqs. 7–8): `a = x`, `b = D - L - y`. The sliders follow the platform: `P = (d1, d2, d3)` (eq. 10).
 
+use crate::fastmath::atan2;
 use crate::robot::Robot;
 
 /// A kinematics failure, naming the leg (1-based) and the numbers involved.
@@ -124,10 +125,23 @@ pub fn solve_leg(
     }
     let c = c.clamp(-1.0, 1.0);
     let s = f64::from(branch) * (1.0 - c * c).sqrt();
-    // θ1 = atan2(b, a) - atan2(L2 sin φ, L1 + L2 cos φ); at r = 0 with L1 = L2 the first angle is arbitrary
-    // and atan2(0, 0) = 0 picks θ1 = atan2(b, a).
-    let t1 = b.atan2(a) - (r.l2 * s).atan2(r.l1 + r.l2 * c);
-    let t2 = t1 + s.atan2(c);
+    let alpha = atan2(b, a);
+    let (t1, t2) = if r.l1 == r.l2 {
+        // Equal links: the triangle is isosceles, both links make the half angle φ/2 = atan2(sin φ, 1 + cos φ)
+        // with the line from the first joint to the last, so θ1 = α - φ/2 and θ2 = α + φ/2.
+        // Folded (c = -1, only at r = 0 when L1 = L2) the half angle is ±π/2, which atan2(0, 0) would miss.
+        let half = if c > -1.0 {
+            atan2(s, 1.0 + c)
+        } else {
+            f64::from(branch) * std::f64::consts::FRAC_PI_2
+        };
+        (alpha - half, alpha + half)
+    } else {
+        // θ1 = α - atan2(L2 sin φ, L1 + L2 cos φ), θ2 = θ1 + φ.
+        let t1 = alpha - atan2(r.l2 * s, r.l1 + r.l2 * c);
+        (t1, t1 + atan2(s, c))
+    };
+    // At r = 0 with L1 = L2 the first angle is arbitrary: α = atan2(0, 0) = 0 picks θ1 = -π/2·branch.
     Ok(([t1, t2], s.abs(), rr.sqrt()))
 }
 

@@ -9,6 +9,7 @@
 
 #[cfg(feature = "blocks")]
 pub mod blocks;
+pub mod fastmath;
 pub mod kinematics;
 pub mod png;
 pub mod robot;

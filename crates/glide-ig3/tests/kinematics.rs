@@ -159,6 +159,14 @@ fn unreachable_poses_name_the_leg_and_margins_vanish_at_the_reach_limit() {
     // And at the degenerate inner limit r -> 0 (L1 = L2): leg 1 with y = L, z -> 0.
     let m = margins(&r, [0.5, r.l, 1e-9])[0].unwrap();
     assert!(m < 1e-8, "{m}");
+    // Exactly there the links fold onto each other: the pose is still solved, θ12 - θ11 = ±π, the margin is
+    // 0, and the paper's equations hold.
+    for b in [1, -1] {
+        let pose = ik_branches(&r, [0.5, r.l, 0.0], [b, 1, 1]).unwrap();
+        assert_eq!(pose.margin[0], 0.0);
+        assert!(((pose.theta[0][1] - pose.theta[0][0]).abs() - std::f64::consts::PI).abs() < 1e-12);
+        assert!(paper_residuals(&r, &pose).iter().all(|e| e.abs() < 1e-12));
+    }
 }
 
 #[test]
