@@ -1,6 +1,9 @@
 //! A fast arctangent after fdlibm's `s_atan.c`/`e_atan2.c` (Sun Microsystems, freely redistributable):
 //! argument reduction to |x| < 7/16 around atan(1/2), atan(1), atan(3/2) and atan(∞), then an odd polynomial.
 //! Accurate to about 1 ulp; the kinematics call it six times per pose, where the platform `atan2` dominated.
+// The constants are written as published (more digits than an f64 holds; atan(1) is π/4 on purpose) so they
+// can be checked against the reference text.
+#![allow(clippy::excessive_precision, clippy::approx_constant)]
 
 const ATAN_HI: [f64; 4] = [
     4.63647609000806093515e-01,
