@@ -726,20 +726,21 @@ fn run(
             h = h.max(16.0 * f64::EPSILON * t.abs().max(1.0));
         }
         let mut rejected_here = false;
-        if variable {
-            let min_step = p.min_step.unwrap_or(16.0 * f64::EPSILON * t.abs().max(1.0));
-            if h < min_step {
-                let (block, state) = m.state_name(last_worst);
-                return Err(Halt::Fail(SimError::StepTooSmall {
-                    time: t,
-                    step: h,
-                    min_step,
-                    block,
-                    state,
-                }));
-            }
-        }
         let (h_step, t1, err) = loop {
+            // A variable step the error control wants below the minimum means the tolerance cannot be met.
+            if variable {
+                let min_step = p.min_step.unwrap_or(16.0 * f64::EPSILON * t.abs().max(1.0));
+                if h < min_step {
+                    let (block, state) = m.state_name(last_worst);
+                    return Err(Halt::Fail(SimError::StepTooSmall {
+                        time: t,
+                        step: h,
+                        min_step,
+                        block,
+                        state,
+                    }));
+                }
+            }
             let h_try = if variable { h.min(p.max_step) } else { h };
             let land = if variable {
                 t + 1.1 * h_try >= target
@@ -769,17 +770,6 @@ fn run(
                 0.1
             };
             h = h_step * factor;
-            let min_step = p.min_step.unwrap_or(16.0 * f64::EPSILON * t.abs().max(1.0));
-            if h < min_step {
-                let (block, state) = m.state_name(worst);
-                return Err(Halt::Fail(SimError::StepTooSmall {
-                    time: t,
-                    step: h,
-                    min_step,
-                    block,
-                    state,
-                }));
-            }
             // Outputs at (t, x) were overwritten by the stages; k1 is unchanged.
         };
         stats.steps += 1;

@@ -1298,6 +1298,52 @@ fn port_block(ctx: &mut Ctx<'_>, fb: &FlatBlock, params: &Params) -> Option<Box<
     Some(Box::new(PortBlock { width }))
 }
 
+/// Documentation of `Inport` (`input: true`) or `Outport`.
+fn port_doc(input: bool) -> BlockDoc {
+    use glide_core::{ParamDoc, PortDoc};
+    let port = if input {
+        PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "the signal entering the subsystem",
+        }
+    } else {
+        PortDoc {
+            name: "u",
+            width: "n",
+            meaning: "the signal leaving the subsystem",
+        }
+    };
+    BlockDoc {
+        category: "Structure",
+        summary: if input {
+            "An input port of a subsystem file; the block's name is the port's name."
+        } else {
+            "An output port of a subsystem file; the block's name is the port's name."
+        },
+        params: vec![
+            ParamDoc {
+                name: "index",
+                kind: "number",
+                default: "file order",
+                units: "",
+                meaning: "port order",
+            },
+            ParamDoc {
+                name: "width",
+                kind: "whole number",
+                default: "inherited",
+                units: "",
+                meaning: "fixed width",
+            },
+        ],
+        inputs: if input { vec![] } else { vec![port.clone()] },
+        outputs: if input { vec![port] } else { vec![] },
+        sample_time: "inherited",
+        feedthrough: "yes",
+    }
+}
+
 /// Documentation of the loader's own block types, for block listings.
 pub fn builtin_docs() -> Vec<(&'static str, BlockDoc)> {
     use glide_core::{ParamDoc, PortDoc};
@@ -1331,67 +1377,7 @@ pub fn builtin_docs() -> Vec<(&'static str, BlockDoc)> {
                 feedthrough: "as the blocks inside",
             },
         ),
-        (
-            INPORT,
-            BlockDoc {
-                category: "Structure",
-                summary: "An input port of a subsystem file; the block's name is the port's name.",
-                params: vec![
-                    ParamDoc {
-                        name: "index",
-                        kind: "number",
-                        default: "file order",
-                        units: "",
-                        meaning: "port order",
-                    },
-                    ParamDoc {
-                        name: "width",
-                        kind: "whole number",
-                        default: "inherited",
-                        units: "",
-                        meaning: "fixed width",
-                    },
-                ],
-                inputs: vec![],
-                outputs: vec![PortDoc {
-                    name: "y",
-                    width: "n",
-                    meaning: "the signal entering the subsystem",
-                }],
-                sample_time: "inherited",
-                feedthrough: "yes",
-            },
-        ),
-        (
-            OUTPORT,
-            BlockDoc {
-                category: "Structure",
-                summary: "An output port of a subsystem file; the block's name is the port's name.",
-                params: vec![
-                    ParamDoc {
-                        name: "index",
-                        kind: "number",
-                        default: "file order",
-                        units: "",
-                        meaning: "port order",
-                    },
-                    ParamDoc {
-                        name: "width",
-                        kind: "whole number",
-                        default: "inherited",
-                        units: "",
-                        meaning: "fixed width",
-                    },
-                ],
-                inputs: vec![PortDoc {
-                    name: "u",
-                    width: "n",
-                    meaning: "the signal leaving the subsystem",
-                }],
-                outputs: vec![],
-                sample_time: "inherited",
-                feedthrough: "yes",
-            },
-        ),
+        (INPORT, port_doc(true)),
+        (OUTPORT, port_doc(false)),
     ]
 }

@@ -181,49 +181,18 @@ impl P<'_> {
         let kind = match c {
             b'[' => {
                 self.i += 1;
-                let mut items = Vec::new();
-                loop {
-                    self.ws()?;
-                    if self.eat(b']') {
-                        break;
-                    }
-                    items.push(self.value()?);
-                    self.ws()?;
-                    if !self.eat(b',') {
-                        self.ws()?;
-                        if !self.eat(b']') {
-                            return Err(self.err("expected `,` or `]`"));
-                        }
-                        break;
-                    }
-                }
-                Kind::List(items)
+                Kind::List(self.seq(b']', |p| p.value())?)
             }
             b'{' => {
                 self.i += 1;
-                let mut items = Vec::new();
-                loop {
-                    self.ws()?;
-                    if self.eat(b'}') {
-                        break;
+                Kind::Map(self.seq(b'}', |p| {
+                    let k = p.value()?;
+                    p.ws()?;
+                    if !p.eat(b':') {
+                        return Err(p.err("expected `:` after a map key"));
                     }
-                    let k = self.value()?;
-                    self.ws()?;
-                    if !self.eat(b':') {
-                        return Err(self.err("expected `:` after a map key"));
-                    }
-                    let v = self.value()?;
-                    items.push((k, v));
-                    self.ws()?;
-                    if !self.eat(b',') {
-                        self.ws()?;
-                        if !self.eat(b'}') {
-                            return Err(self.err("expected `,` or `}`"));
-                        }
-                        break;
-                    }
-                }
-                Kind::Map(items)
+                    Ok((k, p.value()?))
+                })?)
             }
             b'(' => self.paren(None)?,
             b'"' => Kind::Str(self.string()?),
@@ -302,54 +271,46 @@ impl P<'_> {
         };
         self.i = save;
         if is_struct {
-            let mut fields = Vec::new();
-            loop {
-                self.ws()?;
-                if self.eat(b')') {
-                    break;
-                }
-                let fs = self.i;
-                let k = self
-                    .ident()
-                    .ok_or_else(|| self.err("expected a field name"))?;
+            let fields = self.seq(b')', |p| {
+                let fs = p.i;
+                let k = p.ident().ok_or_else(|| p.err("expected a field name"))?;
                 let fspan = Span {
                     start: fs,
-                    end: self.i,
+                    end: p.i,
                 };
-                self.ws()?;
-                if !self.eat(b':') {
-                    return Err(self.err("expected `:` after a field name"));
+                p.ws()?;
+                if !p.eat(b':') {
+                    return Err(p.err("expected `:` after a field name"));
                 }
-                let v = self.value()?;
-                fields.push((k, fspan, v));
-                self.ws()?;
-                if !self.eat(b',') {
-                    self.ws()?;
-                    if !self.eat(b')') {
-                        return Err(self.err("expected `,` or `)`"));
-                    }
-                    break;
-                }
-            }
+                Ok((k, fspan, p.value()?))
+            })?;
             Ok(Kind::Struct(name, fields))
         } else {
-            let mut items = Vec::new();
-            loop {
-                self.ws()?;
-                if self.eat(b')') {
-                    break;
-                }
-                items.push(self.value()?);
-                self.ws()?;
-                if !self.eat(b',') {
-                    self.ws()?;
-                    if !self.eat(b')') {
-                        return Err(self.err("expected `,` or `)`"));
-                    }
-                    break;
-                }
+            Ok(Kind::Tuple(name, self.seq(b')', |p| p.value())?))
+        }
+    }
+
+    /// Items separated by commas (a trailing comma allowed) up to `close`, which is consumed.
+    fn seq<T>(
+        &mut self,
+        close: u8,
+        mut item: impl FnMut(&mut Self) -> Result<T, SyntaxError>,
+    ) -> Result<Vec<T>, SyntaxError> {
+        let mut out = Vec::new();
+        loop {
+            self.ws()?;
+            if self.eat(close) {
+                return Ok(out);
             }
-            Ok(Kind::Tuple(name, items))
+            out.push(item(self)?);
+            self.ws()?;
+            if !self.eat(b',') {
+                self.ws()?;
+                if !self.eat(close) {
+                    return Err(self.err(&format!("expected `,` or `{}`", close as char)));
+                }
+                return Ok(out);
+            }
         }
     }
 

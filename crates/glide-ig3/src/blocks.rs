@@ -8,7 +8,7 @@ use glide_core::{
 
 use crate::kinematics::{self, KinError, Pose};
 use crate::robot::Robot;
-use crate::trajectory::{Circle, Line, Profile, Waypoints};
+use crate::trajectory::{Circle, Line, Profile, Trajectory, Waypoints};
 
 /// Registers the Isoglide3 blocks.
 pub fn register(reg: &mut Registry) -> Result<(), RegistryError> {
@@ -225,41 +225,11 @@ fn write_sample(s: crate::trajectory::Sample, y: &mut Outputs<'_>) {
     y.port(2).copy_from_slice(&s.a);
 }
 
-/// Circle trajectory source.
+/// A trajectory source block: outputs the trajectory's position, velocity and acceleration at each time.
 #[derive(Debug, Clone)]
-pub struct CircleBlock(pub Circle);
+pub struct TrajectoryBlock<T>(pub T);
 
-impl Block for CircleBlock {
-    fn interface(&self) -> Interface {
-        traj_iface()
-    }
-
-    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        write_sample(self.0.sample(cx.t()), y);
-        Ok(())
-    }
-}
-
-/// Line trajectory source.
-#[derive(Debug, Clone)]
-pub struct LineBlock(pub Line);
-
-impl Block for LineBlock {
-    fn interface(&self) -> Interface {
-        traj_iface()
-    }
-
-    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        write_sample(self.0.sample(cx.t()), y);
-        Ok(())
-    }
-}
-
-/// Waypoints trajectory source.
-#[derive(Debug, Clone)]
-pub struct WaypointsBlock(pub Waypoints);
-
-impl Block for WaypointsBlock {
+impl<T: Trajectory> Block for TrajectoryBlock<T> {
     fn interface(&self) -> Interface {
         traj_iface()
     }
@@ -316,7 +286,7 @@ fn build_circle(p: &Params) -> Result<Box<dyn Block>, ParamError> {
             format!("must be finite and >= 0, got {radius}"),
         ));
     }
-    Ok(Box::new(CircleBlock(Circle {
+    Ok(Box::new(TrajectoryBlock(Circle {
         center: point(p, "center", Some(Robot::default().home))?,
         radius,
         axes,
@@ -341,7 +311,7 @@ fn build_line(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         }
         _ => Profile::Quintic,
     };
-    Ok(Box::new(LineBlock(Line {
+    Ok(Box::new(TrajectoryBlock(Line {
         from: point(p, "from", None)?,
         to: point(p, "to", None)?,
         start: p.finite_or("start", 0.0)?,
@@ -368,7 +338,7 @@ fn build_waypoints(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     let stop = p.bool_or("stop_at_points", false)?;
     let w = Waypoints::new(points, times, stop)
         .map_err(|m| ParamError::param("times", p.span("times"), m))?;
-    Ok(Box::new(WaypointsBlock(w)))
+    Ok(Box::new(TrajectoryBlock(w)))
 }
 
 fn kin_ports(

@@ -12,6 +12,30 @@ pub struct Sample {
     pub a: [f64; 3],
 }
 
+/// Anything that gives position, velocity and acceleration as functions of time.
+pub trait Trajectory: Send + Sync + std::fmt::Debug {
+    /// The trajectory at time `t`.
+    fn sample(&self, t: f64) -> Sample;
+}
+
+impl Trajectory for Circle {
+    fn sample(&self, t: f64) -> Sample {
+        Circle::sample(self, t)
+    }
+}
+
+impl Trajectory for Line {
+    fn sample(&self, t: f64) -> Sample {
+        Line::sample(self, t)
+    }
+}
+
+impl Trajectory for Waypoints {
+    fn sample(&self, t: f64) -> Sample {
+        Waypoints::sample(self, t)
+    }
+}
+
 /// The smooth-step `10 τ^3 - 15 τ^4 + 6 τ^5` and its first two derivatives in τ: it rises from 0 to 1 with
 /// zero slope and curvature at both ends.
 #[inline]
