@@ -4,8 +4,10 @@
 #![forbid(unsafe_code)]
 
 pub mod continuous;
+pub mod discontinuities;
 pub mod discrete;
 pub mod math;
+pub mod routing;
 pub mod sinks;
 pub mod sources;
 
@@ -25,6 +27,29 @@ fn entries() -> Vec<Entry> {
         ("Sine", sources::sine_doc, sources::build_sine),
         ("Gain", math::gain_doc, math::build_gain),
         ("Sum", math::sum_doc, math::build_sum),
+        ("Product", math::product_doc, math::build_product),
+        ("Divide", math::product_doc, math::build_divide),
+        ("Abs", math::abs_doc, math::build_abs),
+        ("MinMax", math::min_max_doc, math::build_min_max),
+        (
+            "Saturation",
+            discontinuities::saturation_doc,
+            discontinuities::build_saturation,
+        ),
+        (
+            "DeadZone",
+            discontinuities::dead_zone_doc,
+            discontinuities::build_dead_zone,
+        ),
+        (
+            "RateLimiter",
+            discontinuities::rate_limiter_doc,
+            discontinuities::build_rate_limiter,
+        ),
+        ("Mux", routing::mux_doc, routing::build_mux),
+        ("Demux", routing::demux_doc, routing::build_demux),
+        ("Selector", routing::selector_doc, routing::build_selector),
+        ("Switch", routing::switch_doc, routing::build_switch),
         (
             "Integrator",
             continuous::integrator_doc,

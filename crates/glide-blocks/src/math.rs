@@ -287,3 +287,273 @@ pub(crate) fn build_sum(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         sample_time: sample_time(p, SampleTime::Inherited)?,
     }))
 }
+
+/// Multiplies and divides its inputs element-wise: `y = Π u_i^{±1}` with an operator per input.
+#[derive(Debug, Clone)]
+pub struct Product {
+    /// `true` to multiply by the input, `false` to divide by it.
+    pub multiply: Vec<bool>,
+    /// Sample time.
+    pub sample_time: SampleTime,
+}
+
+impl Block for Product {
+    fn interface(&self) -> Interface {
+        let ins = (0..self.multiply.len())
+            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true))
+            .collect();
+        Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)])
+            .sample_time(self.sample_time)
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        let n = w.iter().copied().max().unwrap_or(1);
+        for (i, &wi) in w.iter().enumerate() {
+            expand_width(&format!("input in{}", i + 1), wi, n)?;
+        }
+        Ok(Layout::outputs(vec![n]))
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let y = y.port(0);
+        y.fill(1.0);
+        for (i, &mul) in self.multiply.iter().enumerate() {
+            let u = cx.input(i);
+            for (k, yk) in y.iter_mut().enumerate() {
+                let v = if u.len() == 1 { u[0] } else { u[k] };
+                if mul {
+                    *yk *= v;
+                } else {
+                    *yk /= v;
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn product_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Math",
+        summary: "Multiplies and divides its inputs element-wise. `ops` is a string of `*` and `/`, one per input \
+                  (Simulink's \"Number of inputs\" field); a division by zero gives an infinite output, which \
+                  stops the run naming this block.",
+        params: vec![
+            ParamDoc {
+                name: "ops",
+                kind: "string",
+                default: "\"**\" (Divide: \"*/\")",
+                units: "",
+                meaning: "one operator per input",
+            },
+            sample_time_doc("-1"),
+        ],
+        inputs: vec![PortDoc {
+            name: "in1, in2, ...",
+            width: "n or 1",
+            meaning: "factors",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "the product",
+        }],
+        sample_time: "inherited",
+        feedthrough: "all inputs",
+    }
+}
+
+fn build_product_with(p: &Params, default: &str) -> Result<Box<dyn Block>, ParamError> {
+    let ops = p.string("ops")?.unwrap_or(default);
+    let mut multiply = Vec::new();
+    for c in ops.chars() {
+        match c {
+            '*' => multiply.push(true),
+            '/' => multiply.push(false),
+            ' ' | '|' => {}
+            other => {
+                return Err(ParamError::param(
+                    "ops",
+                    p.span("ops"),
+                    format!("may contain only `*` and `/`, found `{other}`"),
+                ));
+            }
+        }
+    }
+    if multiply.is_empty() {
+        return Err(ParamError::param(
+            "ops",
+            p.span("ops"),
+            "needs at least one `*` or `/`",
+        ));
+    }
+    Ok(Box::new(Product {
+        multiply,
+        sample_time: sample_time(p, SampleTime::Inherited)?,
+    }))
+}
+
+pub(crate) fn build_product(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    build_product_with(p, "**")
+}
+
+pub(crate) fn build_divide(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    build_product_with(p, "*/")
+}
+
+/// `|u|` element-wise.
+#[derive(Debug, Clone)]
+pub struct Abs {
+    /// Sample time.
+    pub sample_time: SampleTime,
+}
+
+impl Block for Abs {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            vec![PortDecl::input("u", Width::Inherited, true)],
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .sample_time(self.sample_time)
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        for (yi, ui) in y.port(0).iter_mut().zip(cx.input(0)) {
+            *yi = ui.abs();
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn abs_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Math",
+        summary: "Absolute value, element-wise.",
+        params: vec![sample_time_doc("-1")],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n",
+            meaning: "input",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "|u|",
+        }],
+        sample_time: "inherited",
+        feedthrough: "u",
+    }
+}
+
+pub(crate) fn build_abs(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    Ok(Box::new(Abs {
+        sample_time: sample_time(p, SampleTime::Inherited)?,
+    }))
+}
+
+/// Minimum or maximum: over the elements of one input, or element-wise across several.
+#[derive(Debug, Clone)]
+pub struct MinMax {
+    /// `true` for the maximum.
+    pub max: bool,
+    /// Number of inputs.
+    pub inputs: usize,
+    /// Sample time.
+    pub sample_time: SampleTime,
+}
+
+impl Block for MinMax {
+    fn interface(&self) -> Interface {
+        let ins = (0..self.inputs)
+            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true))
+            .collect();
+        Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)])
+            .sample_time(self.sample_time)
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        if self.inputs == 1 {
+            return Ok(Layout::outputs(vec![1]));
+        }
+        let n = w.iter().copied().max().unwrap_or(1);
+        for (i, &wi) in w.iter().enumerate() {
+            expand_width(&format!("input in{}", i + 1), wi, n)?;
+        }
+        Ok(Layout::outputs(vec![n]))
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let pick = |a: f64, b: f64| if self.max { a.max(b) } else { a.min(b) };
+        let y = y.port(0);
+        if self.inputs == 1 {
+            y[0] = cx.input(0).iter().copied().reduce(pick).unwrap_or(f64::NAN);
+            return Ok(());
+        }
+        for (k, yk) in y.iter_mut().enumerate() {
+            let mut acc = if self.max {
+                f64::NEG_INFINITY
+            } else {
+                f64::INFINITY
+            };
+            for i in 0..self.inputs {
+                let u = cx.input(i);
+                acc = pick(acc, if u.len() == 1 { u[0] } else { u[k] });
+            }
+            *yk = acc;
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn min_max_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Math",
+        summary: "With one input: the minimum or maximum of its elements. With several: element-wise across them.",
+        params: vec![
+            ParamDoc {
+                name: "function",
+                kind: "string",
+                default: "\"min\"",
+                units: "",
+                meaning: "min or max",
+            },
+            ParamDoc {
+                name: "inputs",
+                kind: "whole number",
+                default: "1",
+                units: "",
+                meaning: "number of inputs",
+            },
+            sample_time_doc("-1"),
+        ],
+        inputs: vec![PortDoc {
+            name: "in1, in2, ...",
+            width: "n or 1",
+            meaning: "inputs",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "1 (one input) or n",
+            meaning: "the extreme value(s)",
+        }],
+        sample_time: "inherited",
+        feedthrough: "all inputs",
+    }
+}
+
+pub(crate) fn build_min_max(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let max = p.choice("function", &["min", "max"], "min")? == "max";
+    let inputs = p.count_or("inputs", 1)?;
+    if inputs == 0 {
+        return Err(ParamError::param(
+            "inputs",
+            p.span("inputs"),
+            "must be at least 1",
+        ));
+    }
+    Ok(Box::new(MinMax {
+        max,
+        inputs,
+        sample_time: sample_time(p, SampleTime::Inherited)?,
+    }))
+}

@@ -1,0 +1,404 @@
+//! Routing blocks: Mux, Demux, Selector, Switch.
+
+use glide_core::{
+    Block, BlockDoc, BlockError, Cx, Interface, Layout, Outputs, ParamDoc, ParamError, Params,
+    PortDecl, PortDoc, SampleTime, Width,
+};
+
+use crate::{expand_width, sample_time, sample_time_doc};
+
+/// Concatenates its inputs into one vector.
+#[derive(Debug, Clone)]
+pub struct Mux {
+    /// Number of inputs.
+    pub inputs: usize,
+}
+
+impl Block for Mux {
+    fn interface(&self) -> Interface {
+        let ins = (0..self.inputs)
+            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true))
+            .collect();
+        Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)])
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![w.iter().sum()]))
+    }
+
+    fn assumed_input_widths(&self, known: &[Option<usize>]) -> Option<Vec<usize>> {
+        // Unknown inputs of a mux in a loop are assumed scalar (checked later).
+        Some(known.iter().map(|w| w.unwrap_or(1)).collect())
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let y = y.port(0);
+        let mut k = 0;
+        for i in 0..self.inputs {
+            for &v in cx.input(i) {
+                y[k] = v;
+                k += 1;
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn mux_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Routing",
+        summary: "Concatenates its inputs in1, in2, ... into one vector.",
+        params: vec![ParamDoc {
+            name: "inputs",
+            kind: "whole number",
+            default: "2",
+            units: "",
+            meaning: "number of inputs",
+        }],
+        inputs: vec![PortDoc {
+            name: "in1, in2, ...",
+            width: "any",
+            meaning: "parts",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "sum of input widths",
+            meaning: "the concatenation",
+        }],
+        sample_time: "inherited",
+        feedthrough: "all inputs",
+    }
+}
+
+pub(crate) fn build_mux(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let inputs = p.count_or("inputs", 2)?;
+    if inputs == 0 {
+        return Err(ParamError::param(
+            "inputs",
+            p.span("inputs"),
+            "must be at least 1",
+        ));
+    }
+    Ok(Box::new(Mux { inputs }))
+}
+
+/// Splits its input vector into consecutive parts.
+#[derive(Debug, Clone)]
+pub struct Demux {
+    /// Width of each output; `None` to split evenly into `outputs` parts.
+    pub widths: Option<Vec<usize>>,
+    /// Number of outputs.
+    pub outputs: usize,
+}
+
+impl Block for Demux {
+    fn interface(&self) -> Interface {
+        let outs = (0..self.outputs)
+            .map(|i| {
+                let w = self
+                    .widths
+                    .as_ref()
+                    .map_or(Width::Inherited, |w| Width::Fixed(w[i]));
+                PortDecl::output(&format!("out{}", i + 1), w)
+            })
+            .collect();
+        Interface::new(vec![PortDecl::input("u", Width::Inherited, true)], outs)
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        let n = w[0];
+        match &self.widths {
+            Some(ws) => {
+                let total: usize = ws.iter().sum();
+                if total != n {
+                    return Err(format!(
+                        "the output widths {ws:?} add up to {total} but the input has width {n}"
+                    ));
+                }
+                Ok(Layout::outputs(ws.clone()))
+            }
+            None => {
+                if n % self.outputs != 0 {
+                    return Err(format!(
+                        "an input of width {n} does not split evenly into {} outputs; give `widths`",
+                        self.outputs
+                    ));
+                }
+                Ok(Layout::outputs(vec![n / self.outputs; self.outputs]))
+            }
+        }
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        y.all().copy_from_slice(cx.input(0));
+        Ok(())
+    }
+}
+
+pub(crate) fn demux_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Routing",
+        summary: "Splits its input into consecutive parts out1, out2, ...: evenly, or with the given widths.",
+        params: vec![
+            ParamDoc {
+                name: "outputs",
+                kind: "whole number",
+                default: "2",
+                units: "",
+                meaning: "number of outputs",
+            },
+            ParamDoc {
+                name: "widths",
+                kind: "list of whole numbers",
+                default: "even split",
+                units: "",
+                meaning: "width of each output",
+            },
+        ],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n",
+            meaning: "the vector",
+        }],
+        outputs: vec![PortDoc {
+            name: "out1, out2, ...",
+            width: "n / outputs or widths[i]",
+            meaning: "the parts",
+        }],
+        sample_time: "inherited",
+        feedthrough: "u",
+    }
+}
+
+pub(crate) fn build_demux(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let widths = match p.vector("widths")? {
+        None => None,
+        Some(v) => {
+            if v.is_empty() || v.iter().any(|x| !(x.fract() == 0.0 && *x >= 1.0)) {
+                return Err(ParamError::param(
+                    "widths",
+                    p.span("widths"),
+                    "must be whole numbers >= 1",
+                ));
+            }
+            Some(v.iter().map(|x| *x as usize).collect::<Vec<_>>())
+        }
+    };
+    let outputs = match &widths {
+        Some(w) => {
+            if p.get("outputs").is_some() && p.count_or("outputs", 0)? != w.len() {
+                return Err(ParamError::param(
+                    "outputs",
+                    p.span("outputs"),
+                    format!("must equal the number of widths, {}", w.len()),
+                ));
+            }
+            w.len()
+        }
+        None => p.count_or("outputs", 2)?,
+    };
+    if outputs == 0 {
+        return Err(ParamError::param(
+            "outputs",
+            p.span("outputs"),
+            "must be at least 1",
+        ));
+    }
+    Ok(Box::new(Demux { widths, outputs }))
+}
+
+/// Picks elements of its input by index.
+#[derive(Debug, Clone)]
+pub struct Selector {
+    /// 0-based indices.
+    pub indices: Vec<usize>,
+}
+
+impl Block for Selector {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            vec![PortDecl::input("u", Width::Inherited, true)],
+            vec![PortDecl::output("y", Width::Fixed(self.indices.len()))],
+        )
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        if let Some(i) = self.indices.iter().find(|&&i| i >= w[0]) {
+            return Err(format!("index {i} is outside the input of width {}", w[0]));
+        }
+        Ok(Layout::outputs(vec![self.indices.len()]))
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let u = cx.input(0);
+        for (yi, &i) in y.port(0).iter_mut().zip(&self.indices) {
+            *yi = u[i];
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn selector_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Routing",
+        summary: "Outputs the input elements at the given 0-based indices, in that order (repeats allowed).",
+        params: vec![ParamDoc {
+            name: "indices",
+            kind: "list of whole numbers",
+            default: "required",
+            units: "",
+            meaning: "0-based element indices",
+        }],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n",
+            meaning: "the vector",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "len(indices)",
+            meaning: "the selected elements",
+        }],
+        sample_time: "inherited",
+        feedthrough: "u",
+    }
+}
+
+pub(crate) fn build_selector(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let v = p
+        .vector("indices")?
+        .ok_or_else(|| ParamError::param("indices", None, "is required but missing"))?;
+    if v.is_empty() || v.iter().any(|x| !(x.fract() == 0.0 && *x >= 0.0)) {
+        return Err(ParamError::param(
+            "indices",
+            p.span("indices"),
+            "must be whole numbers >= 0",
+        ));
+    }
+    Ok(Box::new(Selector {
+        indices: v.iter().map(|x| *x as usize).collect(),
+    }))
+}
+
+/// How a Switch decides.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Criterion {
+    /// `u2 >= threshold`.
+    GreaterEqual,
+    /// `u2 > threshold`.
+    Greater,
+    /// `u2 != 0`.
+    NonZero,
+}
+
+/// Passes `u1` when the control `u2` meets the criterion, else `u3` (Simulink's Switch, element-wise).
+#[derive(Debug, Clone)]
+pub struct Switch {
+    /// Criterion.
+    pub criterion: Criterion,
+    /// Threshold (tunable).
+    pub threshold: f64,
+    /// Sample time.
+    pub sample_time: SampleTime,
+}
+
+impl Block for Switch {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            vec![
+                PortDecl::input("u1", Width::Inherited, true),
+                PortDecl::input("u2", Width::Inherited, true),
+                PortDecl::input("u3", Width::Inherited, true),
+            ],
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .sample_time(self.sample_time)
+        .param("threshold", vec![self.threshold])
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        let n = w[0].max(w[2]);
+        expand_width("input u1", w[0], n)?;
+        expand_width("input u3", w[2], n)?;
+        expand_width("the control u2", w[1], n)?;
+        Ok(Layout::outputs(vec![n]))
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let (a, c, b) = (cx.input(0), cx.input(1), cx.input(2));
+        let th = cx.scalar(0);
+        let at = |v: &[f64], i: usize| if v.len() == 1 { v[0] } else { v[i] };
+        for (i, yi) in y.port(0).iter_mut().enumerate() {
+            let ci = at(c, i);
+            let pass = match self.criterion {
+                Criterion::GreaterEqual => ci >= th,
+                Criterion::Greater => ci > th,
+                Criterion::NonZero => ci != 0.0,
+            };
+            *yi = if pass { at(a, i) } else { at(b, i) };
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn switch_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Routing",
+        summary: "Passes u1 where the control u2 meets the criterion and u3 elsewhere, element by element (the \
+                  port order of Simulink's Switch).",
+        params: vec![
+            ParamDoc {
+                name: "criterion",
+                kind: "string",
+                default: "\">=\"",
+                units: "",
+                meaning: "\">=\" or \">\" (u2 against threshold), or \"!=0\"",
+            },
+            ParamDoc {
+                name: "threshold",
+                kind: "number",
+                default: "0",
+                units: "",
+                meaning: "threshold (tunable)",
+            },
+            sample_time_doc("-1"),
+        ],
+        inputs: vec![
+            PortDoc {
+                name: "u1",
+                width: "n or 1",
+                meaning: "passed when the criterion holds",
+            },
+            PortDoc {
+                name: "u2",
+                width: "n or 1",
+                meaning: "control",
+            },
+            PortDoc {
+                name: "u3",
+                width: "n or 1",
+                meaning: "passed otherwise",
+            },
+        ],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "the selected input",
+        }],
+        sample_time: "inherited",
+        feedthrough: "all inputs",
+    }
+}
+
+pub(crate) fn build_switch(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let criterion = match p.choice("criterion", &[">=", ">", "!=0"], ">=")? {
+        ">" => Criterion::Greater,
+        "!=0" => Criterion::NonZero,
+        _ => Criterion::GreaterEqual,
+    };
+    Ok(Box::new(Switch {
+        criterion,
+        threshold: p.finite_or("threshold", 0.0)?,
+        sample_time: sample_time(p, SampleTime::Inherited)?,
+    }))
+}
