@@ -118,7 +118,7 @@ impl Block for Demux {
                 Ok(Layout::outputs(ws.clone()))
             }
             None => {
-                if n % self.outputs != 0 {
+                if !n.is_multiple_of(self.outputs) {
                     return Err(format!(
                         "an input of width {n} does not split evenly into {} outputs; give `widths`",
                         self.outputs
