@@ -365,3 +365,73 @@ pub(crate) fn build_integrator(p: &Params) -> Result<Box<dyn Block>, ParamError>
         external_ic,
     }))
 }
+
+/// The time derivative of its input, estimated from the last major step: `(u(t) - u(t_prev)) / (t - t_prev)`,
+/// as Simulink's Derivative block (0 at the start).
+#[derive(Debug, Clone, Default)]
+pub struct Derivative;
+
+impl Block for Derivative {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            vec![PortDecl::input("u", Width::Inherited, true)],
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .sample_time(SampleTime::Continuous)
+        .with_major_steps()
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![w[0]]).work(w[0] + 2))
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let u = cx.input(0);
+        let w = cx.work();
+        let n = u.len();
+        let (t_prev, started) = (w[n], w[n + 1] > 0.5);
+        let dt = cx.t() - t_prev;
+        for (i, yi) in y.port(0).iter_mut().enumerate() {
+            *yi = if started && dt > 0.0 {
+                (u[i] - w[i]) / dt
+            } else {
+                0.0
+            };
+        }
+        Ok(())
+    }
+
+    fn major_step(&self, cx: &Cx<'_>, work: &mut [f64]) -> Result<(), BlockError> {
+        let u = cx.input(0);
+        let n = u.len();
+        work[..n].copy_from_slice(u);
+        work[n] = cx.t();
+        work[n + 1] = 1.0;
+        Ok(())
+    }
+}
+
+pub(crate) fn derivative_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Continuous",
+        summary: "Approximates du/dt by the difference quotient since the last major step (Simulink's \
+                  Derivative block); 0 at the start. Exact for inputs linear in time.",
+        params: vec![],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n",
+            meaning: "input",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "du/dt estimate",
+        }],
+        sample_time: "continuous",
+        feedthrough: "u",
+    }
+}
+
+pub(crate) fn build_derivative(_p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    Ok(Box::new(Derivative))
+}

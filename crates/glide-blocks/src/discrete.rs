@@ -158,3 +158,269 @@ pub(crate) fn build_zoh(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         )),
     }
 }
+
+/// Integration method of the discrete integrator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IntegrationMethod {
+    /// `y[k] = x[k]`, `x[k+1] = x[k] + K T u[k]`.
+    ForwardEuler,
+    /// `y[k] = x[k] + K T u[k]`, `x[k+1] = y[k]`.
+    BackwardEuler,
+    /// `y[k] = x[k] + K T/2 u[k]`, `x[k+1] = y[k] + K T/2 u[k]`.
+    Trapezoidal,
+}
+
+impl IntegrationMethod {
+    /// Parses `forward_euler`, `backward_euler`, `trapezoidal` (also `fe`, `be`, `tr`).
+    pub fn parse(p: &Params, name: &str) -> Result<IntegrationMethod, ParamError> {
+        Ok(
+            match p.choice(
+                name,
+                &[
+                    "forward_euler",
+                    "backward_euler",
+                    "trapezoidal",
+                    "fe",
+                    "be",
+                    "tr",
+                ],
+                "forward_euler",
+            )? {
+                "backward_euler" | "be" => IntegrationMethod::BackwardEuler,
+                "trapezoidal" | "tr" => IntegrationMethod::Trapezoidal,
+                _ => IntegrationMethod::ForwardEuler,
+            },
+        )
+    }
+
+    /// The share of the current input that reaches the output in the same sample: 0, 1 or 1/2.
+    pub fn direct(self) -> f64 {
+        match self {
+            IntegrationMethod::ForwardEuler => 0.0,
+            IntegrationMethod::BackwardEuler => 1.0,
+            IntegrationMethod::Trapezoidal => 0.5,
+        }
+    }
+}
+
+/// Discrete-time integrator `K T / (z - 1)` (forward Euler), `K T z / (z - 1)` (backward Euler) or
+/// `K T/2 (z + 1) / (z - 1)` (trapezoidal); the state starts at `initial`.
+#[derive(Debug, Clone)]
+pub struct DiscreteIntegrator {
+    /// Method.
+    pub method: IntegrationMethod,
+    /// Gain K.
+    pub gain: f64,
+    /// Initial state.
+    pub initial: Vec<f64>,
+    /// Sample time (discrete).
+    pub sample_time: SampleTime,
+}
+
+impl DiscreteIntegrator {
+    fn period(&self) -> f64 {
+        match self.sample_time {
+            SampleTime::Discrete { period, .. } => period,
+            _ => f64::NAN,
+        }
+    }
+}
+
+impl Block for DiscreteIntegrator {
+    fn interface(&self) -> Interface {
+        let ft = self.method != IntegrationMethod::ForwardEuler;
+        Interface::new(
+            vec![PortDecl::input("u", Width::Inherited, ft)],
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .sample_time(self.sample_time)
+        .param("gain", vec![self.gain])
+        .param("initial", self.initial.clone())
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        expand_width("`initial`", self.initial.len(), w[0])?;
+        Ok(Layout::outputs(vec![w[0]]).discrete("x", w[0]))
+    }
+
+    fn assumed_input_widths(&self, _known: &[Option<usize>]) -> Option<Vec<usize>> {
+        Some(vec![self.initial.len()])
+    }
+
+    fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        let x0 = cx.param(1);
+        for (i, x) in s.xd.iter_mut().enumerate() {
+            *x = if x0.len() == 1 { x0[0] } else { x0[i] };
+        }
+        Ok(())
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let kt = cx.scalar(0) * self.period() * self.method.direct();
+        let (x, u) = (cx.xd(), cx.input(0));
+        for (i, yi) in y.port(0).iter_mut().enumerate() {
+            *yi = x[i] + kt * u[i];
+        }
+        Ok(())
+    }
+
+    fn update(&self, cx: &Cx<'_>, xd: &mut [f64]) -> Result<(), BlockError> {
+        let kt = cx.scalar(0) * self.period();
+        let u = cx.input(0);
+        for (i, x) in xd.iter_mut().enumerate() {
+            *x += kt * u[i];
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn discrete_integrator_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Discrete",
+        summary: "Discrete-time integrator K T/(z-1) (forward Euler), K T z/(z-1) (backward Euler) or \
+                  K T/2 (z+1)/(z-1) (trapezoidal), with the state starting at `initial`.",
+        params: vec![
+            ParamDoc {
+                name: "method",
+                kind: "string",
+                default: "\"forward_euler\"",
+                units: "",
+                meaning: "forward_euler, backward_euler or trapezoidal",
+            },
+            ParamDoc {
+                name: "gain",
+                kind: "number",
+                default: "1",
+                units: "",
+                meaning: "gain K (tunable)",
+            },
+            ParamDoc {
+                name: "initial",
+                kind: "number or vector",
+                default: "0",
+                units: "",
+                meaning: "initial state (tunable)",
+            },
+            sample_time_doc("required, discrete"),
+        ],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n",
+            meaning: "input",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "the integral",
+        }],
+        sample_time: "discrete",
+        feedthrough: "u for backward Euler and trapezoidal",
+    }
+}
+
+pub(crate) fn build_discrete_integrator(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let method = IntegrationMethod::parse(p, "method")?;
+    let st = match p.sample_time_or("sample_time", SampleTime::Inherited)? {
+        st @ SampleTime::Discrete { .. } => st,
+        _ => {
+            return Err(ParamError::param(
+                "sample_time",
+                p.span("sample_time"),
+                "a discrete integrator needs a discrete sample time",
+            ));
+        }
+    };
+    let initial = p.vector_or("initial", &[0.0])?;
+    if initial.is_empty() || initial.iter().any(|x| !x.is_finite()) {
+        return Err(ParamError::param(
+            "initial",
+            p.span("initial"),
+            "must be one or more finite numbers",
+        ));
+    }
+    Ok(Box::new(DiscreteIntegrator {
+        method,
+        gain: p.finite_or("gain", 1.0)?,
+        initial,
+        sample_time: st,
+    }))
+}
+
+/// Rounds its input to a multiple of `interval`.
+#[derive(Debug, Clone)]
+pub struct Quantizer {
+    /// Quantization interval (> 0).
+    pub interval: f64,
+    /// Sample time.
+    pub sample_time: SampleTime,
+}
+
+impl Block for Quantizer {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            vec![PortDecl::input("u", Width::Inherited, true)],
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .sample_time(self.sample_time)
+        .param("interval", vec![self.interval])
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let q = cx.scalar(0);
+        for (yi, ui) in y.port(0).iter_mut().zip(cx.input(0)) {
+            *yi = q * (ui / q).round();
+        }
+        Ok(())
+    }
+
+    fn check_param(&self, _index: usize, value: &[f64]) -> Result<(), String> {
+        if !(value[0].is_finite() && value[0] > 0.0) {
+            return Err(format!("the interval must be > 0, got {}", value[0]));
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn quantizer_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Discrete",
+        summary: "Rounds its input to the nearest multiple of `interval` (ties away from zero).",
+        params: vec![
+            ParamDoc {
+                name: "interval",
+                kind: "number",
+                default: "0.5",
+                units: "",
+                meaning: "quantization step, > 0 (tunable)",
+            },
+            sample_time_doc("-1"),
+        ],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n",
+            meaning: "input",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "quantized input",
+        }],
+        sample_time: "inherited",
+        feedthrough: "u",
+    }
+}
+
+pub(crate) fn build_quantizer(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let interval = p.finite_or("interval", 0.5)?;
+    if interval <= 0.0 {
+        return Err(ParamError::param(
+            "interval",
+            p.span("interval"),
+            format!("must be > 0, got {interval}"),
+        ));
+    }
+    Ok(Box::new(Quantizer {
+        interval,
+        sample_time: sample_time(p, SampleTime::Inherited)?,
+    }))
+}

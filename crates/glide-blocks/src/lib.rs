@@ -6,6 +6,7 @@
 pub mod continuous;
 pub mod discontinuities;
 pub mod discrete;
+pub mod linear;
 pub mod math;
 pub mod routing;
 pub mod sinks;
@@ -54,6 +55,51 @@ fn entries() -> Vec<Entry> {
             "Integrator",
             continuous::integrator_doc,
             continuous::build_integrator,
+        ),
+        (
+            "Derivative",
+            continuous::derivative_doc,
+            continuous::build_derivative,
+        ),
+        (
+            "StateSpace",
+            linear::state_space_doc,
+            linear::build_state_space,
+        ),
+        (
+            "TransferFunction",
+            linear::transfer_function_doc,
+            linear::build_transfer_function,
+        ),
+        (
+            "FirstOrderLag",
+            linear::first_order_lag_doc,
+            linear::build_first_order_lag,
+        ),
+        (
+            "DiscreteStateSpace",
+            linear::discrete_state_space_doc,
+            linear::build_discrete_state_space,
+        ),
+        (
+            "DiscreteTransferFunction",
+            linear::discrete_tf_doc,
+            linear::build_discrete_tf,
+        ),
+        (
+            "DiscreteFilter",
+            linear::discrete_filter_doc,
+            linear::build_discrete_filter,
+        ),
+        (
+            "DiscreteIntegrator",
+            discrete::discrete_integrator_doc,
+            discrete::build_discrete_integrator,
+        ),
+        (
+            "Quantizer",
+            discrete::quantizer_doc,
+            discrete::build_quantizer,
         ),
         (
             "UnitDelay",
