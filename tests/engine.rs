@@ -502,3 +502,98 @@ fn two_contexts_of_one_model_run_concurrently_and_match_sequential_runs() {
         "the two cases differ"
     );
 }
+
+/// Flips its own state at a time event at t = 0.5 and whenever its state crosses zero: a pathological block
+/// whose events never settle.
+#[derive(Debug)]
+struct Flipper;
+
+impl Block for Flipper {
+    fn interface(&self) -> Interface {
+        Interface::new(vec![], vec![PortDecl::output("y", Width::Fixed(1))])
+            .sample_time(SampleTime::Continuous)
+            .with_time_events()
+    }
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![1])
+            .continuous("x", 1)
+            .zero_crossings([ZcDirection::Either]))
+    }
+    fn initialize(&self, _: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        s.x[0] = 1.0;
+        Ok(())
+    }
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        y.port(0)[0] = cx.x()[0];
+        Ok(())
+    }
+    fn zero_crossings(&self, cx: &Cx<'_>, z: &mut [f64]) {
+        z[0] = cx.x()[0];
+    }
+    fn next_time_event(&self, cx: &Cx<'_>) -> Option<f64> {
+        (cx.t() < 0.5).then_some(0.5)
+    }
+    fn event(&self, _: &Cx<'_>, _: &Event<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        s.x[0] = -s.x[0];
+        Ok(())
+    }
+}
+
+#[test]
+fn crossings_caused_by_events_are_handled_and_endless_iteration_is_an_error() {
+    // A Step's time event switches a signal that an integrator's reset watches: the reset must fire at the
+    // step time itself (event iteration), not be lost. Integrator of 1 reset at t = 1 (Step from -1 to 1):
+    // its state at t = 2 is 1.
+    let mut b = DiagramBuilder::new();
+    b.add(
+        "one",
+        Box::new(glide::blocks::sources::Constant {
+            value: vec![1.0],
+            sample_time: SampleTime::Constant,
+        }),
+    );
+    b.add(
+        "trigger",
+        Box::new(glide::blocks::sources::Step {
+            time: 1.0,
+            before: vec![-1.0],
+            after: vec![1.0],
+            sample_time: SampleTime::Continuous,
+        }),
+    );
+    b.add(
+        "int",
+        Box::new(glide::blocks::continuous::Integrator {
+            initial: vec![0.0],
+            upper: vec![f64::INFINITY],
+            lower: vec![f64::NEG_INFINITY],
+            reset: glide::blocks::continuous::Reset::Rising,
+            external_ic: false,
+        }),
+    );
+    b.connect_str("one", "int.u").unwrap();
+    b.connect_str("trigger", "int.reset").unwrap();
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let out = simulate(&m, &mut ctx, &fixed(Method::Rk4, 0.01, 2.0), &mut ());
+    assert!(out.is_ok());
+    assert_eq!(out.stats.zero_crossings, 1);
+    assert!(
+        (ctx.continuous_states()[0] - 1.0).abs() < 1e-9,
+        "{:?}",
+        ctx.continuous_states()
+    );
+    // A block whose event handler keeps re-triggering its own crossing is stopped after 100 rounds.
+    let mut b = DiagramBuilder::new();
+    b.add("f", Box::new(Flipper));
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let out = simulate(&m, &mut ctx, &fixed(Method::Rk4, 0.01, 1.0), &mut ());
+    match out.error {
+        Some(glide::core::SimError::EventIteration {
+            time,
+            iterations: 100,
+        }) => assert_eq!(time, 0.5),
+        other => panic!("{other:?}"),
+    }
+}

@@ -8,6 +8,7 @@ pub mod discontinuities;
 pub mod discrete;
 pub mod linear;
 pub mod math;
+pub mod pid;
 pub mod routing;
 pub mod sinks;
 pub mod sources;
@@ -61,6 +62,7 @@ fn entries() -> Vec<Entry> {
             continuous::derivative_doc,
             continuous::build_derivative,
         ),
+        ("PID", pid::pid_doc, pid::build_pid),
         (
             "StateSpace",
             linear::state_space_doc,

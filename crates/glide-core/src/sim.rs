@@ -492,31 +492,41 @@ impl Major<'_> {
         }
         outputs_major(m, sig, t, x, &ev.hits)?;
         let has_zc = m.n_zc > 0;
-        let mut any = false;
-        if has_zc {
-            zcs(m, sig, t, x, &mut ev.z);
-            for i in 0..m.n_zc {
-                ev.fired[i] = if first {
-                    None
-                } else {
-                    crossed(ev.sign[i], ev.z[i], m.zc_dirs[i])
-                };
-                any |= ev.fired[i].is_some();
+        // Event iteration: handle the time events due now and the zero crossings found, re-evaluate, and
+        // repeat while the handling itself makes functions cross (a reset signal switched by another
+        // block's event, say), as FMI's event iteration does.
+        let mut round = 0;
+        loop {
+            let mut any = false;
+            if has_zc {
+                zcs(m, sig, t, x, &mut ev.z);
+                for i in 0..m.n_zc {
+                    ev.fired[i] = if first {
+                        None
+                    } else {
+                        crossed(ev.sign[i], ev.z[i], m.zc_dirs[i])
+                    };
+                    any |= ev.fired[i].is_some();
+                }
             }
-        }
-        let te_due = m
-            .with_te
-            .iter()
-            .enumerate()
-            .any(|(i, _)| ev.te[i] <= t + snap);
-        if any || te_due {
+            let te_due = round == 0 && ev.te.iter().any(|&te| te <= t + snap);
+            if !(any || te_due) {
+                break;
+            }
+            round += 1;
+            if round > 100 {
+                return Err(Halt::Fail(SimError::EventIteration {
+                    time: t,
+                    iterations: round - 1,
+                }));
+            }
             for &b in m.order.iter() {
                 let s = &m.slots[b];
                 if s.zc.is_empty() && !s.iface.time_events {
                     continue;
                 }
                 let ti = m.with_te.iter().position(|&k| k == b);
-                let due = ti.is_some_and(|i| ev.te[i] <= t + snap);
+                let due = te_due && ti.is_some_and(|i| ev.te[i] <= t + snap);
                 let fired = &ev.fired[s.zc.clone()];
                 if !due && fired.iter().all(Option::is_none) {
                     continue;
@@ -531,29 +541,28 @@ impl Major<'_> {
                     s.block.event(cx, &e, st)
                 })?;
                 if let Some(i) = ti {
-                    ev.te[i] = f64::INFINITY;
+                    if due {
+                        ev.te[i] = f64::INFINITY;
+                    }
+                }
+            }
+            // The crossings just handled now have the sign they crossed to.
+            for i in 0..m.n_zc {
+                match ev.fired[i].take() {
+                    Some(ZcDirection::Rising) => ev.sign[i] = 1,
+                    Some(ZcDirection::Falling) => ev.sign[i] = -1,
+                    _ => {}
                 }
             }
             outputs_major(m, sig, t, x, &ev.hits)?;
-            if has_zc {
-                zcs(m, sig, t, x, &mut ev.z);
-            }
         }
-        if has_zc {
-            for i in 0..m.n_zc {
-                let s = sgn(ev.z[i]);
-                ev.sign[i] = if s != 0 {
-                    s
-                } else {
-                    match ev.fired[i] {
-                        Some(ZcDirection::Rising) => 1,
-                        Some(ZcDirection::Falling) => -1,
-                        _ => ev.sign[i],
-                    }
-                };
-                ev.z_base[i] = ev.z[i];
-                ev.fired[i] = None;
+        // New baseline: the last nonzero sign of every function (crossings handled above set theirs).
+        for i in 0..m.n_zc {
+            let s = sgn(ev.z[i]);
+            if s != 0 {
+                ev.sign[i] = s;
             }
+            ev.z_base[i] = ev.z[i];
         }
         check_finite(m, t, x, sig)?;
         // Log the grid point that falls on this time.
