@@ -540,10 +540,10 @@ impl Major<'_> {
                 with_states(m, b, t, x, sig, scr, &mut |cx, st| {
                     s.block.event(cx, &e, st)
                 })?;
-                if let Some(i) = ti {
-                    if due {
-                        ev.te[i] = f64::INFINITY;
-                    }
+                if let Some(i) = ti
+                    && due
+                {
+                    ev.te[i] = f64::INFINITY;
                 }
             }
             // The crossings just handled now have the sign they crossed to.
