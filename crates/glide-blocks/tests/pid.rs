@@ -61,7 +61,8 @@ fn alpha_num(method: &str) -> Vec<f64> {
 }
 
 /// u[k] for e[k] through C(z) = P + I T an_i/ad + D N ad/(ad + N T an_f), ad = z - 1, zero initial state.
-fn reference(p: f64, i: f64, d: f64, nn: f64, ts: f64, mi: &str, mf: &str, e: &[f64]) -> Vec<f64> {
+fn reference(gains: [f64; 4], ts: f64, (mi, mf): (&str, &str), e: &[f64]) -> Vec<f64> {
+    let [p, i, d, nn] = gains;
     let ad = [1.0, -1.0];
     let (ai, af) = (scale(&alpha_num(mi), ts), scale(&alpha_num(mf), ts));
     let filt_den = add(&ad, &scale(&af, nn));
@@ -119,7 +120,7 @@ fn discrete_pid_equals_its_transfer_function_for_every_method() {
                 ],
             );
             let (u, _) = run_discrete(b, &E);
-            let want = reference(2.0, 1.5, 0.3, 8.0, 0.1, mi, mf, &E);
+            let want = reference([2.0, 1.5, 0.3, 8.0], 0.1, (mi, mf), &E);
             for (k, (a, b)) in u.iter().zip(&want).enumerate() {
                 assert!((a - b).abs() < 1e-12, "{mi}/{mf} sample {k}: {a} vs {b}");
             }
