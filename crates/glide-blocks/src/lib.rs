@@ -10,6 +10,7 @@ pub mod linear;
 pub mod math;
 pub mod pid;
 pub mod routing;
+pub mod signals;
 pub mod sinks;
 pub mod sources;
 
@@ -27,6 +28,25 @@ fn entries() -> Vec<Entry> {
         ("Constant", sources::constant_doc, sources::build_constant),
         ("Step", sources::step_doc, sources::build_step),
         ("Sine", sources::sine_doc, sources::build_sine),
+        ("Ramp", signals::ramp_doc, signals::build_ramp),
+        ("Pulse", signals::pulse_doc, signals::build_pulse),
+        ("Clock", signals::clock_doc, signals::build_clock),
+        ("Chirp", signals::chirp_doc, signals::build_chirp),
+        (
+            "RandomNumber",
+            signals::random_number_doc,
+            signals::build_random_number,
+        ),
+        (
+            "BandLimitedWhiteNoise",
+            signals::noise_doc,
+            signals::build_noise,
+        ),
+        (
+            "SignalFromCsv",
+            signals::signal_from_csv_doc,
+            signals::build_signal_from_csv,
+        ),
         ("Gain", math::gain_doc, math::build_gain),
         ("Sum", math::sum_doc, math::build_sum),
         ("Product", math::product_doc, math::build_product),

@@ -858,6 +858,17 @@ fn run(
         } else {
             t1
         };
+        // A step that ends within rounding of a grid point ends exactly on it, so the logged time is the time
+        // the outputs are computed at.
+        let on_grid = major.grid_i < p.rows && theta_e >= 1.0;
+        let t_e = if on_grid
+            && (major.grid_time(major.grid_i) - t_e).abs()
+                <= 8.0 * f64::EPSILON * t_e.abs().max(1.0)
+        {
+            major.grid_time(major.grid_i)
+        } else {
+            t_e
+        };
         // Grid points strictly inside the (possibly truncated) step come from the dense output.
         while major.grid_i < p.rows {
             let g = major.grid_time(major.grid_i);
