@@ -532,6 +532,9 @@ pub(crate) fn build_noise(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     noise_from(p, "power", 0.1, 23341.0, true)
 }
 
+/// A CSV table: column names (without `time`), times, and the rows' values concatenated.
+pub type Table = (Vec<String>, Vec<f64>, Vec<f64>);
+
 /// A table read from a CSV file with a `time` column: linear or zero-order interpolation, hold or error
 /// outside the table.
 #[derive(Debug, Clone)]
@@ -550,10 +553,7 @@ pub struct SignalFromCsv {
 
 impl SignalFromCsv {
     /// Reads a CSV table; errors name the file and line.
-    pub fn read(
-        path: &Path,
-        columns: Option<&[String]>,
-    ) -> Result<(Vec<String>, Vec<f64>, Vec<f64>), String> {
+    pub fn read(path: &Path, columns: Option<&[String]>) -> Result<Table, String> {
         let shown = path.display();
         let mut r = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
@@ -605,12 +605,12 @@ impl SignalFromCsv {
                     })
             };
             let t = num(tcol)?;
-            if let Some(&last) = times.last() {
-                if t <= last {
-                    return Err(format!(
-                        "{shown}:{line}: time goes backwards or repeats ({last} then {t})"
-                    ));
-                }
+            if let Some(&last) = times.last()
+                && t <= last
+            {
+                return Err(format!(
+                    "{shown}:{line}: time goes backwards or repeats ({last} then {t})"
+                ));
             }
             times.push(t);
             for &i in &pick {
