@@ -457,3 +457,52 @@ fn every_shipped_diagram_checks_and_runs() {
         }
     }
 }
+
+#[test]
+fn fcn_stop_assertion_and_display() {
+    // A bad expression points inside the string: the opening quote of `"u[0] +* 2"` is column 18 of line 3,
+    // so its 7th character, the `*`, is column 25.
+    bad(
+        "Diagram(blocks: {\n  \"c\": Constant(),\n  \"f\": Fcn(expr: \"u[0] +* 2\"),\n}, connections: [(\"c\", \"f\")])\n",
+        "3:25",
+        &["in `u[0] +* 2` at column 7: unexpected `*`"],
+    );
+    // Stop ends the run normally when the clock passes 1.5: exit 0, stopped early, rows up to then.
+    let p = diagram(
+        "Diagram(stop_time: 10.0, solver: (method: \"rk4\", step: 0.01), blocks: {\n  \"c\": Clock(),\n  \"late\": Fcn(expr: \"u > 1.5\"),\n  \"stop\": Stop(),\n  \"s\": Scope(),\n}, connections: [(\"c\", [\"late\", \"s\"]), (\"late\", \"stop\")])\n",
+    );
+    let d = tmpdir();
+    let o = glide(&["run", p.to_str().unwrap(), "--out", d.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("stopped early: stop: stop requested at t = 1.51"),
+        "{}",
+        stdout(&o)
+    );
+    let rows = std::fs::read_to_string(d.join("s.csv"))
+        .unwrap()
+        .lines()
+        .count()
+        - 1;
+    assert_eq!(rows, 151, "t = 0 .. 1.50");
+    // Assertion fails the run naming the block and the time: the clock stays below 0.5 only until 0.5.
+    let p = diagram(
+        "Diagram(stop_time: 2.0, solver: (method: \"rk4\", step: 0.1), blocks: {\n  \"c\": Clock(),\n  \"ok\": Fcn(expr: \"u < 0.5\"),\n  \"a\": Assertion(message: \"too late\"),\n  \"show\": Display(),\n}, connections: [(\"c\", [\"ok\", \"show\"]), (\"ok\", \"a\")])\n",
+    );
+    let o = glide(&[
+        "run",
+        p.to_str().unwrap(),
+        "--out",
+        tmpdir().to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(
+        e.contains("block `a` failed at t = 0.5")
+            && e.contains("assertion failed")
+            && e.contains("too late"),
+        "{e}"
+    );
+    // Display printed the last logged value of the clock, at t = 0.4.
+    assert!(stdout(&o).contains("show: c.y[0] = 0.4"), "{}", stdout(&o));
+}

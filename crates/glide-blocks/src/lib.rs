@@ -6,6 +6,7 @@
 pub mod continuous;
 pub mod discontinuities;
 pub mod discrete;
+pub mod fcn;
 pub mod linear;
 pub mod math;
 pub mod pid;
@@ -52,6 +53,7 @@ fn entries() -> Vec<Entry> {
         ("Product", math::product_doc, math::build_product),
         ("Divide", math::product_doc, math::build_divide),
         ("Abs", math::abs_doc, math::build_abs),
+        ("Fcn", fcn::fcn_doc, fcn::build_fcn),
         ("MinMax", math::min_max_doc, math::build_min_max),
         (
             "Saturation",
@@ -130,6 +132,10 @@ fn entries() -> Vec<Entry> {
         ),
         ("ZeroOrderHold", discrete::zoh_doc, discrete::build_zoh),
         ("Scope", sinks::scope_doc, sinks::build_scope),
+        ("Terminator", sinks::terminator_doc, sinks::build_terminator),
+        ("Display", sinks::display_doc, sinks::build_display),
+        ("Stop", sinks::stop_doc, sinks::build_stop),
+        ("Assertion", sinks::assertion_doc, sinks::build_assertion),
     ]
 }
 

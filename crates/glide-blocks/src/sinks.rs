@@ -127,3 +127,205 @@ pub(crate) fn build_scope(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     }
     Ok(Box::new(Scope { inputs, file }))
 }
+
+fn sink_interface(logs: bool) -> Interface {
+    let f = Interface::new(vec![PortDecl::input("u", Width::Inherited, false)], vec![]);
+    if logs { f.logging() } else { f }
+}
+
+/// Ends an unconnected output: accepts any signal and does nothing.
+#[derive(Debug, Clone, Default)]
+pub struct Terminator;
+
+impl Block for Terminator {
+    fn interface(&self) -> Interface {
+        sink_interface(false)
+    }
+
+    fn configure(&self, _w: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::default())
+    }
+
+    fn outputs(&self, _cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        Ok(())
+    }
+}
+
+pub(crate) fn terminator_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Sinks",
+        summary: "Terminates a signal that is not used elsewhere.",
+        params: vec![],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "any",
+            meaning: "ignored",
+        }],
+        outputs: vec![],
+        sample_time: "inherited",
+        feedthrough: "none",
+    }
+}
+
+pub(crate) fn build_terminator(_p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    Ok(Box::new(Terminator))
+}
+
+/// Prints the final values of its input after the run.
+#[derive(Debug, Clone, Default)]
+pub struct Display;
+
+impl Block for Display {
+    fn interface(&self) -> Interface {
+        sink_interface(true)
+    }
+
+    fn configure(&self, _w: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::default())
+    }
+
+    fn outputs(&self, _cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        Ok(())
+    }
+
+    fn save(&self, log: &BlockLog<'_>, _dir: &Path) -> Result<Vec<PathBuf>, String> {
+        if let (Some(&t), false) = (log.time.last(), log.is_empty()) {
+            let row = log.row(log.len() - 1);
+            for (name, v) in log.names.iter().zip(row) {
+                println!(
+                    "{}: {name} = {} (t = {})",
+                    log.label,
+                    fmt_number(*v),
+                    fmt_number(t)
+                );
+            }
+        }
+        Ok(Vec::new())
+    }
+}
+
+pub(crate) fn display_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Sinks",
+        summary: "Prints the last logged value of each input element to the terminal after the run.",
+        params: vec![],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "any",
+            meaning: "values to show",
+        }],
+        outputs: vec![],
+        sample_time: "inherited",
+        feedthrough: "none",
+    }
+}
+
+pub(crate) fn build_display(_p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    Ok(Box::new(Display))
+}
+
+/// Ends the run (normally, not as a failure) at the first major step where its input is nonzero.
+#[derive(Debug, Clone, Default)]
+pub struct Stop;
+
+impl Block for Stop {
+    fn interface(&self) -> Interface {
+        Interface::new(vec![PortDecl::input("u", Width::Inherited, true)], vec![])
+    }
+
+    fn configure(&self, _w: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::default())
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        if cx.is_major() && cx.input(0).iter().any(|&v| v != 0.0) {
+            return Err(BlockError::stop(format!(
+                "stop requested at t = {}",
+                cx.t()
+            )));
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn stop_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Sinks",
+        summary: "Ends the simulation normally at the first major step where its input is nonzero.",
+        params: vec![],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "any",
+            meaning: "stop when nonzero",
+        }],
+        outputs: vec![],
+        sample_time: "inherited",
+        feedthrough: "u",
+    }
+}
+
+pub(crate) fn build_stop(_p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    Ok(Box::new(Stop))
+}
+
+/// Fails the run when its input is zero at a major step.
+#[derive(Debug, Clone, Default)]
+pub struct Assertion {
+    /// Message added to the failure.
+    pub message: String,
+}
+
+impl Block for Assertion {
+    fn interface(&self) -> Interface {
+        Interface::new(vec![PortDecl::input("u", Width::Inherited, true)], vec![])
+    }
+
+    fn configure(&self, _w: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::default())
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        if cx.is_major() {
+            if let Some(i) = cx.input(0).iter().position(|&v| v == 0.0) {
+                let what = if self.message.is_empty() {
+                    String::new()
+                } else {
+                    format!(": {}", self.message)
+                };
+                return Err(BlockError::new(format!(
+                    "assertion failed (element {i} of the input is zero){what}"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn assertion_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Sinks",
+        summary: "Fails the simulation, naming this block and the time, at the first major step where an element of \
+                  its input is zero (feed it a comparison such as a Fcn `u[0] < 0.01`).",
+        params: vec![ParamDoc {
+            name: "message",
+            kind: "string",
+            default: "\"\"",
+            units: "",
+            meaning: "added to the failure message",
+        }],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "any",
+            meaning: "must stay nonzero",
+        }],
+        outputs: vec![],
+        sample_time: "inherited",
+        feedthrough: "u",
+    }
+}
+
+pub(crate) fn build_assertion(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    Ok(Box::new(Assertion {
+        message: p.string("message")?.unwrap_or("").to_string(),
+    }))
+}
