@@ -285,17 +285,17 @@ impl Block for Assertion {
     }
 
     fn outputs(&self, cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        if cx.is_major() {
-            if let Some(i) = cx.input(0).iter().position(|&v| v == 0.0) {
-                let what = if self.message.is_empty() {
-                    String::new()
-                } else {
-                    format!(": {}", self.message)
-                };
-                return Err(BlockError::new(format!(
-                    "assertion failed (element {i} of the input is zero){what}"
-                )));
-            }
+        if cx.is_major()
+            && let Some(i) = cx.input(0).iter().position(|&v| v == 0.0)
+        {
+            let what = if self.message.is_empty() {
+                String::new()
+            } else {
+                format!(": {}", self.message)
+            };
+            return Err(BlockError::new(format!(
+                "assertion failed (element {i} of the input is zero){what}"
+            )));
         }
         Ok(())
     }
