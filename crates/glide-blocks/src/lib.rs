@@ -10,6 +10,7 @@ pub mod fcn;
 pub mod linear;
 pub mod math;
 pub mod pid;
+pub mod plot;
 pub mod routing;
 pub mod signals;
 pub mod sinks;
@@ -133,6 +134,9 @@ fn entries() -> Vec<Entry> {
         ("ZeroOrderHold", discrete::zoh_doc, discrete::build_zoh),
         ("Scope", sinks::scope_doc, sinks::build_scope),
         ("Terminator", sinks::terminator_doc, sinks::build_terminator),
+        ("XYGraph", sinks::xy_graph_doc, sinks::build_xy_graph),
+        ("Plot3D", sinks::plot3d_doc, sinks::build_plot3d),
+        ("ToFile", sinks::to_file_doc, sinks::build_to_file),
         ("Display", sinks::display_doc, sinks::build_display),
         ("Stop", sinks::stop_doc, sinks::build_stop),
         ("Assertion", sinks::assertion_doc, sinks::build_assertion),
