@@ -583,7 +583,7 @@ impl Block for Plot3d {
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
-        if w[0] == 0 || w[0] % 3 != 0 {
+        if w[0] == 0 || !w[0].is_multiple_of(3) {
             return Err(format!(
                 "the input holds (x, y, z) triples: its width must be a multiple of 3, got {}",
                 w[0]
