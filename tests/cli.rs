@@ -506,3 +506,24 @@ fn fcn_stop_assertion_and_display() {
     // Display printed the last logged value of the clock, at t = 0.4.
     assert!(stdout(&o).contains("show: c.y[0] = 0.4"), "{}", stdout(&o));
 }
+
+#[test]
+fn the_committed_block_reference_is_up_to_date() {
+    let o = glide(&["blocks", "--markdown"]);
+    assert_eq!(o.status.code(), Some(0));
+    let committed = std::fs::read_to_string(root("docs/blocks.md")).unwrap();
+    assert!(
+        stdout(&o) == committed,
+        "docs/blocks.md is stale: run `cargo run -- blocks --markdown > docs/blocks.md`"
+    );
+    // Every registered type is documented there.
+    let all: serde_json::Value =
+        serde_json::from_str(&stdout(&glide(&["blocks", "--json"]))).unwrap();
+    for b in all.as_array().unwrap() {
+        let name = b["type"].as_str().unwrap();
+        assert!(
+            committed.contains(&format!("### {name}\n")),
+            "{name} missing from docs/blocks.md"
+        );
+    }
+}

@@ -435,3 +435,168 @@ pub(crate) fn derivative_doc() -> BlockDoc {
 pub(crate) fn build_derivative(_p: &Params) -> Result<Box<dyn Block>, ParamError> {
     Ok(Box::new(Derivative))
 }
+
+/// Delays its input by `delay` seconds: a ring buffer of `(t, u)` samples taken at major steps, read with
+/// linear interpolation at `t - delay`; `initial` before the delay has elapsed.
+#[derive(Debug, Clone)]
+pub struct TransportDelay {
+    /// Delay in s (> 0).
+    pub delay: f64,
+    /// Output before `t - delay` reaches the start time.
+    pub initial: f64,
+    /// Buffer capacity in samples.
+    pub capacity: usize,
+}
+
+impl TransportDelay {
+    /// Work layout: [count, head, then capacity rows of (t, u...)].
+    fn row(&self, w: &[f64], n: usize, k: usize) -> usize {
+        // k-th oldest sample.
+        let count = w[0] as usize;
+        let head = w[1] as usize;
+        let idx = (head + self.capacity - count + k) % self.capacity;
+        2 + idx * (n + 1)
+    }
+}
+
+impl Block for TransportDelay {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            vec![PortDecl::input("u", Width::Inherited, false)],
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .sample_time(SampleTime::Continuous)
+        .with_major_steps()
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![w[0]]).work(2 + self.capacity * (w[0] + 1)))
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let w = cx.work();
+        let y = y.port(0);
+        let n = y.len();
+        let count = w[0] as usize;
+        let target = cx.t() - self.delay;
+        if count == 0 || target < w[self.row(w, n, 0)] {
+            y.fill(self.initial);
+            return Ok(());
+        }
+        // Binary search for the last sample at or before the target.
+        let (mut lo, mut hi) = (0, count - 1);
+        if target >= w[self.row(w, n, hi)] {
+            let r = self.row(w, n, hi);
+            y.copy_from_slice(&w[r + 1..r + 1 + n]);
+            return Ok(());
+        }
+        while hi - lo > 1 {
+            let mid = (lo + hi) / 2;
+            if w[self.row(w, n, mid)] <= target {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        let (a, b) = (self.row(w, n, lo), self.row(w, n, hi));
+        let f = (target - w[a]) / (w[b] - w[a]);
+        for i in 0..n {
+            y[i] = w[a + 1 + i] + f * (w[b + 1 + i] - w[a + 1 + i]);
+        }
+        Ok(())
+    }
+
+    fn major_step(&self, cx: &Cx<'_>, work: &mut [f64]) -> Result<(), BlockError> {
+        let u = cx.input(0);
+        let n = u.len();
+        let count = work[0] as usize;
+        if count == self.capacity {
+            // The oldest sample is about to be overwritten: it must no longer be needed.
+            let second = self.row(work, n, 1.min(count - 1));
+            if work[second] > cx.t() - self.delay {
+                return Err(BlockError::new(format!(
+                    "the delay buffer of {} samples holds less than the {} s delay at this step size; raise `buffer`",
+                    self.capacity, self.delay
+                )));
+            }
+        }
+        if count > 0 && work[self.row(work, n, count - 1)] >= cx.t() {
+            return Ok(()); // the same major time again (events): keep the first sample
+        }
+        let head = work[1] as usize;
+        let r = 2 + head * (n + 1);
+        work[r] = cx.t();
+        work[r + 1..r + 1 + n].copy_from_slice(u);
+        work[1] = ((head + 1) % self.capacity) as f64;
+        work[0] = (count + 1).min(self.capacity) as f64;
+        Ok(())
+    }
+}
+
+pub(crate) fn transport_delay_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Continuous",
+        summary: "Delays its input by `delay` seconds: y(t) = u(t - delay), linearly interpolated between the \
+                  samples taken at major steps, and `initial` until the delay has elapsed. The buffer holds \
+                  `buffer` samples; a run whose steps are too small for it fails with a clear message.",
+        params: vec![
+            ParamDoc {
+                name: "delay",
+                kind: "number",
+                default: "1",
+                units: "s",
+                meaning: "the delay, > 0",
+            },
+            ParamDoc {
+                name: "initial",
+                kind: "number",
+                default: "0",
+                units: "",
+                meaning: "output before the delay has elapsed",
+            },
+            ParamDoc {
+                name: "buffer",
+                kind: "whole number",
+                default: "4096",
+                units: "samples",
+                meaning: "buffer capacity",
+            },
+        ],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n",
+            meaning: "input",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "delayed input",
+        }],
+        sample_time: "continuous",
+        feedthrough: "none",
+    }
+}
+
+pub(crate) fn build_transport_delay(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let delay = p.finite_or("delay", 1.0)?;
+    if delay <= 0.0 {
+        return Err(ParamError::param(
+            "delay",
+            p.span("delay"),
+            format!("must be > 0, got {delay}"),
+        ));
+    }
+    let capacity = p.count_or("buffer", 4096)?;
+    if !(2..=10_000_000).contains(&capacity) {
+        return Err(ParamError::param(
+            "buffer",
+            p.span("buffer"),
+            format!("must be between 2 and 10 000 000, got {capacity}"),
+        ));
+    }
+    Ok(Box::new(TransportDelay {
+        delay,
+        initial: p.finite_or("initial", 0.0)?,
+        capacity,
+    }))
+}

@@ -87,6 +87,11 @@ fn entries() -> Vec<Entry> {
         ),
         ("PID", pid::pid_doc, pid::build_pid),
         (
+            "TransportDelay",
+            continuous::transport_delay_doc,
+            continuous::build_transport_delay,
+        ),
+        (
             "StateSpace",
             linear::state_space_doc,
             linear::build_state_space,

@@ -292,3 +292,34 @@ fn quantizer_and_derivative() {
     assert_eq!(y[0], 0.0);
     assert!(y[1..].iter().all(|d| (d - 3.0).abs() < 1e-9), "{y:?}");
 }
+
+#[test]
+fn transport_delay_shifts_its_input() {
+    // u = sin(t) delayed 0.3 s: y = sin(t - 0.3) from t = 0.3 (linear interpolation of 1 ms samples: error
+    // below h² max|u''| / 8 ≈ 1.3e-7), the initial value -1 before.
+    let b = block(
+        "TransportDelay",
+        vec![("delay", n(0.3)), ("initial", n(-1.0))],
+    );
+    let times: Vec<f64> = (0..=3000).map(|k| k as f64 * 1e-3).collect();
+    let rows: Vec<Vec<f64>> = times.iter().map(|t| vec![t.sin()]).collect();
+    let mut h = Harness::new(b, Inputs::linear(&[1], &times, &rows).unwrap()).unwrap();
+    let r = h.run_fixed(Method::Rk4, 1e-3, 3.0).unwrap();
+    let (t, y) = (r.times().to_vec(), r.output("y", 0));
+    for (t, y) in t.iter().zip(&y) {
+        let exact = if *t < 0.3 - 1e-12 {
+            -1.0
+        } else {
+            (t - 0.3).sin()
+        };
+        assert!((y - exact).abs() < 1e-6, "t = {t}: {y} vs {exact}");
+    }
+    // A buffer of 100 samples cannot hold 0.3 s of 1 ms steps.
+    let b = block(
+        "TransportDelay",
+        vec![("delay", n(0.3)), ("buffer", n(100.0))],
+    );
+    let mut h = Harness::new(b, Inputs::constant(&[&[1.0]])).unwrap();
+    let e = h.run_fixed(Method::Rk4, 1e-3, 1.0).unwrap_err().to_string();
+    assert!(e.contains("raise `buffer`"), "{e}");
+}

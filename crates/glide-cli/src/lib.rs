@@ -82,6 +82,9 @@ enum Cmd {
         /// Machine-readable JSON.
         #[arg(long)]
         json: bool,
+        /// The block reference as Markdown (this is docs/blocks.md).
+        #[arg(long, conflicts_with = "json")]
+        markdown: bool,
     },
 }
 
@@ -416,7 +419,11 @@ fn dispatch(cli: Cli) -> u8 {
             Err(code) => code,
         },
         Cmd::Ig3 { cmd } => ig3(cmd),
-        Cmd::Blocks { r#type, json } => blocks(&reg, r#type.as_deref(), json),
+        Cmd::Blocks { markdown: true, .. } => {
+            print!("{}", blocks_markdown(&reg));
+            EXIT_OK
+        }
+        Cmd::Blocks { r#type, json, .. } => blocks(&reg, r#type.as_deref(), json),
     }
 }
 
@@ -698,6 +705,81 @@ fn doc_json(name: &str, d: &BlockDoc) -> serde_json::Value {
         "sample_time": d.sample_time,
         "feedthrough": d.feedthrough,
     })
+}
+
+/// The block reference in Markdown, grouped by category (docs/blocks.md is this text).
+pub fn blocks_markdown(reg: &Registry) -> String {
+    let esc = |s: &str| s.replace('|', "\\|").replace('\n', " ");
+    let mut cats: Vec<&str> = reg.types().map(|t| t.doc.category).collect();
+    cats.sort_unstable();
+    cats.dedup();
+    let mut s = String::from(
+        "# Block reference\n\nGenerated from the block registry by `cargo run -- blocks --markdown > docs/blocks.md`; a test fails \
+         when this file is out of date. `glide blocks TYPE` prints the same for one type.\n",
+    );
+    for c in &cats {
+        let names: Vec<&str> = reg
+            .types()
+            .filter(|t| t.doc.category == *c)
+            .map(|t| t.name.as_str())
+            .collect();
+        s += &format!(
+            "\n- **{c}**: {}",
+            names
+                .iter()
+                .map(|n| format!("[{n}](#{})", n.to_lowercase()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    s += "\n";
+    for c in cats {
+        s += &format!("\n## {c}\n");
+        for bt in reg.types().filter(|t| t.doc.category == c) {
+            let d = &bt.doc;
+            s += &format!(
+                "\n### {}\n\n{}\n\n",
+                bt.name,
+                d.summary.split_whitespace().collect::<Vec<_>>().join(" ")
+            );
+            if !d.params.is_empty() {
+                s += "| parameter | type | default | units | meaning |\n| --- | --- | --- | --- | --- |\n";
+                for p in &d.params {
+                    s += &format!(
+                        "| `{}` | {} | {} | {} | {} |\n",
+                        p.name,
+                        esc(p.kind),
+                        esc(p.default),
+                        esc(p.units),
+                        esc(p.meaning)
+                    );
+                }
+                s += "\n";
+            }
+            let ports = |v: &[glide_core::PortDoc]| {
+                if v.is_empty() {
+                    "none".to_string()
+                } else {
+                    v.iter()
+                        .map(|p| {
+                            format!("`{}` ({}) {}", p.name, p.width, p.meaning)
+                                .trim_end()
+                                .to_string()
+                        })
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                }
+            };
+            s += &format!(
+                "Inputs: {}. Outputs: {}.\n\nSample time: {}. Direct feedthrough: {}.\n",
+                ports(&d.inputs),
+                ports(&d.outputs),
+                d.sample_time,
+                d.feedthrough
+            );
+        }
+    }
+    s
 }
 
 /// Human-readable documentation of one block type.
