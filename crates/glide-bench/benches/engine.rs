@@ -3,7 +3,7 @@
 //! Run with `cargo bench -p glide-bench`. Results and how to read them: docs/PERFORMANCE.md.
 
 use divan::{Bencher, black_box};
-use glide_bench::{fixed, gain_chain, pi_loop};
+use glide_bench::{fixed, gain_chain, mixed_100, pi_loop};
 use glide_core::{Context, Method, simulate};
 
 fn main() {
@@ -27,6 +27,19 @@ fn gain_chain_rk4_100_steps(bencher: Bencher, n: usize) {
 #[divan::bench(args = ["euler", "rk4"])]
 fn pi_loop_10s_at_1ms(bencher: Bencher, method: &str) {
     let model = pi_loop();
+    let mut ctx = Context::new(&model);
+    let m: Method = method.parse().expect("method");
+    let opts = fixed(m, 1e-3, 10.0, 1e-3);
+    bencher.bench_local(|| {
+        let out = simulate(&model, &mut ctx, black_box(&opts), &mut ());
+        assert!(out.is_ok());
+    });
+}
+
+/// 100 mixed library blocks (20 PID loops), 10 s at a 1 ms fixed step, nothing logged but the grid time.
+#[divan::bench(args = ["euler", "rk4"])]
+fn mixed_100_blocks_10s_at_1ms(bencher: Bencher, method: &str) {
+    let model = mixed_100();
     let mut ctx = Context::new(&model);
     let m: Method = method.parse().expect("method");
     let opts = fixed(m, 1e-3, 10.0, 1e-3);

@@ -100,3 +100,70 @@ pub fn fixed(method: Method, h: f64, stop: f64, interval: f64) -> SimOptions {
         output_interval: Some(interval),
     }
 }
+
+/// The library benchmark of the block-library issue: 100 mixed blocks, 20 closed loops of
+/// Sum → PID → Saturation → TransferFunction (second order) → Gain (measurement), each loop fed by one
+/// shared Step (101 blocks in all).
+pub fn mixed_100() -> Model {
+    use glide_core::{ParamValue, Params, Registry, Spanned};
+    let mut reg = Registry::new();
+    glide_blocks::register(&mut reg).expect("library registers");
+    let list = |v: &[f64]| {
+        ParamValue::List(
+            v.iter()
+                .map(|&x| Spanned::new(ParamValue::Number(x), Default::default()))
+                .collect(),
+        )
+    };
+    let make = |ty: &str, params: Vec<(&str, ParamValue)>| {
+        (reg.get(ty).expect("type").factory)(&Params::from_pairs(params)).expect("params")
+    };
+    let n = |x: f64| ParamValue::Number(x);
+    let mut b = DiagramBuilder::new();
+    b.add(
+        "ref",
+        Box::new(Step {
+            time: 0.5,
+            before: vec![0.0],
+            after: vec![1.0],
+            sample_time: SampleTime::Continuous,
+        }),
+    );
+    for i in 0..20 {
+        let k = 1.0 + 0.05 * i as f64;
+        b.add(
+            format!("err{i}"),
+            make("Sum", vec![("signs", ParamValue::Str("+-".into()))]),
+        );
+        b.add(
+            format!("pid{i}"),
+            make(
+                "PID",
+                vec![("p", n(4.0)), ("i", n(2.0)), ("d", n(0.2)), ("n", n(50.0))],
+            ),
+        );
+        b.add(
+            format!("sat{i}"),
+            make("Saturation", vec![("lower", n(-5.0)), ("upper", n(5.0))]),
+        );
+        b.add(
+            format!("plant{i}"),
+            make(
+                "TransferFunction",
+                vec![("num", list(&[k])), ("den", list(&[1.0, 1.4, 1.0]))],
+            ),
+        );
+        b.add(format!("meas{i}"), make("Gain", vec![("k", n(1.0))]));
+        for (s, d) in [
+            ("ref".to_string(), format!("err{i}.in1")),
+            (format!("meas{i}"), format!("err{i}.in2")),
+            (format!("err{i}"), format!("pid{i}")),
+            (format!("pid{i}"), format!("sat{i}")),
+            (format!("sat{i}"), format!("plant{i}")),
+            (format!("plant{i}"), format!("meas{i}")),
+        ] {
+            b.connect_str(&s, &d).expect("endpoint");
+        }
+    }
+    b.compile().expect("mixed model compiles")
+}

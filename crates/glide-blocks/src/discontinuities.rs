@@ -75,7 +75,12 @@ impl Block for Saturation {
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
         let (u, lo, hi) = (cx.input(0), cx.param(0), cx.param(1));
-        for (i, yi) in y.port(0).iter_mut().enumerate() {
+        let y = y.port(0);
+        if let ([yi], [ui], [l], [h]) = (&mut *y, u, lo, hi) {
+            *yi = ui.max(*l).min(*h);
+            return Ok(());
+        }
+        for (i, yi) in y.iter_mut().enumerate() {
             *yi = u[i].max(at(lo, i)).min(at(hi, i));
         }
         Ok(())

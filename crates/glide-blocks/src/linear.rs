@@ -29,6 +29,9 @@ pub struct Lti {
     pub d: Vec<f64>,
     /// Initial state (n).
     pub x0: Vec<f64>,
+    /// Whether `A` is in companion form (ones above the diagonal, a dense last row) and `B = e_n`, as
+    /// `from_tf` builds it: the derivative then needs only the last row.
+    pub companion: bool,
 }
 
 impl Lti {
@@ -76,6 +79,7 @@ impl Lti {
             c: cm,
             d: vec![c[0]],
             x0: vec![0.0; n],
+            companion: true,
         })
     }
 
@@ -155,6 +159,7 @@ impl Lti {
             c,
             d,
             x0,
+            companion: false,
         })
     }
 
@@ -163,7 +168,13 @@ impl Lti {
     }
 
     /// `y = C x + D u`.
+    #[inline]
     fn output(&self, x: &[f64], u: &[f64], y: &mut [f64]) {
+        if let ([yi], [ui], [di]) = (&mut *y, u, self.d.as_slice()) {
+            // Single input and output: one row.
+            *yi = self.c.iter().zip(x).map(|(a, b)| a * b).sum::<f64>() + di * ui;
+            return;
+        }
         for (i, yi) in y.iter_mut().enumerate() {
             let mut s = 0.0;
             for j in 0..self.n {
@@ -177,7 +188,15 @@ impl Lti {
     }
 
     /// `A x + B u`.
+    #[inline]
     fn step(&self, x: &[f64], u: &[f64], out: &mut [f64]) {
+        if self.companion && self.n > 0 {
+            let n = self.n;
+            out[..n - 1].copy_from_slice(&x[1..n]);
+            let last = &self.a[(n - 1) * n..];
+            out[n - 1] = last.iter().zip(x).map(|(a, b)| a * b).sum::<f64>() + u[0];
+            return;
+        }
         for (i, o) in out.iter_mut().enumerate() {
             let mut s = 0.0;
             for j in 0..self.n {

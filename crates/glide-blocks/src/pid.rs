@@ -58,7 +58,6 @@ const P_D: usize = 2;
 const P_N: usize = 3;
 const P_LO: usize = 4;
 const P_HI: usize = 5;
-const P_KB: usize = 6;
 const P_XI0: usize = 7;
 const P_XF0: usize = 8;
 
@@ -70,17 +69,17 @@ struct Terms {
 }
 
 impl Pid {
-    fn effective(&self, cx: &Cx<'_>) -> (f64, f64, f64, f64) {
-        let (p, i, d, n) = (
-            cx.scalar(P_P),
-            cx.scalar(P_I),
-            cx.scalar(P_D),
-            cx.scalar(P_N),
-        );
-        match self.form {
-            Form::Parallel => (p, i, d, n),
-            Form::Ideal => (p, p * i, p * d, n),
+    /// `[P, I, D, N, lower, upper, Kb]` in the parallel form (ideal-form gains converted).
+    #[inline]
+    fn gains(&self, cx: &Cx<'_>) -> [f64; 7] {
+        // Every parameter of this block is a scalar, declared in the order of the P_* indices.
+        let mut g = [0.0; 7];
+        g.copy_from_slice(&cx.params()[..7]);
+        if self.form == Form::Ideal {
+            g[P_I] *= g[P_P];
+            g[P_D] *= g[P_P];
         }
+        g
     }
 
     fn period(&self) -> f64 {
@@ -93,9 +92,8 @@ impl Pid {
     /// The controller's terms for error `e` with integrator state `xi` and filter state `xf`; `ci`, `cf`
     /// are the shares of the current sample that the discrete integrator and filter pass straight through
     /// (0 in continuous time).
-    fn terms(&self, cx: &Cx<'_>, e: f64, xi: f64, xf: f64) -> Terms {
-        let (kp, ki, kd, n) = self.effective(cx);
-        let (lo, hi) = (cx.scalar(P_LO), cx.scalar(P_HI));
+    fn terms(&self, g: &[f64; 7], e: f64, xi: f64, xf: f64) -> Terms {
+        let [kp, ki, kd, n, lo, hi, kb] = *g;
         let ts = self.period();
         let (ci, cf) = match self.discrete {
             Some((_, mi, mf)) => (mi.direct() * ts, mf.direct() * ts),
@@ -134,7 +132,6 @@ impl Pid {
             }
             AntiWindup::BackCalculation => {
                 // v = Ki e + Kb (U - u_unsat) with u_unsat = a + ci v, solved for u_unsat.
-                let kb = cx.scalar(P_KB);
                 let lim = sat(u0);
                 let u_unsat = (a + ci * (v0 + kb * lim)) / (1.0 + ci * kb);
                 Terms {
@@ -239,13 +236,14 @@ impl Block for Pid {
         let disc = self.discrete.is_some();
         let x = if disc { cx.xd() } else { cx.x() };
         let (xi0, xf0) = (cx.scalar(P_XI0), cx.scalar(P_XF0));
+        let g = self.gains(cx);
         for (i, ui) in y.port(0).iter_mut().enumerate() {
             let (xi, xf) = if disc && self.discrete_reset_edge(cx, i, w) {
                 (xi0, xf0)
             } else {
                 (x[i], x[w + i])
             };
-            *ui = self.terms(cx, e[i], xi, xf).u;
+            *ui = self.terms(&g, e[i], xi, xf).u;
         }
         Ok(())
     }
@@ -254,8 +252,9 @@ impl Block for Pid {
         let e = cx.input(0);
         let w = e.len();
         let x = cx.x();
+        let g = self.gains(cx);
         for i in 0..w {
-            let t = self.terms(cx, e[i], x[i], x[w + i]);
+            let t = self.terms(&g, e[i], x[i], x[w + i]);
             dx[i] = t.v;
             dx[w + i] = t.d;
         }
@@ -267,13 +266,14 @@ impl Block for Pid {
         let w = e.len();
         let ts = self.period();
         let (xi0, xf0) = (cx.scalar(P_XI0), cx.scalar(P_XF0));
+        let g = self.gains(cx);
         for i in 0..w {
             let (xi, xf) = if self.discrete_reset_edge(cx, i, w) {
                 (xi0, xf0)
             } else {
                 (xd[i], xd[w + i])
             };
-            let t = self.terms(cx, e[i], xi, xf);
+            let t = self.terms(&g, e[i], xi, xf);
             // Every method advances the states by Ts times their input (see DiscreteIntegrator).
             xd[i] = xi + ts * t.v;
             xd[w + i] = xf + ts * t.d;

@@ -333,6 +333,13 @@ impl<'a> Cx<'a> {
         &self.b.p[a..b]
     }
 
+    /// All of the block's parameter values, concatenated in declaration order (one bounds check for blocks
+    /// that read many scalar parameters).
+    #[inline(always)]
+    pub fn params(&self) -> &'a [f64] {
+        &self.b.p[self.s.p.clone()]
+    }
+
     /// First element of parameter `i`.
     #[inline(always)]
     pub fn scalar(&self, i: usize) -> f64 {
