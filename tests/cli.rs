@@ -527,3 +527,26 @@ fn the_committed_block_reference_is_up_to_date() {
         );
     }
 }
+
+#[test]
+fn bad_block_shapes_fail_at_load_with_positions() {
+    bad(
+        "Diagram(blocks: {\n  \"tf\": TransferFunction(num: [1, 2, 3], den: [1, 1]),\n})\n",
+        "2:31",
+        &[
+            "block `tf`",
+            "improper transfer function: numerator degree 2 exceeds denominator degree 1",
+        ],
+    );
+    bad(
+        "Diagram(blocks: {\n  \"ss\": StateSpace(A: [[0, 1]], B: [[1]], C: [[1]]),\n})\n",
+        "2:23",
+        &["block `ss`", "parameter `A`: must be square, got 1×2"],
+    );
+    // A Sum with two signs has no third input.
+    bad(
+        "Diagram(blocks: {\n  \"c\": Constant(),\n  \"s\": Sum(signs: \"+-\"),\n},\nconnections: [(\"c\", \"s.in3\")])\n",
+        "5:15",
+        &["no input port `in3`", "inputs of `s`: in1, in2"],
+    );
+}

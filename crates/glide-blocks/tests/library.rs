@@ -239,3 +239,78 @@ fn switch_follows_its_criterion() {
         vec![7.0, 2.0]
     );
 }
+
+#[test]
+fn gain_as_a_matrix() {
+    // [[1, 2], [3, 4]] [5, 6] = [17, 39].
+    let k = ParamValue::List(vec![
+        glide_core::Spanned::new(vec_of(&[1.0, 2.0]), Default::default()),
+        glide_core::Spanned::new(vec_of(&[3.0, 4.0]), Default::default()),
+    ]);
+    assert_eq!(
+        eval(block("Gain", vec![("k", k)]), &[&[5.0, 6.0]], "y", 2),
+        vec![17.0, 39.0]
+    );
+    // Element-wise: [2, 3] .* [5, 6].
+    assert_eq!(
+        eval(
+            block("Gain", vec![("k", vec_of(&[2.0, 3.0]))]),
+            &[&[5.0, 6.0]],
+            "y",
+            2
+        ),
+        vec![10.0, 18.0]
+    );
+}
+
+#[test]
+fn integrator_limits_hold_the_state() {
+    // u = 1 from x(0) = 0 with upper limit 0.5: x = t until t = 0.5, then held at 0.5 (the limit hit is a
+    // located zero crossing); then u = -1 from t = 1 takes it down at once: x(1.2) = 0.3.
+    let b = block("Integrator", vec![("upper", num(0.5))]);
+    let inputs = Inputs::hold(&[1], &[0.0, 1.0], &[vec![1.0], vec![-1.0]]).unwrap();
+    let mut h = Harness::new(b, inputs).unwrap();
+    let o = glide_core::SimOptions {
+        start_time: 0.0,
+        stop_time: 1.2,
+        solver: glide_core::SolverOptions {
+            method: Method::Ode45,
+            rel_tol: 1e-9,
+            abs_tol: 1e-12,
+            ..Default::default()
+        },
+        output_interval: Some(0.05),
+    };
+    let r = h.run(&o).unwrap();
+    let (t, y) = (r.times().to_vec(), r.output("y", 0));
+    for (t, y) in t.iter().zip(&y) {
+        let exact = if *t <= 0.5 {
+            *t
+        } else if *t <= 1.0 {
+            0.5
+        } else {
+            0.5 - (t - 1.0)
+        };
+        assert!((y - exact).abs() < 1e-9, "t = {t}: {y} vs {exact}");
+    }
+    assert_eq!(r.stats.zero_crossings, 1, "the upper limit is hit once");
+}
+
+#[test]
+fn zero_order_hold_changes_exactly_at_its_hits() {
+    // A ramp u = t sampled every 0.25 s: y(t) = 0.25 floor(t / 0.25), evaluated on a 0.05 s grid by ode45.
+    let b = block("ZeroOrderHold", vec![("sample_time", num(0.25))]);
+    let ramp = Inputs::linear(&[1], &[0.0, 10.0], &[vec![0.0], vec![10.0]]).unwrap();
+    let mut h = Harness::new(b, ramp).unwrap();
+    let o = glide_core::SimOptions {
+        start_time: 0.0,
+        stop_time: 2.0,
+        solver: Default::default(),
+        output_interval: Some(0.05),
+    };
+    let r = h.run(&o).unwrap();
+    for (t, y) in r.times().iter().zip(r.output("y", 0)) {
+        let k = (t / 0.25 + 1e-9).floor();
+        assert!((y - 0.25 * k).abs() < 1e-12, "t = {t}: {y}");
+    }
+}
