@@ -33,19 +33,20 @@ const AT: [f64; 11] = [
 const PI: f64 = std::f64::consts::PI;
 const PI_LO: f64 = 1.2246467991473531772e-16;
 
-/// atan(t) for finite t >= 0.
+/// atan(ay / ax) for finite ax, ay > 0, with the reduction written in ax and ay so that one division
+/// suffices (e.g. (t - 1)/(t + 1) = (ay - ax)/(ay + ax)).
 #[inline]
-fn atan_pos(t: f64) -> f64 {
-    let (id, x) = if t < 0.4375 {
-        (None, t)
-    } else if t < 0.6875 {
-        (Some(0), (2.0 * t - 1.0) / (2.0 + t))
-    } else if t < 1.1875 {
-        (Some(1), (t - 1.0) / (t + 1.0))
-    } else if t < 2.4375 {
-        (Some(2), (t - 1.5) / (1.0 + 1.5 * t))
+fn atan_ratio(ay: f64, ax: f64) -> f64 {
+    let (id, x) = if ay < 0.4375 * ax {
+        (None, ay / ax)
+    } else if ay < 0.6875 * ax {
+        (Some(0), (2.0 * ay - ax) / (2.0 * ax + ay))
+    } else if ay < 1.1875 * ax {
+        (Some(1), (ay - ax) / (ay + ax))
+    } else if ay < 2.4375 * ax {
+        (Some(2), (ay - 1.5 * ax) / (ax + 1.5 * ay))
     } else {
-        (Some(3), -1.0 / t)
+        (Some(3), -ax / ay)
     };
     let z = x * x;
     let w = z * z;
@@ -70,7 +71,7 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     {
         return y.atan2(x);
     }
-    let z = atan_pos(ay / ax);
+    let z = atan_ratio(ay, ax);
     let r = if x > 0.0 { z } else { PI - (z - PI_LO) };
     if y < 0.0 { -r } else { r }
 }
