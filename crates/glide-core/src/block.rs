@@ -449,7 +449,7 @@ pub trait Block: Send + Sync + fmt::Debug {
     fn zero_crossings(&self, _cx: &Cx<'_>, _z: &mut [f64]) {}
 
     /// The next time (`> cx.t()`) at which the block needs an event, if any. Only called when the interface
-    /// sets `time_events`.
+    /// sets `time_events`: at the start of a run and after each of the block's own time events.
     fn next_time_event(&self, _cx: &Cx<'_>) -> Option<f64> {
         None
     }

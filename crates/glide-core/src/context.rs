@@ -33,6 +33,9 @@ pub(crate) struct Events {
     pub sign_lo: Vec<i8>,
     pub fired: Vec<Option<ZcDirection>>,
     pub te: Vec<f64>,
+    /// Time-event blocks whose event was just handled: asked for their next event at the end of the major
+    /// time.
+    pub te_handled: Vec<bool>,
     pub hits: Vec<bool>,
     pub next_k: Vec<u64>,
 }
@@ -88,6 +91,7 @@ impl Context {
                 sign_lo: vec![0; nz],
                 fired: vec![None; nz],
                 te: vec![f64::INFINITY; n_te],
+                te_handled: vec![false; n_te],
                 hits: vec![false; nr],
                 next_k: vec![0; nr],
             },

@@ -544,6 +544,7 @@ impl Major<'_> {
                     && due
                 {
                     ev.te[i] = f64::INFINITY;
+                    ev.te_handled[i] = true;
                 }
             }
             // The crossings just handled now have the sign they crossed to.
@@ -600,8 +601,9 @@ impl Major<'_> {
                 ev.next_k[r] += 1;
             }
         }
+        // A block is asked for its next time event at the start and after each of its own time events.
         for (i, &b) in m.with_te.iter().enumerate() {
-            if ev.te[i].is_finite() && ev.te[i] > t + snap {
+            if !std::mem::take(&mut ev.te_handled[i]) {
                 continue;
             }
             let s = &m.slots[b];
@@ -652,6 +654,7 @@ fn run(
     ev.sign.fill(0);
     ev.fired.fill(None);
     ev.te.fill(f64::INFINITY);
+    ev.te_handled.fill(false);
     rec.time.clear();
     rec.data.clear();
     rec.time.reserve_exact(p.rows);
