@@ -175,6 +175,29 @@ pub(crate) fn sample_time_doc(default: &'static str) -> glide_core::ParamDoc {
     }
 }
 
+/// Input ports `in1`, `in2`, ... of inherited width.
+pub(crate) fn numbered_inputs(n: usize, feedthrough: bool) -> Vec<glide_core::PortDecl> {
+    (0..n)
+        .map(|i| {
+            glide_core::PortDecl::input(
+                &format!("in{}", i + 1),
+                glide_core::Width::Inherited,
+                feedthrough,
+            )
+        })
+        .collect()
+}
+
+/// The common width of inputs `in1, in2, ...` under scalar expansion: the widest, with every other input of
+/// that width or scalar.
+pub(crate) fn expanded_width(w: &[usize]) -> Result<usize, String> {
+    let n = w.iter().copied().max().unwrap_or(1);
+    for (i, &wi) in w.iter().enumerate() {
+        expand_width(&format!("input in{}", i + 1), wi, n)?;
+    }
+    Ok(n)
+}
+
 /// Broadcasts a scalar or checks a vector against width `n` (Simulink's scalar expansion).
 pub(crate) fn expand_width(what: &str, len: usize, n: usize) -> Result<(), String> {
     if len == 1 || len == n {

@@ -5,7 +5,7 @@ use glide_core::{
     Params, PortDecl, PortDoc, SampleTime, Width,
 };
 
-use crate::{expand_width, sample_time, sample_time_doc};
+use crate::{sample_time, sample_time_doc};
 
 /// `y = k u` with `k` a scalar, a vector (element-wise) or a matrix (`rows × cols`, row-major).
 #[derive(Debug, Clone)]
@@ -162,19 +162,13 @@ pub struct Sum {
 
 impl Block for Sum {
     fn interface(&self) -> Interface {
-        let ins = (0..self.signs.len())
-            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true))
-            .collect();
+        let ins = crate::numbered_inputs(self.signs.len(), true);
         Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)])
             .sample_time(self.sample_time)
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
-        let n = w.iter().copied().max().unwrap_or(1);
-        for (i, &wi) in w.iter().enumerate() {
-            expand_width(&format!("input in{}", i + 1), wi, n)?;
-        }
-        Ok(Layout::outputs(vec![n]))
+        Ok(Layout::outputs(vec![crate::expanded_width(w)?]))
     }
 
     #[inline]
@@ -299,19 +293,13 @@ pub struct Product {
 
 impl Block for Product {
     fn interface(&self) -> Interface {
-        let ins = (0..self.multiply.len())
-            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true))
-            .collect();
+        let ins = crate::numbered_inputs(self.multiply.len(), true);
         Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)])
             .sample_time(self.sample_time)
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
-        let n = w.iter().copied().max().unwrap_or(1);
-        for (i, &wi) in w.iter().enumerate() {
-            expand_width(&format!("input in{}", i + 1), wi, n)?;
-        }
-        Ok(Layout::outputs(vec![n]))
+        Ok(Layout::outputs(vec![crate::expanded_width(w)?]))
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -464,9 +452,7 @@ pub struct MinMax {
 
 impl Block for MinMax {
     fn interface(&self) -> Interface {
-        let ins = (0..self.inputs)
-            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true))
-            .collect();
+        let ins = crate::numbered_inputs(self.inputs, true);
         Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)])
             .sample_time(self.sample_time)
     }
@@ -475,11 +461,7 @@ impl Block for MinMax {
         if self.inputs == 1 {
             return Ok(Layout::outputs(vec![1]));
         }
-        let n = w.iter().copied().max().unwrap_or(1);
-        for (i, &wi) in w.iter().enumerate() {
-            expand_width(&format!("input in{}", i + 1), wi, n)?;
-        }
-        Ok(Layout::outputs(vec![n]))
+        Ok(Layout::outputs(vec![crate::expanded_width(w)?]))
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

@@ -16,9 +16,7 @@ pub struct Mux {
 
 impl Block for Mux {
     fn interface(&self) -> Interface {
-        let ins = (0..self.inputs)
-            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, true))
-            .collect();
+        let ins = crate::numbered_inputs(self.inputs, true);
         Interface::new(ins, vec![PortDecl::output("y", Width::Inherited)])
     }
 

@@ -168,9 +168,7 @@ pub struct Scope {
 
 impl Block for Scope {
     fn interface(&self) -> Interface {
-        let ins = (0..self.inputs)
-            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, false))
-            .collect();
+        let ins = crate::numbered_inputs(self.inputs, false);
         Interface::new(ins, vec![]).logging()
     }
 
@@ -663,9 +661,7 @@ pub struct ToFile {
 
 impl Block for ToFile {
     fn interface(&self) -> Interface {
-        let ins = (0..self.inputs)
-            .map(|i| PortDecl::input(&format!("in{}", i + 1), Width::Inherited, false))
-            .collect();
+        let ins = crate::numbered_inputs(self.inputs, false);
         Interface::new(ins, vec![]).logging()
     }
 
