@@ -75,6 +75,8 @@ enum Cmd {
         #[command(subcommand)]
         cmd: Ig3Cmd,
     },
+    /// Parameter sweeps and Monte Carlo runs of one compiled diagram, on all cores or sharded.
+    Sweep(SweepArgs),
     /// List block types, or document one.
     Blocks {
         /// A block type to document.
@@ -156,6 +158,395 @@ enum Ig3Cmd {
         #[command(flatten)]
         robot: RobotArgs,
     },
+}
+
+#[derive(clap::Args, Debug)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true, after_help = AFTER_HELP)]
+struct SweepArgs {
+    #[command(subcommand)]
+    cmd: Option<SweepCmd>,
+    #[command(flatten)]
+    spec: Option<SweepSpec>,
+}
+
+#[derive(clap::Args, Debug, Clone)]
+struct SweepSpec {
+    /// Diagram file (.ron).
+    file: PathBuf,
+    /// Swept parameter: `block.param=START:STOP:STEP` or `block.param=v1,v2,...` (repeatable).
+    #[arg(long = "param", value_name = "BLOCK.PARAM=VALUES", required = true)]
+    params: Vec<String>,
+    /// Every combination of the values (the default).
+    #[arg(long, conflicts_with = "random")]
+    grid: bool,
+    /// N random cases, each parameter uniform over its range.
+    #[arg(long, value_name = "N")]
+    random: Option<usize>,
+    /// Sweep seed: random cases and the seeds of noise blocks derive from it.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Metric `NAME=f(signal[, t0, t1])`, f in rms, max, min, mean, final; `f(abs(signal))` too (repeatable).
+    #[arg(long = "metric", value_name = "NAME=EXPR")]
+    metrics: Vec<String>,
+    /// Parameter override applied to every case, as for `glide run` (repeatable).
+    #[arg(long = "set", value_name = "BLOCK.PARAM=VALUE")]
+    set: Vec<String>,
+    /// Worker threads [default: all cores].
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output directory (summary.csv, or the manifest for `plan`).
+    #[arg(long)]
+    out: PathBuf,
+}
+
+#[derive(Subcommand, Debug)]
+enum SweepCmd {
+    /// Write the manifest of every case into --out, for `sweep run --shard` on a cluster.
+    Plan(SweepSpec),
+    /// Run one shard of a planned sweep: `--shard I/K`, or `--shard K` with I from SLURM_ARRAY_TASK_ID or
+    /// JOB_COMPLETION_INDEX. Writes shard-I-of-K.csv atomically; a shard already written is skipped.
+    Run {
+        /// Directory holding manifest.txt.
+        dir: PathBuf,
+        /// `I/K` or `K`.
+        #[arg(long)]
+        shard: String,
+        /// Worker threads [default: all cores].
+        #[arg(long)]
+        jobs: Option<usize>,
+    },
+    /// Combine the shards into summary.csv (the same bytes a single-machine sweep writes).
+    Merge {
+        /// Directory holding manifest.txt and the shards.
+        dir: PathBuf,
+    },
+}
+
+/// A planned sweep as stored in manifest.txt (one item per line; values written to read back exactly).
+struct Manifest {
+    diagram: PathBuf,
+    sets: Vec<String>,
+    metrics: Vec<String>,
+    seed: u64,
+    axes: Vec<String>,
+    cases: Vec<Vec<f64>>,
+}
+
+impl Manifest {
+    fn write(&self, path: &Path) -> std::io::Result<()> {
+        let mut s = String::from("glide-sweep 1\n");
+        s += &format!("diagram {}\nseed {}\n", self.diagram.display(), self.seed);
+        for x in &self.sets {
+            s += &format!("set {x}\n");
+        }
+        for x in &self.metrics {
+            s += &format!("metric {x}\n");
+        }
+        for x in &self.axes {
+            s += &format!("param {x}\n");
+        }
+        for c in &self.cases {
+            s += &format!(
+                "case {}\n",
+                c.iter()
+                    .map(|v| format!("{v:?}"))
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            );
+        }
+        let tmp = path.with_extension("tmp");
+        std::fs::write(&tmp, s)?;
+        std::fs::rename(tmp, path)
+    }
+
+    fn read(path: &Path) -> Result<Manifest, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut m = Manifest {
+            diagram: PathBuf::new(),
+            sets: vec![],
+            metrics: vec![],
+            seed: 0,
+            axes: vec![],
+            cases: vec![],
+        };
+        for (i, line) in text.lines().enumerate() {
+            let bad = || format!("{}:{}: cannot read `{line}`", path.display(), i + 1);
+            let (k, v) = line.split_once(' ').ok_or_else(bad)?;
+            match k {
+                "glide-sweep" if v == "1" => {}
+                "diagram" => m.diagram = PathBuf::from(v),
+                "seed" => m.seed = v.parse().map_err(|_| bad())?,
+                "set" => m.sets.push(v.to_string()),
+                "metric" => m.metrics.push(v.to_string()),
+                "param" => m.axes.push(v.to_string()),
+                "case" => m.cases.push(
+                    v.split(' ')
+                        .map(|x| x.parse::<f64>().map_err(|_| bad()))
+                        .collect::<Result<_, _>>()?,
+                ),
+                _ => return Err(bad()),
+            }
+        }
+        Ok(m)
+    }
+}
+
+fn sweep_plan(spec: &SweepSpec) -> Result<Manifest, String> {
+    let axes: Vec<glide_sweep::Axis> = spec
+        .params
+        .iter()
+        .map(|p| glide_sweep::Axis::parse(p))
+        .collect::<Result<_, _>>()
+        .map_err(|e| e.to_string())?;
+    for m in &spec.metrics {
+        glide_sweep::Metric::parse(m).map_err(|e| e.to_string())?;
+    }
+    let mode = match spec.random {
+        Some(n) => glide_sweep::Mode::Random { n, seed: spec.seed },
+        None => glide_sweep::Mode::Grid,
+    };
+    let cases = glide_sweep::cases(&axes, mode).map_err(|e| e.to_string())?;
+    let diagram = spec
+        .file
+        .canonicalize()
+        .map_err(|e| format!("{}: {e}", spec.file.display()))?;
+    Ok(Manifest {
+        diagram,
+        sets: spec.set.clone(),
+        metrics: spec.metrics.clone(),
+        seed: spec.seed,
+        axes: axes.iter().map(|a| a.name.clone()).collect(),
+        cases,
+    })
+}
+
+/// Runs `range` of a manifest's cases; returns the summary header and the rows.
+fn sweep_exec(
+    reg: &Registry,
+    m: &Manifest,
+    range: std::ops::Range<usize>,
+    jobs: Option<usize>,
+    quiet: bool,
+) -> Result<(String, String, usize), u8> {
+    let loaded = load(reg, &m.diagram, m.sets.clone())?;
+    let metrics: Vec<glide_sweep::Metric> = m
+        .metrics
+        .iter()
+        .map(|x| glide_sweep::Metric::parse(x))
+        .collect::<Result<_, _>>()
+        .map_err(|e| {
+            eprintln!("error: {e}");
+            EXIT_BAD_INPUT
+        })?;
+    let sweep = glide_sweep::Sweep {
+        model: &loaded.model,
+        options: loaded.options,
+        axes: m
+            .axes
+            .iter()
+            .map(|a| glide_sweep::Axis {
+                name: a.clone(),
+                values: vec![],
+            })
+            .collect(),
+        metrics,
+        seed: m.seed,
+    };
+    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = range.len();
+    let show = !quiet && std::io::stderr().is_terminal();
+    let finished = std::sync::atomic::AtomicBool::new(false);
+    let results = std::thread::scope(|s| {
+        let (done_ref, fin) = (&done, &finished);
+        if show {
+            s.spawn(move || {
+                let bar = indicatif::ProgressBar::new(total as u64);
+                bar.set_style(
+                    indicatif::ProgressStyle::with_template(
+                        "{bar:40} {pos}/{len} cases, eta {eta}",
+                    )
+                    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+                );
+                while !fin.load(std::sync::atomic::Ordering::Relaxed) {
+                    bar.set_position(done_ref.load(std::sync::atomic::Ordering::Relaxed) as u64);
+                    std::thread::sleep(Duration::from_millis(100));
+                }
+                bar.finish_and_clear();
+            });
+        }
+        let r = sweep.run(&m.cases, range, jobs, &cancel, &done);
+        finished.store(true, std::sync::atomic::Ordering::Relaxed);
+        r
+    });
+    let results = results.map_err(|e| {
+        eprintln!("error: {e}");
+        EXIT_BAD_INPUT
+    })?;
+    let failed = results.iter().filter(|r| r.status == "failed").count();
+    Ok((sweep.header(), glide_sweep::rows(&results), failed))
+}
+
+fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
+    let bad = |m: String| {
+        eprintln!("error: {m}");
+        EXIT_BAD_INPUT
+    };
+    match (a.cmd, a.spec) {
+        (Some(SweepCmd::Plan(spec)), _) => {
+            let m = match sweep_plan(&spec) {
+                Ok(m) => m,
+                Err(e) => return bad(e),
+            };
+            if let Err(e) = std::fs::create_dir_all(&spec.out)
+                .and_then(|()| m.write(&spec.out.join("manifest.txt")))
+            {
+                return bad(format!("cannot write the manifest: {e}"));
+            }
+            println!(
+                "planned {} cases in {}",
+                m.cases.len(),
+                spec.out.join("manifest.txt").display()
+            );
+            EXIT_OK
+        }
+        (Some(SweepCmd::Run { dir, shard, jobs }), _) => {
+            let m = match Manifest::read(&dir.join("manifest.txt")) {
+                Ok(m) => m,
+                Err(e) => return bad(e),
+            };
+            let (i, k) = match shard.split_once('/') {
+                Some((i, k)) => (i.parse::<usize>().ok(), k.parse::<usize>().ok()),
+                None => {
+                    let env = std::env::var("SLURM_ARRAY_TASK_ID")
+                        .or_else(|_| std::env::var("JOB_COMPLETION_INDEX"))
+                        .ok();
+                    (env.and_then(|v| v.parse().ok()), shard.parse().ok())
+                }
+            };
+            let (Some(i), Some(k)) = (i, k) else {
+                return bad(format!(
+                    "--shard {shard}: expected I/K, or K with SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX set"
+                ));
+            };
+            if k == 0 || i >= k {
+                return bad(format!("--shard {i}/{k}: need 0 <= I < K"));
+            }
+            let path = dir.join(format!("shard-{i}-of-{k}.csv"));
+            if path.exists() {
+                println!("{} exists: shard {i}/{k} already done", path.display());
+                return EXIT_OK;
+            }
+            let n = m.cases.len();
+            let range = i * n / k..(i + 1) * n / k;
+            let (_, rows, failed) = match sweep_exec(reg, &m, range.clone(), jobs, false) {
+                Ok(x) => x,
+                Err(c) => return c,
+            };
+            let tmp = path.with_extension("tmp");
+            if let Err(e) = std::fs::write(&tmp, rows).and_then(|()| std::fs::rename(&tmp, &path)) {
+                return bad(format!("cannot write {}: {e}", path.display()));
+            }
+            println!(
+                "shard {i}/{k}: cases {}..{} ({failed} failed) in {}",
+                range.start,
+                range.end,
+                path.display()
+            );
+            EXIT_OK
+        }
+        (Some(SweepCmd::Merge { dir }), _) => {
+            let m = match Manifest::read(&dir.join("manifest.txt")) {
+                Ok(m) => m,
+                Err(e) => return bad(e),
+            };
+            let mut shards: Vec<(usize, usize, PathBuf)> = Vec::new();
+            if let Ok(entries) = std::fs::read_dir(&dir) {
+                for e in entries.flatten() {
+                    let name = e.file_name().to_string_lossy().into_owned();
+                    if let Some(rest) = name
+                        .strip_prefix("shard-")
+                        .and_then(|r| r.strip_suffix(".csv"))
+                        && let Some((i, k)) = rest.split_once("-of-")
+                        && let (Ok(i), Ok(k)) = (i.parse(), k.parse())
+                    {
+                        shards.push((i, k, e.path()));
+                    }
+                }
+            }
+            let Some(&(_, k, _)) = shards.first() else {
+                return bad(format!("no shard files in {}", dir.display()));
+            };
+            if shards.iter().any(|s| s.1 != k) {
+                return bad("shard files of different K in one directory".into());
+            }
+            shards.sort();
+            let missing: Vec<usize> = (0..k)
+                .filter(|i| !shards.iter().any(|s| s.0 == *i))
+                .collect();
+            if !missing.is_empty() {
+                return bad(format!("shards {missing:?} of {k} are missing"));
+            }
+            let metrics: Vec<glide_sweep::Metric> = match m
+                .metrics
+                .iter()
+                .map(|x| glide_sweep::Metric::parse(x))
+                .collect::<Result<_, _>>()
+            {
+                Ok(v) => v,
+                Err(e) => return bad(e.to_string()),
+            };
+            let header = {
+                let mut h = vec!["case".to_string()];
+                h.extend(m.axes.iter().cloned());
+                h.extend(metrics.iter().map(|x| x.name.clone()));
+                h.push("status".into());
+                h.push("message".into());
+                h.join(",")
+            };
+            let mut out = header + "\n";
+            for (_, _, p) in &shards {
+                match std::fs::read_to_string(p) {
+                    Ok(t) => out += &t,
+                    Err(e) => return bad(format!("{}: {e}", p.display())),
+                }
+            }
+            let path = dir.join("summary.csv");
+            if let Err(e) = std::fs::write(&path, out) {
+                return bad(format!("cannot write {}: {e}", path.display()));
+            }
+            println!("merged {k} shards into {}", path.display());
+            EXIT_OK
+        }
+        (None, Some(spec)) => {
+            let m = match sweep_plan(&spec) {
+                Ok(m) => m,
+                Err(e) => return bad(e),
+            };
+            let t0 = Instant::now();
+            let (header, rows, failed) =
+                match sweep_exec(reg, &m, 0..m.cases.len(), spec.jobs, false) {
+                    Ok(x) => x,
+                    Err(c) => return c,
+                };
+            if let Err(e) = std::fs::create_dir_all(&spec.out) {
+                return bad(format!("cannot create {}: {e}", spec.out.display()));
+            }
+            let path = spec.out.join("summary.csv");
+            if let Err(e) = std::fs::write(&path, header + "\n" + &rows) {
+                return bad(format!("cannot write {}: {e}", path.display()));
+            }
+            println!(
+                "{} cases ({failed} failed) in {:.3} s; wrote {}",
+                m.cases.len(),
+                t0.elapsed().as_secs_f64(),
+                path.display()
+            );
+            EXIT_OK
+        }
+        (None, None) => bad("give a diagram file and --param, or one of plan, run, merge".into()),
+    }
 }
 
 fn parse_list(s: &str, what: &str) -> Result<Vec<f64>, String> {
@@ -419,6 +810,7 @@ fn dispatch(cli: Cli) -> u8 {
             Err(code) => code,
         },
         Cmd::Ig3 { cmd } => ig3(cmd),
+        Cmd::Sweep(args) => sweep(&reg, args),
         Cmd::Blocks { markdown: true, .. } => {
             print!("{}", blocks_markdown(&reg));
             EXIT_OK

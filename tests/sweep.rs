@@ -1,0 +1,216 @@
+//! `glide sweep`: grid cases against the analytic PI-loop response, identical bytes whatever the number
+//! of threads, failures recorded while the sweep goes on, and shards run as separate processes merging into
+//! the single-process summary byte for byte.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn glide(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_glide"));
+    c.args(args);
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().expect("run glide")
+}
+
+fn dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("glide-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn pi() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("diagrams/pi_first_order.ron")
+        .to_string_lossy()
+        .into_owned()
+}
+
+const SPEC: [&str; 8] = [
+    "--param",
+    "kp.k=0.5:4:0.5",
+    "--param",
+    "ki.k=0,1",
+    "--metric",
+    "yfinal=final(plant.y)",
+    "--metric",
+    "peak_u=max(abs(u.y))",
+];
+
+#[test]
+fn grid_sweep_matches_the_analytic_response_and_does_not_depend_on_threads() {
+    let (a, b) = (dir("j1"), dir("j2"));
+    let run = |d: &Path, jobs: &str| {
+        let mut args = vec!["sweep", pi().leak() as &str];
+        args.extend(SPEC);
+        args.extend(["--jobs", jobs, "--out", d.to_str().unwrap()]);
+        let o = glide(&args, &[]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::fs::read(d.join("summary.csv")).unwrap()
+    };
+    let (s1, s2) = (run(&a, "1"), run(&b, "2"));
+    assert_eq!(s1, s2, "identical bytes with 1 and 2 threads");
+    let text = String::from_utf8(s1).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next(),
+        Some("case,kp.k,ki.k,yfinal,peak_u,status,message")
+    );
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    assert_eq!(rows.len(), 16, "8 × 2 grid");
+    for r in &rows {
+        let (kp, ki, yf): (f64, f64, f64) = (
+            r[1].parse().unwrap(),
+            r[2].parse().unwrap(),
+            r[3].parse().unwrap(),
+        );
+        assert_eq!(r[5], "ok");
+        if ki == 0.0 {
+            // Proportional loop on 0.5/(2s+1): y(t) = g (1 - e^{-(1 + kp/2)(t - 1)/2}), g = (kp/2)/(1 + kp/2), at t = 10.
+            let g = 0.5 * kp / (1.0 + 0.5 * kp);
+            let exact = g * (1.0 - (-(1.0 + 0.5 * kp) * 9.0 / 2.0).exp());
+            assert!((yf - exact).abs() < 1e-9, "kp = {kp}: {yf} vs {exact}");
+            // The peak control is the first error times kp: u = kp * 1 at the step.
+            assert!((r[4].parse::<f64>().unwrap() - kp).abs() < 1e-12);
+        }
+    }
+}
+
+#[test]
+fn failing_cases_are_recorded_and_the_sweep_goes_on() {
+    let d = dir("fail");
+    let f = d.join("grow.ron");
+    // x' = k x with forward Euler at 1 ms for 5 s: k = 1000 overflows, k = -1 and 0.5 do not.
+    std::fs::write(&f, "Diagram(stop_time: 5.0, solver: (method: \"euler\", step: 0.001), blocks: {\n  \"k\": Gain(k: 1.0),\n  \"x\": Integrator(initial: 1.0),\n}, connections: [(\"x\", \"k\"), (\"k\", \"x\")], log: [\"x.y\"])\n").unwrap();
+    let o = glide(
+        &[
+            "sweep",
+            f.to_str().unwrap(),
+            "--param",
+            "k.k=-1,1000,0.5",
+            "--metric",
+            "xf=final(x.y)",
+            "--out",
+            d.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("3 cases (1 failed)"));
+    let text = std::fs::read_to_string(d.join("summary.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert!(rows[0].contains(",ok,") && rows[2].contains(",ok,"));
+    assert!(
+        rows[1].contains(",failed,") && rows[1].contains("became inf"),
+        "{}",
+        rows[1]
+    );
+    // x(5) = (1 + k h)^5000 for forward Euler: k = -1 gives 0.999^5000.
+    let xf: f64 = rows[0].split(',').nth(2).unwrap().parse().unwrap();
+    assert!((xf - 0.999f64.powi(5000)).abs() < 1e-12, "{xf}");
+}
+
+#[test]
+fn random_cases_are_reproducible() {
+    let run = |d: &Path, seed: &str| {
+        let o = glide(
+            &[
+                "sweep",
+                &pi(),
+                "--param",
+                "kp.k=1:3:1",
+                "--random",
+                "12",
+                "--seed",
+                seed,
+                "--metric",
+                "yf=final(plant.y)",
+                "--out",
+                d.to_str().unwrap(),
+            ],
+            &[],
+        );
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::fs::read_to_string(d.join("summary.csv")).unwrap()
+    };
+    let (a, b, c) = (
+        run(&dir("r1"), "7"),
+        run(&dir("r2"), "7"),
+        run(&dir("r3"), "8"),
+    );
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    for line in a.lines().skip(1) {
+        let kp: f64 = line.split(',').nth(1).unwrap().parse().unwrap();
+        assert!((1.0..=3.0).contains(&kp));
+    }
+}
+
+#[test]
+fn shards_in_separate_processes_merge_into_the_single_process_summary() {
+    let (single, sharded) = (dir("single"), dir("sharded"));
+    let mut args = vec!["sweep", pi().leak() as &str];
+    args.extend(SPEC);
+    args.extend(["--out", single.to_str().unwrap()]);
+    assert_eq!(glide(&args, &[]).status.code(), Some(0));
+    let mut plan = vec!["sweep", "plan", pi().leak() as &str];
+    plan.extend(SPEC);
+    plan.extend(["--out", sharded.to_str().unwrap()]);
+    let o = glide(&plan, &[]);
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("planned 16 cases"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // Three shards at once, as separate processes; the middle one takes its index from Slurm's variable.
+    let exe = env!("CARGO_BIN_EXE_glide");
+    let d = sharded.to_str().unwrap();
+    let mut children = vec![
+        Command::new(exe)
+            .args(["sweep", "run", d, "--shard", "0/3", "--jobs", "1"])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+        Command::new(exe)
+            .args(["sweep", "run", d, "--shard", "3", "--jobs", "1"])
+            .env("SLURM_ARRAY_TASK_ID", "1")
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+        Command::new(exe)
+            .args(["sweep", "run", d, "--shard", "2/3", "--jobs", "1"])
+            .stdout(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    ];
+    for c in &mut children {
+        assert!(c.wait().unwrap().success());
+    }
+    // A retried shard is skipped.
+    let o = glide(&["sweep", "run", d, "--shard", "1/3"], &[]);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("already done"));
+    assert_eq!(glide(&["sweep", "merge", d], &[]).status.code(), Some(0));
+    assert_eq!(
+        std::fs::read(sharded.join("summary.csv")).unwrap(),
+        std::fs::read(single.join("summary.csv")).unwrap()
+    );
+    // Merging with a shard missing is an error.
+    std::fs::remove_file(sharded.join("shard-2-of-3.csv")).unwrap();
+    let o = glide(&["sweep", "merge", d], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("shards [2] of 3 are missing"));
+}
