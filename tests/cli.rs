@@ -445,7 +445,8 @@ fn help_documents_exit_codes_and_bad_arguments_exit_2() {
 fn every_shipped_diagram_checks_and_runs() {
     for entry in std::fs::read_dir(root("diagrams")).unwrap() {
         let p = entry.unwrap().path();
-        if p.extension().is_some_and(|e| e == "ron") {
+        let sweep_file = p.to_string_lossy().ends_with(".sweep.ron");
+        if p.extension().is_some_and(|e| e == "ron") && !sweep_file {
             let o = glide(&[
                 "run",
                 p.to_str().unwrap(),

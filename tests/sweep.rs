@@ -214,3 +214,39 @@ fn shards_in_separate_processes_merge_into_the_single_process_summary() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("shards [2] of 3 are missing"));
 }
+
+#[test]
+fn a_sweep_file_describes_the_same_sweep() {
+    // diagrams/pi_gains.sweep.ron sweeps kp over 0.5..4 and ki over 0..2: 8 × 5 cases; its ki = 0 rows follow
+    // the same analytic response as above.
+    let d = dir("file");
+    let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams/pi_gains.sweep.ron");
+    let o = glide(
+        &["sweep", f.to_str().unwrap(), "--out", d.to_str().unwrap()],
+        &[],
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let text = std::fs::read_to_string(d.join("summary.csv")).unwrap();
+    assert_eq!(
+        text.lines().next(),
+        Some("case,kp.k,ki.k,yfinal,peak_u,settle_err,status,message")
+    );
+    assert_eq!(text.lines().count(), 1 + 40);
+    let bad = d.join("bad.sweep.ron");
+    std::fs::write(&bad, "Sweep(\n  diagram: \"x.ron\",\n  parms: [],\n)\n").unwrap();
+    let o = glide(
+        &["sweep", bad.to_str().unwrap(), "--out", d.to_str().unwrap()],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("bad.sweep.ron:3:3"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}

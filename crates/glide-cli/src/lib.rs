@@ -171,10 +171,10 @@ struct SweepArgs {
 
 #[derive(clap::Args, Debug, Clone)]
 struct SweepSpec {
-    /// Diagram file (.ron).
+    /// Diagram file (.ron), or a sweep file `Sweep(diagram: "...", params: [...], ...)`.
     file: PathBuf,
     /// Swept parameter: `block.param=START:STOP:STEP` or `block.param=v1,v2,...` (repeatable).
-    #[arg(long = "param", value_name = "BLOCK.PARAM=VALUES", required = true)]
+    #[arg(long = "param", value_name = "BLOCK.PARAM=VALUES")]
     params: Vec<String>,
     /// Every combination of the values (the default).
     #[arg(long, conflicts_with = "random")]
@@ -291,7 +291,73 @@ impl Manifest {
     }
 }
 
+/// A sweep described in RON, next to its diagram.
+#[derive(serde::Deserialize, Debug, Default)]
+#[serde(rename = "Sweep", deny_unknown_fields, default)]
+struct SweepFile {
+    /// The diagram, relative to the sweep file.
+    diagram: String,
+    /// `block.param=values` specifications.
+    params: Vec<String>,
+    /// Random cases instead of the grid.
+    random: Option<usize>,
+    /// Sweep seed.
+    seed: u64,
+    /// Metric specifications.
+    metrics: Vec<String>,
+    /// Overrides for every case.
+    set: Vec<String>,
+}
+
+/// Folds a sweep file named on the command line into the specification (command-line items are added).
+fn resolve_sweep_file(spec: &SweepSpec) -> Result<SweepSpec, String> {
+    let text =
+        std::fs::read_to_string(&spec.file).map_err(|e| format!("{}: {e}", spec.file.display()))?;
+    if !text
+        .trim_start()
+        .trim_start_matches(['/', '*'])
+        .contains("Sweep(")
+        || text.contains("Diagram(")
+    {
+        return Ok(spec.clone());
+    }
+    let f: SweepFile = ron::from_str(&text).map_err(|e| {
+        format!(
+            "{}:{}:{}: {}",
+            spec.file.display(),
+            e.span.start.line,
+            e.span.start.col,
+            e.code
+        )
+    })?;
+    let dir = spec.file.parent().unwrap_or(Path::new("."));
+    let mut out = spec.clone();
+    out.file = dir.join(&f.diagram);
+    out.params = f
+        .params
+        .into_iter()
+        .chain(spec.params.iter().cloned())
+        .collect();
+    out.metrics = f
+        .metrics
+        .into_iter()
+        .chain(spec.metrics.iter().cloned())
+        .collect();
+    out.set = f.set.into_iter().chain(spec.set.iter().cloned()).collect();
+    if spec.random.is_none() {
+        out.random = f.random;
+    }
+    if spec.seed == 0 {
+        out.seed = f.seed;
+    }
+    Ok(out)
+}
+
 fn sweep_plan(spec: &SweepSpec) -> Result<Manifest, String> {
+    let spec = &resolve_sweep_file(spec)?;
+    if spec.params.is_empty() {
+        return Err("a sweep needs at least one --param (or `params` in a sweep file)".into());
+    }
     let axes: Vec<glide_sweep::Axis> = spec
         .params
         .iter()
