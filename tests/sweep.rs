@@ -250,3 +250,71 @@ fn a_sweep_file_describes_the_same_sweep() {
         String::from_utf8_lossy(&o.stderr)
     );
 }
+
+/// Ctrl-C (SIGINT) stops a sweep cleanly: exit code 130, and every case that finished is in the summary with
+/// exactly the row an uninterrupted sweep of the same values writes (the second, independent run).
+#[cfg(unix)]
+#[test]
+fn ctrl_c_keeps_every_finished_row() {
+    let (a, b) = (dir("int"), dir("int-check"));
+    // 2000 cases of ~10 ms each: far more than finish before the signal.
+    let child = Command::new(env!("CARGO_BIN_EXE_glide"))
+        .args([
+            "sweep",
+            &pi(),
+            "--param",
+            "kp.k=1:2.999:0.001",
+            "--metric",
+            "y=final(plant.y)",
+            "--metric",
+            "peak=max(abs(u.y))",
+            "--jobs",
+            "1",
+            "--out",
+            a.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let k = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(130), "{err}");
+    assert!(err.contains("interrupted"), "{err}");
+    let text = std::fs::read_to_string(a.join("summary.csv")).unwrap();
+    let rows: Vec<&str> = text.lines().skip(1).collect();
+    assert!(
+        !rows.is_empty() && rows.len() < 2000,
+        "{} rows kept",
+        rows.len()
+    );
+    // Rerun exactly the finished cases' values, uninterrupted, and compare everything but the case index.
+    let values: Vec<&str> = rows.iter().map(|r| r.split(',').nth(1).unwrap()).collect();
+    let list = format!("kp.k={}", values.join(","));
+    let o = glide(
+        &[
+            "sweep",
+            &pi(),
+            "--param",
+            &list,
+            "--metric",
+            "y=final(plant.y)",
+            "--metric",
+            "peak=max(abs(u.y))",
+            "--out",
+            b.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(0));
+    let check = std::fs::read_to_string(b.join("summary.csv")).unwrap();
+    let tail = |r: &str| r.split_once(',').unwrap().1.to_string();
+    let expect: Vec<String> = check.lines().skip(1).map(tail).collect();
+    let got: Vec<String> = rows.iter().map(|r| tail(r)).collect();
+    assert_eq!(got, expect);
+}

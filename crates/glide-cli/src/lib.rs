@@ -20,8 +20,10 @@ pub const EXIT_OK: u8 = 0;
 pub const EXIT_SIM_FAILED: u8 = 1;
 /// Exit code of bad input: a malformed diagram, unknown block, bad option, unreadable file.
 pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code of a sweep stopped by Ctrl-C (SIGINT) or SIGTERM; the finished rows are written.
+pub const EXIT_INTERRUPTED: u8 = 130;
 
-const AFTER_HELP: &str = "Exit codes:\n  0  success\n  1  the simulation failed (results computed so far are written)\n  2  bad input: malformed diagram, unknown block type, bad parameter or option, unreadable file";
+const AFTER_HELP: &str = "Exit codes:\n  0  success\n  1  the simulation failed (results computed so far are written)\n  2  bad input: malformed diagram, unknown block type, bad parameter or option, unreadable file\n  130  a sweep was interrupted (Ctrl-C); every finished case is in the summary";
 
 #[derive(Parser, Debug)]
 #[command(name = "glide", version, about = "Glide: block-diagram simulation of controlled mechanisms", after_help = AFTER_HELP)]
@@ -386,6 +388,29 @@ fn sweep_plan(spec: &SweepSpec) -> Result<Manifest, String> {
     })
 }
 
+/// What one sweep execution produced.
+struct SweepOut {
+    header: String,
+    rows: String,
+    /// Cases that finished (ok, stopped or failed).
+    finished: usize,
+    failed: usize,
+    /// Ctrl-C stopped the sweep before every case ran.
+    interrupted: bool,
+}
+
+/// Installs a Ctrl-C (SIGINT, SIGTERM) handler that sets `flag`; a second Ctrl-C kills the process as usual.
+fn install_interrupt(flag: &std::sync::Arc<std::sync::atomic::AtomicBool>) {
+    #[cfg(unix)]
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        // Order matters: the conditional shutdown sees the flag the first handler has not set yet.
+        let _ = signal_hook::flag::register_conditional_shutdown(sig, 130, flag.clone());
+        let _ = signal_hook::flag::register(sig, flag.clone());
+    }
+    #[cfg(not(unix))]
+    let _ = flag;
+}
+
 /// Runs `range` of a manifest's cases; returns the summary header and the rows.
 fn sweep_exec(
     reg: &Registry,
@@ -393,7 +418,7 @@ fn sweep_exec(
     range: std::ops::Range<usize>,
     jobs: Option<usize>,
     quiet: bool,
-) -> Result<(String, String, usize), u8> {
+) -> Result<SweepOut, u8> {
     let loaded = load(reg, &m.diagram, m.sets.clone())?;
     let metrics: Vec<glide_sweep::Metric> = m
         .metrics
@@ -419,7 +444,8 @@ fn sweep_exec(
         seed: m.seed,
     };
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let cancel = std::sync::atomic::AtomicBool::new(false);
+    let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    install_interrupt(&cancel);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let total = range.len();
     let show = !quiet && std::io::stderr().is_terminal();
@@ -451,7 +477,13 @@ fn sweep_exec(
         EXIT_BAD_INPUT
     })?;
     let failed = results.iter().filter(|r| r.status == "failed").count();
-    Ok((sweep.header(), glide_sweep::rows(&results), failed))
+    Ok(SweepOut {
+        header: sweep.header(),
+        rows: glide_sweep::rows(&results),
+        finished: results.len(),
+        failed,
+        interrupted: results.len() < total,
+    })
 }
 
 fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
@@ -506,12 +538,27 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             }
             let n = m.cases.len();
             let range = i * n / k..(i + 1) * n / k;
-            let (_, rows, failed) = match sweep_exec(reg, &m, range.clone(), jobs, false) {
+            let out = match sweep_exec(reg, &m, range.clone(), jobs, false) {
                 Ok(x) => x,
                 Err(c) => return c,
             };
+            let failed = out.failed;
+            if out.interrupted {
+                // Not the shard file: a retry must run this shard again. The finished rows are kept aside.
+                let partial = dir.join(format!("shard-{i}-of-{k}.partial.csv"));
+                let _ = std::fs::write(&partial, &out.rows);
+                eprintln!(
+                    "interrupted: {} of {} cases of shard {i}/{k} finished; rows kept in {}",
+                    out.finished,
+                    range.len(),
+                    partial.display()
+                );
+                return EXIT_INTERRUPTED;
+            }
             let tmp = path.with_extension("tmp");
-            if let Err(e) = std::fs::write(&tmp, rows).and_then(|()| std::fs::rename(&tmp, &path)) {
+            if let Err(e) =
+                std::fs::write(&tmp, out.rows).and_then(|()| std::fs::rename(&tmp, &path))
+            {
                 return bad(format!("cannot write {}: {e}", path.display()));
             }
             println!(
@@ -591,17 +638,26 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                 Err(e) => return bad(e),
             };
             let t0 = Instant::now();
-            let (header, rows, failed) =
-                match sweep_exec(reg, &m, 0..m.cases.len(), spec.jobs, false) {
-                    Ok(x) => x,
-                    Err(c) => return c,
-                };
+            let out = match sweep_exec(reg, &m, 0..m.cases.len(), spec.jobs, false) {
+                Ok(x) => x,
+                Err(c) => return c,
+            };
+            let failed = out.failed;
             if let Err(e) = std::fs::create_dir_all(&spec.out) {
                 return bad(format!("cannot create {}: {e}", spec.out.display()));
             }
             let path = spec.out.join("summary.csv");
-            if let Err(e) = std::fs::write(&path, header + "\n" + &rows) {
+            if let Err(e) = std::fs::write(&path, out.header + "\n" + &out.rows) {
                 return bad(format!("cannot write {}: {e}", path.display()));
+            }
+            if out.interrupted {
+                eprintln!(
+                    "interrupted: {} of {} cases finished ({failed} failed); wrote them to {}",
+                    out.finished,
+                    m.cases.len(),
+                    path.display()
+                );
+                return EXIT_INTERRUPTED;
             }
             println!(
                 "{} cases ({failed} failed) in {:.3} s; wrote {}",
