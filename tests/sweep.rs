@@ -318,3 +318,62 @@ fn ctrl_c_keeps_every_finished_row() {
     let got: Vec<String> = rows.iter().map(|r| tail(r)).collect();
     assert_eq!(got, expect);
 }
+
+/// `--keep-runs` writes each case's outputs; they are byte for byte what `glide run --set` writes for the
+/// same parameter values (the independent path), and the summary's `final` metric is the CSV's last value.
+#[test]
+fn kept_runs_equal_single_runs() {
+    let (a, b) = (dir("keep"), dir("keep-run"));
+    let o = glide(
+        &[
+            "sweep",
+            &pi(),
+            "--param",
+            "kp.k=1,3",
+            "--metric",
+            "y=final(plant.y)",
+            "--keep-runs",
+            "--out",
+            a.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(0));
+    let o = glide(
+        &[
+            "run",
+            &pi(),
+            "--set",
+            "kp.k=3",
+            "--quiet",
+            "--out",
+            b.to_str().unwrap(),
+        ],
+        &[],
+    );
+    assert_eq!(o.status.code(), Some(0));
+    let kept = std::fs::read_to_string(a.join("runs/case-00001/scope.csv")).unwrap();
+    assert_eq!(kept, std::fs::read_to_string(b.join("scope.csv")).unwrap());
+    assert!(a.join("runs/case-00000/scope.csv").exists());
+    // scope.csv columns: time, ref, plant; the summary row: case, kp.k, y, status, message.
+    let last: f64 = kept
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(2)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let summary = std::fs::read_to_string(a.join("summary.csv")).unwrap();
+    let y: f64 = summary
+        .lines()
+        .nth(2)
+        .unwrap()
+        .split(',')
+        .nth(2)
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert_eq!(y, last);
+}

@@ -199,6 +199,9 @@ struct SweepSpec {
     /// Output directory (summary.csv, or the manifest for `plan`).
     #[arg(long)]
     out: PathBuf,
+    /// Also write every case's outputs (scope CSVs and plots, log.csv) to OUT/runs/case-NNNNN/.
+    #[arg(long)]
+    keep_runs: bool,
 }
 
 #[derive(Subcommand, Debug)]
@@ -216,6 +219,9 @@ enum SweepCmd {
         /// Worker threads [default: all cores].
         #[arg(long)]
         jobs: Option<usize>,
+        /// Also write every case's outputs to DIR/runs/case-NNNNN/.
+        #[arg(long)]
+        keep_runs: bool,
     },
     /// Combine the shards into summary.csv (the same bytes a single-machine sweep writes).
     Merge {
@@ -309,6 +315,8 @@ struct SweepFile {
     metrics: Vec<String>,
     /// Overrides for every case.
     set: Vec<String>,
+    /// Write every case's outputs too.
+    keep_runs: bool,
 }
 
 /// Folds a sweep file named on the command line into the specification (command-line items are added).
@@ -352,11 +360,14 @@ fn resolve_sweep_file(spec: &SweepSpec) -> Result<SweepSpec, String> {
     if spec.seed == 0 {
         out.seed = f.seed;
     }
+    out.keep_runs |= f.keep_runs;
     Ok(out)
 }
 
-fn sweep_plan(spec: &SweepSpec) -> Result<Manifest, String> {
-    let spec = &resolve_sweep_file(spec)?;
+/// Resolves the sweep file (if any) and lists every case; returns the manifest and the resolved specification.
+fn sweep_plan(spec: &SweepSpec) -> Result<(Manifest, SweepSpec), String> {
+    let resolved = resolve_sweep_file(spec)?;
+    let spec = &resolved;
     if spec.params.is_empty() {
         return Err("a sweep needs at least one --param (or `params` in a sweep file)".into());
     }
@@ -378,14 +389,15 @@ fn sweep_plan(spec: &SweepSpec) -> Result<Manifest, String> {
         .file
         .canonicalize()
         .map_err(|e| format!("{}: {e}", spec.file.display()))?;
-    Ok(Manifest {
+    let m = Manifest {
         diagram,
         sets: spec.set.clone(),
         metrics: spec.metrics.clone(),
         seed: spec.seed,
         axes: axes.iter().map(|a| a.name.clone()).collect(),
         cases,
-    })
+    };
+    Ok((m, resolved))
 }
 
 /// What one sweep execution produced.
@@ -418,6 +430,7 @@ fn sweep_exec(
     range: std::ops::Range<usize>,
     jobs: Option<usize>,
     quiet: bool,
+    keep_runs: Option<&Path>,
 ) -> Result<SweepOut, u8> {
     let loaded = load(reg, &m.diagram, m.sets.clone())?;
     let metrics: Vec<glide_sweep::Metric> = m
@@ -468,7 +481,20 @@ fn sweep_exec(
                 bar.finish_and_clear();
             });
         }
-        let r = sweep.run(&m.cases, range, jobs, &cancel, &done);
+        let loaded = &loaded;
+        let keep = |i: usize, ctx: &Context| {
+            if let Some(dir) = keep_runs {
+                let d = dir.join("runs").join(format!("case-{i:05}"));
+                match std::fs::create_dir_all(&d) {
+                    Ok(()) => {
+                        save_results(loaded, ctx, &d);
+                    }
+                    Err(e) => eprintln!("error: cannot create {}: {e}", d.display()),
+                }
+            }
+        };
+        let keep: Option<&glide_sweep::KeepFn<'_>> = keep_runs.map(|_| &keep as _);
+        let r = sweep.run_keeping(&m.cases, range, jobs, &cancel, &done, keep);
         finished.store(true, std::sync::atomic::Ordering::Relaxed);
         r
     });
@@ -493,7 +519,7 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
     };
     match (a.cmd, a.spec) {
         (Some(SweepCmd::Plan(spec)), _) => {
-            let m = match sweep_plan(&spec) {
+            let (m, spec) = match sweep_plan(&spec) {
                 Ok(m) => m,
                 Err(e) => return bad(e),
             };
@@ -509,7 +535,15 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             );
             EXIT_OK
         }
-        (Some(SweepCmd::Run { dir, shard, jobs }), _) => {
+        (
+            Some(SweepCmd::Run {
+                dir,
+                shard,
+                jobs,
+                keep_runs,
+            }),
+            _,
+        ) => {
             let m = match Manifest::read(&dir.join("manifest.txt")) {
                 Ok(m) => m,
                 Err(e) => return bad(e),
@@ -538,7 +572,8 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             }
             let n = m.cases.len();
             let range = i * n / k..(i + 1) * n / k;
-            let out = match sweep_exec(reg, &m, range.clone(), jobs, false) {
+            let keep = keep_runs.then_some(dir.as_path());
+            let out = match sweep_exec(reg, &m, range.clone(), jobs, false, keep) {
                 Ok(x) => x,
                 Err(c) => return c,
             };
@@ -633,12 +668,13 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             EXIT_OK
         }
         (None, Some(spec)) => {
-            let m = match sweep_plan(&spec) {
+            let (m, spec) = match sweep_plan(&spec) {
                 Ok(m) => m,
                 Err(e) => return bad(e),
             };
             let t0 = Instant::now();
-            let out = match sweep_exec(reg, &m, 0..m.cases.len(), spec.jobs, false) {
+            let keep = spec.keep_runs.then_some(spec.out.as_path());
+            let out = match sweep_exec(reg, &m, 0..m.cases.len(), spec.jobs, false, keep) {
                 Ok(x) => x,
                 Err(c) => return c,
             };

@@ -284,6 +284,9 @@ pub struct CaseResult {
     pub message: String,
 }
 
+/// A per-case hook: the case index and its context after the run.
+pub type KeepFn<'k> = dyn Fn(usize, &Context) + Sync + 'k;
+
 /// Everything a sweep needs besides the cases.
 #[derive(Debug)]
 pub struct Sweep<'a> {
@@ -312,8 +315,14 @@ impl Sweep<'_> {
             .collect()
     }
 
-    /// Runs one case in its own context.
-    fn run_case(&self, index: usize, params: &[f64], columns: &[String]) -> CaseResult {
+    /// Runs one case in its own context; `keep` sees the finished context (to save the case's outputs).
+    fn run_case(
+        &self,
+        index: usize,
+        params: &[f64],
+        columns: &[String],
+        keep: Option<&KeepFn<'_>>,
+    ) -> CaseResult {
         let mut ctx = Context::new(self.model);
         let fail = |m: String| CaseResult {
             index,
@@ -340,6 +349,9 @@ impl Sweep<'_> {
             }
         }
         let out = simulate(self.model, &mut ctx, &self.options, &mut ());
+        if let Some(k) = keep {
+            k(index, &ctx);
+        }
         let metrics = self
             .metrics
             .iter()
@@ -381,6 +393,20 @@ impl Sweep<'_> {
         cancel: &AtomicBool,
         done: &AtomicUsize,
     ) -> Result<Vec<CaseResult>, SweepError> {
+        self.run_keeping(all, indices, jobs, cancel, done, None)
+    }
+
+    /// [`Sweep::run`], handing every finished case's context (failed ones too) to `keep`, on the worker
+    /// thread that ran it: the front end saves each case's outputs there (`glide sweep --keep-runs`).
+    pub fn run_keeping(
+        &self,
+        all: &[Vec<f64>],
+        indices: std::ops::Range<usize>,
+        jobs: usize,
+        cancel: &AtomicBool,
+        done: &AtomicUsize,
+        keep: Option<&KeepFn<'_>>,
+    ) -> Result<Vec<CaseResult>, SweepError> {
         let columns = self.columns()?;
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(jobs.max(1))
@@ -393,7 +419,7 @@ impl Sweep<'_> {
                     if cancel.load(Ordering::Relaxed) {
                         return None;
                     }
-                    let r = self.run_case(i, &all[i], &columns);
+                    let r = self.run_case(i, &all[i], &columns, keep);
                     done.fetch_add(1, Ordering::Relaxed);
                     Some(r)
                 })
