@@ -234,9 +234,30 @@ fn a_sweep_file_describes_the_same_sweep() {
     let text = std::fs::read_to_string(d.join("summary.csv")).unwrap();
     assert_eq!(
         text.lines().next(),
-        Some("case,kp.k,ki.k,yfinal,peak_u,settle_err,status,message")
+        Some("case,kp.k,ki.k,yfinal,peak_u,ymax,status,message")
     );
     assert_eq!(text.lines().count(), 1 + 40);
+    // ki = 0 is proportional control of 0.5/(2s+1): after the step at t = 1, 2y' = 0.5 kp (1 - y) - y, so
+    // y(10) = y_inf (1 - exp(-9/tau)) with y_inf = 0.5 kp / (1 + 0.5 kp), tau = 2 / (1 + 0.5 kp); and the
+    // response rises monotonically, so its maximum over [1, 10] is y(10).
+    let mut checked = 0;
+    for line in text.lines().skip(1) {
+        let c: Vec<&str> = line.split(',').collect();
+        let num = |i: usize| c[i].parse::<f64>().unwrap();
+        if num(2) == 0.0 {
+            let kp = num(1);
+            let (yinf, tau) = (0.5 * kp / (1.0 + 0.5 * kp), 2.0 / (1.0 + 0.5 * kp));
+            let exact = yinf * (1.0 - (-9.0 / tau).exp());
+            assert!(
+                (num(3) - exact).abs() < 1e-9,
+                "kp {kp}: {} vs {exact}",
+                num(3)
+            );
+            assert_eq!(num(5), num(3));
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 8);
     let bad = d.join("bad.sweep.ron");
     std::fs::write(&bad, "Sweep(\n  diagram: \"x.ron\",\n  parms: [],\n)\n").unwrap();
     let o = glide(
@@ -376,4 +397,81 @@ fn kept_runs_equal_single_runs() {
         .parse()
         .unwrap();
     assert_eq!(y, last);
+}
+
+/// Noise blocks get a seed per case and per block from the sweep seed: two blocks (names of equal length)
+/// draw different streams, every case draws its own, and the same sweep seed reproduces them. Each stream is
+/// standard normal: the mean of 4000 samples is within 5 standard errors (5 / sqrt(4000) = 0.079) of 0 and
+/// the mean square within 5 standard errors (5 sqrt(2 / 4000) = 0.11) of 1.
+#[test]
+fn noise_blocks_get_per_case_per_block_seeds() {
+    let d = dir("noise");
+    let f = d.join("noise.ron");
+    std::fs::write(
+        &f,
+        "Diagram(stop_time: 399.9, solver: (method: \"euler\", step: 0.1), output: (interval: 0.1), blocks: {\n  \"na\": RandomNumber(sample_time: 0.1),\n  \"nb\": RandomNumber(sample_time: 0.1),\n  \"g\": Gain(k: 1.0),\n  \"ya\": Terminator(),\n  \"yb\": Terminator(),\n}, connections: [(\"na\", \"ya\"), (\"nb\", \"g\"), (\"g\", \"yb\")], log: [\"na.y\", \"nb.y\"])\n",
+    )
+    .unwrap();
+    let run = |out: &Path, seed: &str| {
+        let o = glide(
+            &[
+                "sweep",
+                f.to_str().unwrap(),
+                "--param",
+                "g.k=1,2,3",
+                "--seed",
+                seed,
+                "--metric",
+                "ma=mean(na.y)",
+                "--metric",
+                "mb=mean(nb.y)",
+                "--metric",
+                "ra=rms(na.y)",
+                "--metric",
+                "rb=rms(nb.y)",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+            &[],
+        );
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        std::fs::read_to_string(out.join("summary.csv")).unwrap()
+    };
+    let (a, b, c) = (
+        run(&d.join("a"), "5"),
+        run(&d.join("b"), "5"),
+        run(&d.join("c"), "6"),
+    );
+    assert_eq!(a, b, "same sweep seed, same noise");
+    assert_ne!(a, c, "another sweep seed, other noise");
+    let rows: Vec<Vec<f64>> = a
+        .lines()
+        .skip(1)
+        .map(|l| {
+            l.split(',')
+                .skip(2)
+                .take(4)
+                .map(|x| x.parse().unwrap())
+                .collect()
+        })
+        .collect();
+    assert_eq!(rows.len(), 3);
+    for r in &rows {
+        assert_ne!(r[0], r[1], "two blocks, two streams");
+        for m in &r[0..2] {
+            assert!(m.abs() < 0.079, "mean {m}");
+        }
+        for q in &r[2..4] {
+            assert!((q * q - 1.0).abs() < 0.11, "mean square {}", q * q);
+        }
+    }
+    assert!(
+        rows[0][0] != rows[1][0] && rows[1][0] != rows[2][0],
+        "one stream per case"
+    );
 }

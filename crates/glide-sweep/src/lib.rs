@@ -342,8 +342,11 @@ impl Sweep<'_> {
             .iter()
             .filter(|n| n.ends_with(".seed"))
         {
-            let s =
-                splitmix(self.seed ^ splitmix(index as u64) ^ splitmix(name.len() as u64)) >> 11;
+            // Hash the whole name: two noise blocks must not share a stream.
+            let h = name
+                .bytes()
+                .fold(0x6a09_e667_f3bc_c909_u64, |h, b| splitmix(h ^ u64::from(b)));
+            let s = splitmix(self.seed ^ splitmix(index as u64) ^ h) >> 11;
             if let Err(e) = ctx.set_param(self.model, name, &[s as f64]) {
                 return fail(e.to_string());
             }
