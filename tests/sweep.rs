@@ -14,6 +14,20 @@ fn glide(args: &[&str], env: &[(&str, &str)]) -> Output {
     c.output().expect("run glide")
 }
 
+/// Runs a sweep that must succeed with `--out out`; returns its summary.
+fn sweep_ok(args: &[&str], out: &Path) -> String {
+    let mut a = args.to_vec();
+    a.extend(["--out", out.to_str().unwrap()]);
+    let o = glide(&a, &[]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    std::fs::read_to_string(out.join("summary.csv")).unwrap()
+}
+
 fn dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("glide-sweep-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
@@ -45,19 +59,12 @@ fn grid_sweep_matches_the_analytic_response_and_does_not_depend_on_threads() {
     let run = |d: &Path, jobs: &str| {
         let mut args = vec!["sweep", pi().leak() as &str];
         args.extend(SPEC);
-        args.extend(["--jobs", jobs, "--out", d.to_str().unwrap()]);
-        let o = glide(&args, &[]);
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        std::fs::read(d.join("summary.csv")).unwrap()
+        args.extend(["--jobs", jobs]);
+        sweep_ok(&args, d)
     };
     let (s1, s2) = (run(&a, "1"), run(&b, "2"));
     assert_eq!(s1, s2, "identical bytes with 1 and 2 threads");
-    let text = String::from_utf8(s1).unwrap();
+    let text = s1;
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
@@ -122,7 +129,7 @@ fn failing_cases_are_recorded_and_the_sweep_goes_on() {
 #[test]
 fn random_cases_are_reproducible() {
     let run = |d: &Path, seed: &str| {
-        let o = glide(
+        sweep_ok(
             &[
                 "sweep",
                 &pi(),
@@ -134,18 +141,9 @@ fn random_cases_are_reproducible() {
                 seed,
                 "--metric",
                 "yf=final(plant.y)",
-                "--out",
-                d.to_str().unwrap(),
             ],
-            &[],
-        );
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        std::fs::read_to_string(d.join("summary.csv")).unwrap()
+            d,
+        )
     };
     let (a, b, c) = (
         run(&dir("r1"), "7"),
@@ -221,17 +219,7 @@ fn a_sweep_file_describes_the_same_sweep() {
     // the same analytic response as above.
     let d = dir("file");
     let f = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams/pi_gains.sweep.ron");
-    let o = glide(
-        &["sweep", f.to_str().unwrap(), "--out", d.to_str().unwrap()],
-        &[],
-    );
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let text = std::fs::read_to_string(d.join("summary.csv")).unwrap();
+    let text = sweep_ok(&["sweep", f.to_str().unwrap()], &d);
     assert_eq!(
         text.lines().next(),
         Some("case,kp.k,ki.k,yfinal,peak_u,ymax,status,message")
@@ -413,7 +401,7 @@ fn noise_blocks_get_per_case_per_block_seeds() {
     )
     .unwrap();
     let run = |out: &Path, seed: &str| {
-        let o = glide(
+        sweep_ok(
             &[
                 "sweep",
                 f.to_str().unwrap(),
@@ -429,18 +417,9 @@ fn noise_blocks_get_per_case_per_block_seeds() {
                 "ra=rms(na.y)",
                 "--metric",
                 "rb=rms(nb.y)",
-                "--out",
-                out.to_str().unwrap(),
             ],
-            &[],
-        );
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        std::fs::read_to_string(out.join("summary.csv")).unwrap()
+            out,
+        )
     };
     let (a, b, c) = (
         run(&d.join("a"), "5"),

@@ -645,14 +645,7 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                 Ok(v) => v,
                 Err(e) => return bad(e.to_string()),
             };
-            let header = {
-                let mut h = vec!["case".to_string()];
-                h.extend(m.axes.iter().cloned());
-                h.extend(metrics.iter().map(|x| x.name.clone()));
-                h.push("status".into());
-                h.push("message".into());
-                h.join(",")
-            };
+            let header = glide_sweep::header(m.axes.iter().map(String::as_str), &metrics);
             let mut out = header + "\n";
             for (_, _, p) in &shards {
                 match std::fs::read_to_string(p) {

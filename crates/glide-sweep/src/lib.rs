@@ -433,13 +433,18 @@ impl Sweep<'_> {
 
     /// The summary's header line.
     pub fn header(&self) -> String {
-        let mut h = vec!["case".to_string()];
-        h.extend(self.axes.iter().map(|a| a.name.clone()));
-        h.extend(self.metrics.iter().map(|m| m.name.clone()));
-        h.push("status".into());
-        h.push("message".into());
-        h.join(",")
+        header(self.axes.iter().map(|a| a.name.as_str()), &self.metrics)
     }
+}
+
+/// The summary's header line for these parameter names and metrics: `case`, the parameters, the metrics,
+/// `status`, `message`.
+pub fn header<'a>(params: impl IntoIterator<Item = &'a str>, metrics: &'a [Metric]) -> String {
+    let mut h = vec!["case"];
+    h.extend(params);
+    h.extend(metrics.iter().map(|m| m.name.as_str()));
+    h.extend(["status", "message"]);
+    h.join(",")
 }
 
 /// Formats a number so that it reads back exactly.
