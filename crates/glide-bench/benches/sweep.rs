@@ -4,12 +4,12 @@
 //! Run with `cargo bench -p glide-bench --bench sweep`. Results: docs/PERFORMANCE.md.
 
 use std::path::Path;
-use std::sync::atomic::{AtomicBool, AtomicUsize};
+use std::sync::atomic::AtomicBool;
 
 use divan::{Bencher, black_box};
 use glide_core::{Context, Model, Registry, SimOptions, simulate};
 use glide_diagram::{LoadOptions, load_file};
-use glide_sweep::{Axis, Metric, Mode, Sweep, cases};
+use glide_sweep::{Axis, Counters, Metric, Mode, Sweep, cases};
 
 fn main() {
     divan::main();
@@ -54,9 +54,9 @@ fn sweep_200_cases(bencher: Bencher, jobs: usize) {
     let (model, options) = pi_diagram();
     let (s, all) = sweep(&model, options);
     bencher.bench_local(|| {
-        let (cancel, done) = (AtomicBool::new(false), AtomicUsize::new(0));
+        let (cancel, counts) = (AtomicBool::new(false), Counters::default());
         let r = s
-            .run(&all, 0..all.len(), jobs, &cancel, &done)
+            .run(&all, 0..all.len(), jobs, &cancel, &counts)
             .expect("run");
         assert_eq!(r.len(), 200);
     });
@@ -70,8 +70,8 @@ fn per_case_overhead_200_empty_cases(bencher: Bencher) {
     options.stop_time = options.start_time;
     let (s, all) = sweep(&model, options);
     bencher.bench_local(|| {
-        let (cancel, done) = (AtomicBool::new(false), AtomicUsize::new(0));
-        let r = s.run(&all, 0..all.len(), 1, &cancel, &done).expect("run");
+        let (cancel, counts) = (AtomicBool::new(false), Counters::default());
+        let r = s.run(&all, 0..all.len(), 1, &cancel, &counts).expect("run");
         assert_eq!(r.len(), 200);
     });
 }

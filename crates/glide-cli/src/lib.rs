@@ -459,23 +459,25 @@ fn sweep_exec(
     let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     install_interrupt(&cancel);
-    let done = std::sync::atomic::AtomicUsize::new(0);
+    let counts = glide_sweep::Counters::default();
     let total = range.len();
     let show = !quiet && std::io::stderr().is_terminal();
     let finished = std::sync::atomic::AtomicBool::new(false);
     let results = std::thread::scope(|s| {
-        let (done_ref, fin) = (&done, &finished);
+        let (c, fin) = (&counts, &finished);
         if show {
             s.spawn(move || {
                 let bar = indicatif::ProgressBar::new(total as u64);
                 bar.set_style(
                     indicatif::ProgressStyle::with_template(
-                        "{bar:40} {pos}/{len} cases, eta {eta}",
+                        "{bar:40} {pos}/{len} cases, {msg}, eta {eta}",
                     )
                     .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
                 );
                 while !fin.load(std::sync::atomic::Ordering::Relaxed) {
-                    bar.set_position(done_ref.load(std::sync::atomic::Ordering::Relaxed) as u64);
+                    let ord = std::sync::atomic::Ordering::Relaxed;
+                    bar.set_position(c.done.load(ord) as u64);
+                    bar.set_message(format!("{} failed", c.failed.load(ord)));
                     std::thread::sleep(Duration::from_millis(100));
                 }
                 bar.finish_and_clear();
@@ -494,7 +496,7 @@ fn sweep_exec(
             }
         };
         let keep: Option<&glide_sweep::KeepFn<'_>> = keep_runs.map(|_| &keep as _);
-        let r = sweep.run_keeping(&m.cases, range, jobs, &cancel, &done, keep);
+        let r = sweep.run_keeping(&m.cases, range, jobs, &cancel, &counts, keep);
         finished.store(true, std::sync::atomic::Ordering::Relaxed);
         r
     });

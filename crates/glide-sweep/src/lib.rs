@@ -284,6 +284,15 @@ pub struct CaseResult {
     pub message: String,
 }
 
+/// Live counts of a running sweep, for a progress display.
+#[derive(Debug, Default)]
+pub struct Counters {
+    /// Cases finished, whatever their status.
+    pub done: AtomicUsize,
+    /// Cases that failed.
+    pub failed: AtomicUsize,
+}
+
 /// A per-case hook: the case index and its context after the run.
 pub type KeepFn<'k> = dyn Fn(usize, &Context) + Sync + 'k;
 
@@ -386,17 +395,17 @@ impl Sweep<'_> {
         }
     }
 
-    /// Runs the cases with indices `indices` on `jobs` threads; `cancel` stops starting new cases, `done`
-    /// counts finished ones (for a progress display). Results come back in case order.
+    /// Runs the cases with indices `indices` on `jobs` threads; `cancel` stops starting new cases, `counts`
+    /// counts finished and failed ones (for a progress display). Results come back in case order.
     pub fn run(
         &self,
         all: &[Vec<f64>],
         indices: std::ops::Range<usize>,
         jobs: usize,
         cancel: &AtomicBool,
-        done: &AtomicUsize,
+        counts: &Counters,
     ) -> Result<Vec<CaseResult>, SweepError> {
-        self.run_keeping(all, indices, jobs, cancel, done, None)
+        self.run_keeping(all, indices, jobs, cancel, counts, None)
     }
 
     /// [`Sweep::run`], handing every finished case's context (failed ones too) to `keep`, on the worker
@@ -407,7 +416,7 @@ impl Sweep<'_> {
         indices: std::ops::Range<usize>,
         jobs: usize,
         cancel: &AtomicBool,
-        done: &AtomicUsize,
+        counts: &Counters,
         keep: Option<&KeepFn<'_>>,
     ) -> Result<Vec<CaseResult>, SweepError> {
         let columns = self.columns()?;
@@ -423,7 +432,10 @@ impl Sweep<'_> {
                         return None;
                     }
                     let r = self.run_case(i, &all[i], &columns, keep);
-                    done.fetch_add(1, Ordering::Relaxed);
+                    if r.status == "failed" {
+                        counts.failed.fetch_add(1, Ordering::Relaxed);
+                    }
+                    counts.done.fetch_add(1, Ordering::Relaxed);
                     Some(r)
                 })
                 .collect()
