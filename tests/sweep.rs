@@ -211,6 +211,12 @@ fn shards_in_separate_processes_merge_into_the_single_process_summary() {
     let o = glide(&["sweep", "merge", d], &[]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("shards [2] of 3 are missing"));
+    // Shards of two different shardings in one directory are refused, naming both K.
+    let o = glide(&["sweep", "run", d, "--shard", "0/2", "--jobs", "1"], &[]);
+    assert_eq!(o.status.code(), Some(0));
+    let o = glide(&["sweep", "merge", d], &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("different K ([2, 3])"));
 }
 
 #[test]

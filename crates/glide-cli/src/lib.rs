@@ -629,7 +629,13 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                 return bad(format!("no shard files in {}", dir.display()));
             };
             if shards.iter().any(|s| s.1 != k) {
-                return bad("shard files of different K in one directory".into());
+                let mut ks: Vec<usize> = shards.iter().map(|s| s.1).collect();
+                ks.sort_unstable();
+                ks.dedup();
+                return bad(format!(
+                    "{} holds shards of different K ({ks:?}); keep one sharding per directory",
+                    dir.display()
+                ));
             }
             shards.sort();
             let missing: Vec<usize> = (0..k)
