@@ -460,3 +460,61 @@ fn noise_blocks_get_per_case_per_block_seeds() {
         "one stream per case"
     );
 }
+
+/// Bad sweep input never panics: each line exits 2 with a message naming the problem.
+#[test]
+fn bad_sweep_input_is_reported() {
+    let d = dir("bad");
+    let out = d.to_str().unwrap();
+    let pi = pi();
+    let table: &[(&[&str], &str)] = &[
+        (&["--param", "kpp.k=1,2"], "no block `kpp`"),
+        (&["--param", "kp.kk=1,2"], "no tunable parameter `kk`"),
+        (
+            &["--param", "kp.k=1:0:1"],
+            "need STEP > 0 and STOP >= START",
+        ),
+        (&["--param", "kp.k=1,x"], "`x` is not a finite number"),
+        (&["--param", "kp.k=1:1e9:1e-9"], "is too many"),
+        (
+            &["--param", "kp.k=1,2", "--metric", "a=rms(nope.y)"],
+            "no logged signal `nope.y[0]`",
+        ),
+        (
+            &["--param", "kp.k=1,2", "--metric", "a=median(u.y)"],
+            "unknown function `median`",
+        ),
+        (
+            &["--param", "kp.k=1,2", "--random", "0"],
+            "N must be at least 1",
+        ),
+        (
+            &["--param", "kp.k=1,2", "--jobs", "0"],
+            "at least one worker thread",
+        ),
+        (&[], "at least one --param"),
+    ];
+    for (extra, message) in table {
+        let mut args = vec!["sweep", pi.as_str()];
+        args.extend(*extra);
+        args.extend(["--out", out]);
+        let o = glide(&args, &[]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{extra:?}: {err}");
+        assert!(err.contains(message), "{extra:?}: {err}");
+    }
+    // A broken manifest and a bad shard are errors too.
+    std::fs::write(d.join("manifest.txt"), "garbage\n").unwrap();
+    for (args, message) in [
+        (
+            ["sweep", "run", out, "--shard", "0/2"],
+            "cannot read `garbage`",
+        ),
+        (["sweep", "run", out, "--shard", "5/3"], "need 0 <= I < K"),
+    ] {
+        let o = glide(&args, &[]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(message), "{args:?}: {err}");
+    }
+}

@@ -381,6 +381,7 @@ fn sweep_plan(spec: &SweepSpec) -> Result<(Manifest, SweepSpec), String> {
         glide_sweep::Metric::parse(m).map_err(|e| e.to_string())?;
     }
     let mode = match spec.random {
+        Some(0) => return Err("--random N: N must be at least 1".into()),
         Some(n) => glide_sweep::Mode::Random { n, seed: spec.seed },
         None => glide_sweep::Mode::Grid,
     };
@@ -456,7 +457,14 @@ fn sweep_exec(
         metrics,
         seed: m.seed,
     };
-    let jobs = jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let jobs = match jobs {
+        Some(0) => {
+            eprintln!("error: --jobs 0: need at least one worker thread");
+            return Err(EXIT_BAD_INPUT);
+        }
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
     let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     install_interrupt(&cancel);
     let counts = glide_sweep::Counters::default();
@@ -546,10 +554,6 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             }),
             _,
         ) => {
-            let m = match Manifest::read(&dir.join("manifest.txt")) {
-                Ok(m) => m,
-                Err(e) => return bad(e),
-            };
             let (i, k) = match shard.split_once('/') {
                 Some((i, k)) => (i.parse::<usize>().ok(), k.parse::<usize>().ok()),
                 None => {
@@ -567,6 +571,10 @@ fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             if k == 0 || i >= k {
                 return bad(format!("--shard {i}/{k}: need 0 <= I < K"));
             }
+            let m = match Manifest::read(&dir.join("manifest.txt")) {
+                Ok(m) => m,
+                Err(e) => return bad(e),
+            };
             let path = dir.join(format!("shard-{i}-of-{k}.csv"));
             if path.exists() {
                 println!("{} exists: shard {i}/{k} already done", path.display());
