@@ -551,3 +551,65 @@ fn bad_block_shapes_fail_at_load_with_positions() {
         &["no input port `in3`", "inputs of `s`: in1, in2"],
     );
 }
+
+/// Ctrl-C on a long run ends it at the next major step with exit code 130, and everything computed so far
+/// is written. The rows kept follow the exact response 1 - exp(-0.5 (t - 1)) of the diagram (see its header).
+#[cfg(unix)]
+#[test]
+fn ctrl_c_ends_a_run_and_keeps_its_results() {
+    let out = tmpdir();
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams/pi_first_order.ron");
+    // 2e7 rk4 steps: far longer than the 1.5 s before the signal.
+    let child = Command::new(env!("CARGO_BIN_EXE_glide"))
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--stop-time",
+            "200",
+            "--step",
+            "1e-5",
+            "--quiet",
+        ])
+        .args(["--out", out.to_str().unwrap()])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", stderr(&o));
+    assert!(stderr(&o).contains("interrupted at t = "));
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"status\": \"stopped\""), "{summary}");
+    let csv = std::fs::read_to_string(out.join("scope.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let last = rows.last().unwrap()[0];
+    assert!(
+        rows.len() > 10 && last < 200.0,
+        "{} rows, last t = {last}",
+        rows.len()
+    );
+    for r in &rows {
+        let exact = if r[0] < 1.0 {
+            0.0
+        } else {
+            1.0 - (-0.5 * (r[0] - 1.0)).exp()
+        };
+        assert!(
+            (r[2] - exact).abs() < 1e-9,
+            "t = {}: {} vs {exact}",
+            r[0],
+            r[2]
+        );
+    }
+}

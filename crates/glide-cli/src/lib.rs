@@ -20,10 +20,10 @@ pub const EXIT_OK: u8 = 0;
 pub const EXIT_SIM_FAILED: u8 = 1;
 /// Exit code of bad input: a malformed diagram, unknown block, bad option, unreadable file.
 pub const EXIT_BAD_INPUT: u8 = 2;
-/// Exit code of a sweep stopped by Ctrl-C (SIGINT) or SIGTERM; the finished rows are written.
+/// Exit code of a run or sweep stopped by Ctrl-C (SIGINT) or SIGTERM; what was computed is written.
 pub const EXIT_INTERRUPTED: u8 = 130;
 
-const AFTER_HELP: &str = "Exit codes:\n  0  success\n  1  the simulation failed (results computed so far are written)\n  2  bad input: malformed diagram, unknown block type, bad parameter or option, unreadable file\n  130  a sweep was interrupted (Ctrl-C); every finished case is in the summary";
+const AFTER_HELP: &str = "Exit codes:\n  0  success\n  1  the simulation failed (results computed so far are written)\n  2  bad input: malformed diagram, unknown block type, bad parameter or option, unreadable file\n  130  interrupted (Ctrl-C, SIGTERM): a run writes its results so far, a sweep every finished case";
 
 #[derive(Parser, Debug)]
 #[command(name = "glide", version, about = "Glide: block-diagram simulation of controlled mechanisms", after_help = AFTER_HELP)]
@@ -1005,10 +1005,15 @@ struct Progress {
     bar: Option<indicatif::ProgressBar>,
     enabled: bool,
     n: u32,
+    /// Set by Ctrl-C: the run ends at the next major step and keeps its results.
+    interrupt: std::sync::Arc<std::sync::atomic::AtomicBool>,
 }
 
 impl Observer for Progress {
     fn on_step(&mut self, t: f64) -> bool {
+        if self.interrupt.load(std::sync::atomic::Ordering::Relaxed) {
+            return false;
+        }
         self.n = self.n.wrapping_add(1);
         if !self.enabled || !self.n.is_multiple_of(256) {
             return true;
@@ -1085,7 +1090,9 @@ fn run(
         bar: None,
         enabled: !quiet && std::io::stderr().is_terminal(),
         n: 0,
+        interrupt: std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false)),
     };
+    install_interrupt(&progress.interrupt);
     let started = Instant::now();
     let outcome = simulate(&loaded.model, &mut ctx, &opts, &mut progress);
     let wall = started.elapsed().as_secs_f64();
@@ -1146,6 +1153,17 @@ fn run(
                 out_dir.display()
             );
             EXIT_SIM_FAILED
+        }
+        None if progress
+            .interrupt
+            .load(std::sync::atomic::Ordering::Relaxed) =>
+        {
+            eprintln!(
+                "interrupted at t = {}; results so far are in {}",
+                outcome.stats.t_end,
+                out_dir.display()
+            );
+            EXIT_INTERRUPTED
         }
         None => EXIT_OK,
     }
