@@ -311,7 +311,7 @@ fn ctrl_c_keeps_every_finished_row() {
     // Rerun exactly the finished cases' values, uninterrupted, and compare everything but the case index.
     let values: Vec<&str> = rows.iter().map(|r| r.split(',').nth(1).unwrap()).collect();
     let list = format!("kp.k={}", values.join(","));
-    let o = glide(
+    let check = sweep_ok(
         &[
             "sweep",
             &pi(),
@@ -321,13 +321,9 @@ fn ctrl_c_keeps_every_finished_row() {
             "y=final(plant.y)",
             "--metric",
             "peak=max(abs(u.y))",
-            "--out",
-            b.to_str().unwrap(),
         ],
-        &[],
+        &b,
     );
-    assert_eq!(o.status.code(), Some(0));
-    let check = std::fs::read_to_string(b.join("summary.csv")).unwrap();
     let tail = |r: &str| r.split_once(',').unwrap().1.to_string();
     let expect: Vec<String> = check.lines().skip(1).map(tail).collect();
     let got: Vec<String> = rows.iter().map(|r| tail(r)).collect();
@@ -339,7 +335,7 @@ fn ctrl_c_keeps_every_finished_row() {
 #[test]
 fn kept_runs_equal_single_runs() {
     let (a, b) = (dir("keep"), dir("keep-run"));
-    let o = glide(
+    let summary = sweep_ok(
         &[
             "sweep",
             &pi(),
@@ -348,12 +344,9 @@ fn kept_runs_equal_single_runs() {
             "--metric",
             "y=final(plant.y)",
             "--keep-runs",
-            "--out",
-            a.to_str().unwrap(),
         ],
-        &[],
+        &a,
     );
-    assert_eq!(o.status.code(), Some(0));
     let o = glide(
         &[
             "run",
@@ -380,7 +373,6 @@ fn kept_runs_equal_single_runs() {
         .unwrap()
         .parse()
         .unwrap();
-    let summary = std::fs::read_to_string(a.join("summary.csv")).unwrap();
     let y: f64 = summary
         .lines()
         .nth(2)

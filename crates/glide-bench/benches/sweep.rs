@@ -56,7 +56,7 @@ fn sweep_200_cases(bencher: Bencher, jobs: usize) {
     bencher.bench_local(|| {
         let (cancel, counts) = (AtomicBool::new(false), Counters::default());
         let r = s
-            .run(&all, 0..all.len(), jobs, &cancel, &counts)
+            .run(&all, 0..all.len(), jobs, &cancel, &counts, None)
             .expect("run");
         assert_eq!(r.len(), 200);
     });
@@ -71,7 +71,9 @@ fn per_case_overhead_200_empty_cases(bencher: Bencher) {
     let (s, all) = sweep(&model, options);
     bencher.bench_local(|| {
         let (cancel, counts) = (AtomicBool::new(false), Counters::default());
-        let r = s.run(&all, 0..all.len(), 1, &cancel, &counts).expect("run");
+        let r = s
+            .run(&all, 0..all.len(), 1, &cancel, &counts, None)
+            .expect("run");
         assert_eq!(r.len(), 200);
     });
 }

@@ -504,7 +504,7 @@ fn sweep_exec(
             }
         };
         let keep: Option<&glide_sweep::KeepFn<'_>> = keep_runs.map(|_| &keep as _);
-        let r = sweep.run_keeping(&m.cases, range, jobs, &cancel, &counts, keep);
+        let r = sweep.run(&m.cases, range, jobs, &cancel, &counts, keep);
         finished.store(true, std::sync::atomic::Ordering::Relaxed);
         r
     });

@@ -395,22 +395,11 @@ impl Sweep<'_> {
         }
     }
 
-    /// Runs the cases with indices `indices` on `jobs` threads; `cancel` stops starting new cases, `counts`
-    /// counts finished and failed ones (for a progress display). Results come back in case order.
+    /// Runs the cases with indices `indices` on `jobs` threads; results come back in case order. `cancel`
+    /// stops starting new cases; `counts` counts finished and failed ones (for a progress display); `keep`,
+    /// if given, sees every finished case's context (failed ones too) on the worker thread that ran it, where
+    /// the front end saves the case's outputs (`glide sweep --keep-runs`).
     pub fn run(
-        &self,
-        all: &[Vec<f64>],
-        indices: std::ops::Range<usize>,
-        jobs: usize,
-        cancel: &AtomicBool,
-        counts: &Counters,
-    ) -> Result<Vec<CaseResult>, SweepError> {
-        self.run_keeping(all, indices, jobs, cancel, counts, None)
-    }
-
-    /// [`Sweep::run`], handing every finished case's context (failed ones too) to `keep`, on the worker
-    /// thread that ran it: the front end saves each case's outputs there (`glide sweep --keep-runs`).
-    pub fn run_keeping(
         &self,
         all: &[Vec<f64>],
         indices: std::ops::Range<usize>,
