@@ -209,3 +209,76 @@ fn an_unreachable_pose_in_a_diagram_stops_the_run_naming_the_leg() {
         "rows before the failure kept"
     );
 }
+
+/// `diagrams/isoglide3_radius.sweep.ron` sweeps the circle's radius (a tunable parameter) through the
+/// kinematics diagram. Radii up to 0.35 m run; from 0.4 m a leg or a slider is out of range and the case is
+/// recorded as failed with that message while the sweep goes on. Each kept minimum margin is checked against
+/// a second path: the library's closed-form IK (`glide_ig3::ik`, atan2-based angles) on the same circle,
+/// margin |sin(θi2 − θi1)|, over the same 0.01 s output grid.
+#[test]
+fn radius_sweep_reports_margins_and_unreachable_circles() {
+    let out = out_dir("radius-sweep");
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams/isoglide3_radius.sweep.ron");
+    let o = glide(&[
+        "sweep",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stdout).contains("12 cases (5 failed)"));
+    let summary = std::fs::read_to_string(out.join("summary.csv")).unwrap();
+    let robot = glide_ig3::Robot::default();
+    for line in summary.lines().skip(1) {
+        let c: Vec<&str> = line.splitn(8, ',').collect();
+        let radius: f64 = c[1].parse().unwrap();
+        if radius > 0.375 {
+            assert_eq!(c[6], "failed", "{line}");
+            assert!(
+                c[7].contains("cannot reach") || c[7].contains("outside its stroke"),
+                "{line}"
+            );
+            continue;
+        }
+        assert_eq!(c[6], "ok", "{line}");
+        let circle = glide_ig3::trajectory::Circle {
+            center: [0.5, 0.25, 0.35],
+            radius,
+            axes: (0, 1),
+            period: 5.0,
+            phase: 0.0,
+            ramp: 1.0,
+        };
+        let (mut legs, mut x_max) = ([f64::INFINITY; 3], f64::NEG_INFINITY);
+        for k in 0..=1000 {
+            let p = circle.sample(k as f64 * 0.01).p;
+            let pose = glide_ig3::ik(&robot, p).unwrap();
+            for (i, m) in legs.iter_mut().enumerate() {
+                let th = pose.theta[i];
+                *m = m.min((th[1] - th[0]).sin().abs());
+            }
+            x_max = x_max.max(p[0]);
+        }
+        for i in 0..3 {
+            let got: f64 = c[2 + i].parse().unwrap();
+            assert!(
+                (got - legs[i]).abs() < 1e-9,
+                "radius {radius}, leg {}: {got} vs {}",
+                i + 1,
+                legs[i]
+            );
+        }
+        let got: f64 = c[5].parse().unwrap();
+        assert!(
+            (got - x_max).abs() < 1e-9,
+            "radius {radius}: x_max {got} vs {x_max}"
+        );
+    }
+    // The paper's 0.3 m circle keeps every leg at 0.64 or more (docs/isoglide3.md).
+    assert!(summary.contains("\n5,0.3,"));
+}

@@ -286,7 +286,7 @@ fn build_circle(p: &Params) -> Result<Box<dyn Block>, ParamError> {
             format!("must be finite and >= 0, got {radius}"),
         ));
     }
-    Ok(Box::new(TrajectoryBlock(Circle {
+    Ok(Box::new(CircleBlock(Circle {
         center: point(p, "center", Some(Robot::default().home))?,
         radius,
         axes,
@@ -294,6 +294,55 @@ fn build_circle(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         phase: p.finite_or("phase", 0.0)?,
         ramp,
     })))
+}
+
+/// The `Circle` block: a [`Circle`] whose centre, radius, period, phase and ramp are tunable parameters,
+/// so `--set circle.radius=0.2` and sweeps change them without recompiling.
+#[derive(Debug, Clone)]
+pub struct CircleBlock(pub Circle);
+
+/// Parameter indices of [`CircleBlock`], in declaration order.
+const CIRCLE_CENTER: usize = 0;
+const CIRCLE_RADIUS: usize = 1;
+const CIRCLE_PERIOD: usize = 2;
+const CIRCLE_PHASE: usize = 3;
+const CIRCLE_RAMP: usize = 4;
+
+impl Block for CircleBlock {
+    fn interface(&self) -> Interface {
+        let c = &self.0;
+        traj_iface()
+            .param("center", c.center.to_vec())
+            .param("radius", vec![c.radius])
+            .param("period", vec![c.period])
+            .param("phase", vec![c.phase])
+            .param("ramp", vec![c.ramp])
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let c = cx.param(CIRCLE_CENTER);
+        let circle = Circle {
+            center: [c[0], c[1], c[2]],
+            radius: cx.param(CIRCLE_RADIUS)[0],
+            axes: self.0.axes,
+            period: cx.param(CIRCLE_PERIOD)[0],
+            phase: cx.param(CIRCLE_PHASE)[0],
+            ramp: cx.param(CIRCLE_RAMP)[0],
+        };
+        write_sample(circle.sample(cx.t()), y);
+        Ok(())
+    }
+
+    fn check_param(&self, index: usize, value: &[f64]) -> Result<(), String> {
+        if let Some(x) = value.iter().find(|x| !x.is_finite()) {
+            return Err(format!("must be finite, got {x}"));
+        }
+        match (index, value[0]) {
+            (CIRCLE_RADIUS | CIRCLE_RAMP, v) if v < 0.0 => Err(format!("must be >= 0, got {v}")),
+            (CIRCLE_PERIOD, v) if v <= 0.0 => Err(format!("must be > 0, got {v}")),
+            _ => Ok(()),
+        }
+    }
 }
 
 fn build_line(p: &Params) -> Result<Box<dyn Block>, ParamError> {
@@ -462,14 +511,14 @@ fn circle_doc() -> BlockDoc {
                 kind: "vector(3)",
                 default: "(0.5, 0.25, 0.35)",
                 units: "m",
-                meaning: "centre",
+                meaning: "centre (tunable)",
             },
             ParamDoc {
                 name: "radius",
                 kind: "number",
                 default: "0.3",
                 units: "m",
-                meaning: "radius",
+                meaning: "radius, >= 0 (tunable)",
             },
             ParamDoc {
                 name: "plane",
@@ -483,21 +532,21 @@ fn circle_doc() -> BlockDoc {
                 kind: "number",
                 default: "5",
                 units: "s",
-                meaning: "one revolution at full speed",
+                meaning: "one revolution at full speed, > 0 (tunable)",
             },
             ParamDoc {
                 name: "phase",
                 kind: "number",
                 default: "0",
                 units: "rad",
-                meaning: "phase at t = 0",
+                meaning: "phase at t = 0 (tunable)",
             },
             ParamDoc {
                 name: "ramp",
                 kind: "number",
                 default: "1",
                 units: "s",
-                meaning: "smooth-start duration",
+                meaning: "smooth-start duration, >= 0 (tunable)",
             },
         ],
         inputs: vec![],

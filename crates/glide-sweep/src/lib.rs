@@ -57,7 +57,24 @@ impl Axis {
             if n > 1_000_000 {
                 return Err(SweepError(format!("`{spec}`: {n} values is too many")));
             }
-            (0..n).map(|k| a + k as f64 * h).collect()
+            // `0.1:0.8:0.1` should give 0.3, not 0.30000000000000004: round to the decimals written.
+            let decimals = |t: &str| {
+                let t = t.trim();
+                (!t.contains(['e', 'E'])).then(|| t.split_once('.').map_or(0, |(_, f)| f.len()))
+            };
+            let digits = match (decimals(parts[0]), decimals(parts[2])) {
+                (Some(x), Some(y)) if x.max(y) <= 15 => Some(x.max(y) as i32),
+                _ => None,
+            };
+            (0..n)
+                .map(|k| {
+                    let v = a + k as f64 * h;
+                    digits.map_or(v, |d| {
+                        let s = 10f64.powi(d);
+                        (v * s).round() / s
+                    })
+                })
+                .collect()
         } else {
             vals.split(',').map(num).collect::<Result<Vec<_>, _>>()?
         };
@@ -484,6 +501,10 @@ mod tests {
     fn axes_and_grid() {
         let a = Axis::parse("kp.k=1:2:0.5").unwrap();
         assert_eq!(a.values, vec![1.0, 1.5, 2.0]);
+        // Values are the decimals as written (0.1 + 2 × 0.1 is 0.30000000000000004 in f64).
+        let r = Axis::parse("c.radius=0.1:0.8:0.1").unwrap();
+        assert_eq!(r.values, vec![0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8]);
+        assert_eq!(Axis::parse("c.k=0:3e-3:1e-3").unwrap().values.len(), 4);
         let b = Axis::parse("ki.k=0,3").unwrap();
         let c = cases(&[a, b], Mode::Grid).unwrap();
         assert_eq!(
