@@ -253,10 +253,17 @@ impl Metric {
         if names.contains(&want) {
             Ok(want)
         } else {
+            // A signal feeding two scopes is logged twice; list it once.
+            let mut listed: Vec<&str> = Vec::new();
+            for n in names {
+                if !listed.contains(&n.as_str()) {
+                    listed.push(n);
+                }
+            }
             Err(SweepError(format!(
                 "metric `{}`: no logged signal `{want}`; logged: {}",
                 self.name,
-                names.join(", ")
+                listed.join(", ")
             )))
         }
     }
