@@ -5,7 +5,7 @@ use glide_core::{
     Params, PortDecl, PortDoc, SampleTime, StateMut, Width, ZcDirection,
 };
 
-use crate::expand_width;
+use crate::{at, expand_width};
 
 /// When an external reset fires.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -66,11 +66,6 @@ impl Integrator {
         self.external_ic
             .then_some(1 + usize::from(self.reset != Reset::None))
     }
-}
-
-#[inline]
-fn at(v: &[f64], i: usize) -> f64 {
-    if v.len() == 1 { v[0] } else { v[i] }
 }
 
 impl Block for Integrator {
@@ -373,12 +368,9 @@ pub struct Derivative;
 
 impl Block for Derivative {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, true)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(SampleTime::Continuous)
-        .with_major_steps()
+        crate::siso(true)
+            .sample_time(SampleTime::Continuous)
+            .with_major_steps()
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -461,12 +453,9 @@ impl TransportDelay {
 
 impl Block for TransportDelay {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, false)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(SampleTime::Continuous)
-        .with_major_steps()
+        crate::siso(false)
+            .sample_time(SampleTime::Continuous)
+            .with_major_steps()
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -578,14 +567,7 @@ pub(crate) fn transport_delay_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_transport_delay(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let delay = p.finite_or("delay", 1.0)?;
-    if delay <= 0.0 {
-        return Err(ParamError::param(
-            "delay",
-            p.span("delay"),
-            format!("must be > 0, got {delay}"),
-        ));
-    }
+    let delay = p.positive_or("delay", 1.0)?;
     let capacity = p.count_or("buffer", 4096)?;
     if !(2..=10_000_000).contains(&capacity) {
         return Err(ParamError::param(

@@ -2,15 +2,10 @@
 
 use glide_core::{
     Block, BlockDoc, BlockError, Cx, Interface, Layout, Outputs, ParamDoc, ParamError, Params,
-    PortDecl, PortDoc, SampleTime, StateMut, Width,
+    PortDoc, SampleTime, StateMut,
 };
 
-use crate::{sample_time, sample_time_doc};
-
-#[inline]
-fn at(v: &[f64], i: usize) -> f64 {
-    if v.len() == 1 { v[0] } else { v[i] }
-}
+use crate::{at, sample_time, sample_time_doc};
 
 fn limits(
     p: &Params,
@@ -57,13 +52,10 @@ pub struct Saturation {
 
 impl Block for Saturation {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, true)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(self.sample_time)
-        .param("lower", self.lower.clone())
-        .param("upper", self.upper.clone())
+        crate::siso(true)
+            .sample_time(self.sample_time)
+            .param("lower", self.lower.clone())
+            .param("upper", self.upper.clone())
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -145,13 +137,10 @@ pub struct DeadZone {
 
 impl Block for DeadZone {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, true)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(self.sample_time)
-        .param("start", self.start.clone())
-        .param("end", self.end.clone())
+        crate::siso(true)
+            .sample_time(self.sample_time)
+            .param("start", self.start.clone())
+            .param("end", self.end.clone())
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -248,14 +237,11 @@ impl RateLimiter {
 
 impl Block for RateLimiter {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, true)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(SampleTime::Continuous)
-        .param("rising", vec![self.rising])
-        .param("falling", vec![self.falling])
-        .with_major_steps()
+        crate::siso(true)
+            .sample_time(SampleTime::Continuous)
+            .param("rising", vec![self.rising])
+            .param("falling", vec![self.falling])
+            .with_major_steps()
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -348,15 +334,8 @@ pub(crate) fn rate_limiter_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_rate_limiter(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let rising = p.finite_or("rising", 1.0)?;
+    let rising = p.positive_or("rising", 1.0)?;
     let falling = p.finite_or("falling", -1.0)?;
-    if rising <= 0.0 {
-        return Err(ParamError::param(
-            "rising",
-            p.span("rising"),
-            format!("must be > 0, got {rising}"),
-        ));
-    }
     if falling >= 0.0 {
         return Err(ParamError::param(
             "falling",

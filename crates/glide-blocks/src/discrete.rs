@@ -2,7 +2,7 @@
 
 use glide_core::{
     Block, BlockDoc, BlockError, Cx, Interface, Layout, Outputs, ParamDoc, ParamError, Params,
-    PortDecl, PortDoc, SampleTime, StateMut, Width,
+    PortDoc, SampleTime, StateMut,
 };
 
 use crate::{expand_width, sample_time, sample_time_doc};
@@ -18,12 +18,9 @@ pub struct UnitDelay {
 
 impl Block for UnitDelay {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, false)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(self.sample_time)
-        .param("initial", self.initial.clone())
+        crate::siso(false)
+            .sample_time(self.sample_time)
+            .param("initial", self.initial.clone())
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -38,7 +35,7 @@ impl Block for UnitDelay {
     fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
         let x0 = cx.param(0);
         for (i, x) in s.xd.iter_mut().enumerate() {
-            *x = if x0.len() == 1 { x0[0] } else { x0[i] };
+            *x = crate::at(x0, i);
         }
         Ok(())
     }
@@ -115,11 +112,7 @@ pub struct ZeroOrderHold {
 
 impl Block for ZeroOrderHold {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, true)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(self.sample_time)
+        crate::siso(true).sample_time(self.sample_time)
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -229,13 +222,10 @@ impl DiscreteIntegrator {
 impl Block for DiscreteIntegrator {
     fn interface(&self) -> Interface {
         let ft = self.method != IntegrationMethod::ForwardEuler;
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, ft)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(self.sample_time)
-        .param("gain", vec![self.gain])
-        .param("initial", self.initial.clone())
+        crate::siso(ft)
+            .sample_time(self.sample_time)
+            .param("gain", vec![self.gain])
+            .param("initial", self.initial.clone())
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -250,7 +240,7 @@ impl Block for DiscreteIntegrator {
     fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
         let x0 = cx.param(1);
         for (i, x) in s.xd.iter_mut().enumerate() {
-            *x = if x0.len() == 1 { x0[0] } else { x0[i] };
+            *x = crate::at(x0, i);
         }
         Ok(())
     }
@@ -357,12 +347,9 @@ pub struct Quantizer {
 
 impl Block for Quantizer {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, true)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(self.sample_time)
-        .param("interval", vec![self.interval])
+        crate::siso(true)
+            .sample_time(self.sample_time)
+            .param("interval", vec![self.interval])
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -411,14 +398,7 @@ pub(crate) fn quantizer_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_quantizer(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let interval = p.finite_or("interval", 0.5)?;
-    if interval <= 0.0 {
-        return Err(ParamError::param(
-            "interval",
-            p.span("interval"),
-            format!("must be > 0, got {interval}"),
-        ));
-    }
+    let interval = p.positive_or("interval", 0.5)?;
     Ok(Box::new(Quantizer {
         interval,
         sample_time: sample_time(p, SampleTime::Inherited)?,

@@ -175,6 +175,28 @@ pub(crate) fn sample_time_doc(default: &'static str) -> glide_core::ParamDoc {
     }
 }
 
+/// The interface of a one-input, one-output block of inherited width: input `u` (direct feedthrough as
+/// given), output `y`.
+pub(crate) fn siso(feedthrough: bool) -> glide_core::Interface {
+    glide_core::Interface::new(
+        vec![glide_core::PortDecl::input(
+            "u",
+            glide_core::Width::Inherited,
+            feedthrough,
+        )],
+        vec![glide_core::PortDecl::output(
+            "y",
+            glide_core::Width::Inherited,
+        )],
+    )
+}
+
+/// Element `i` of a parameter given as a scalar (broadcast) or one value per element.
+#[inline]
+pub(crate) fn at(v: &[f64], i: usize) -> f64 {
+    if v.len() == 1 { v[0] } else { v[i] }
+}
+
 /// Input ports `in1`, `in2`, ... of inherited width.
 pub(crate) fn numbered_inputs(n: usize, feedthrough: bool) -> Vec<glide_core::PortDecl> {
     (0..n)

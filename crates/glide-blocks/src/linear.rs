@@ -334,14 +334,7 @@ pub(crate) fn build_transfer_function(p: &Params) -> Result<Box<dyn Block>, Para
 
 pub(crate) fn build_first_order_lag(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     let k = p.finite_or("gain", 1.0)?;
-    let tau = p.finite_or("tau", 1.0)?;
-    if tau <= 0.0 {
-        return Err(ParamError::param(
-            "tau",
-            p.span("tau"),
-            format!("must be > 0, got {tau}"),
-        ));
-    }
+    let tau = p.positive_or("tau", 1.0)?;
     let mut sys = Lti::from_tf(&[k], &[tau, 1.0]).map_err(ParamError::block)?;
     // The canonical realisation has y = (k / tau) x: start the state so that y(0) = initial.
     let y0 = p.finite_or("initial", 0.0)?;

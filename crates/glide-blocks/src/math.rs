@@ -31,12 +31,9 @@ impl Gain {
 
 impl Block for Gain {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, true)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(self.sample_time)
-        .param("k", self.k.clone())
+        crate::siso(true)
+            .sample_time(self.sample_time)
+            .param("k", self.k.clone())
     }
 
     fn configure(&self, w: &[usize]) -> Result<Layout, String> {
@@ -91,7 +88,7 @@ impl Block for Gain {
             }
             None => {
                 for (i, yi) in y.iter_mut().enumerate() {
-                    *yi = k[i] * if u.len() == 1 { u[0] } else { u[i] };
+                    *yi = k[i] * crate::at(u, i);
                 }
             }
         }
@@ -398,11 +395,7 @@ pub struct Abs {
 
 impl Block for Abs {
     fn interface(&self) -> Interface {
-        Interface::new(
-            vec![PortDecl::input("u", Width::Inherited, true)],
-            vec![PortDecl::output("y", Width::Inherited)],
-        )
-        .sample_time(self.sample_time)
+        crate::siso(true).sample_time(self.sample_time)
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

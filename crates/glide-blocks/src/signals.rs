@@ -214,14 +214,7 @@ pub(crate) fn pulse_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_pulse(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let period = p.finite_or("period", 1.0)?;
-    if period <= 0.0 {
-        return Err(ParamError::param(
-            "period",
-            p.span("period"),
-            format!("must be > 0, got {period}"),
-        ));
-    }
+    let period = p.positive_or("period", 1.0)?;
     let width = p.finite_or("width", 50.0)?;
     if !(width > 0.0 && width < 100.0) {
         return Err(ParamError::param(

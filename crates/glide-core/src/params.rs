@@ -262,6 +262,19 @@ impl Params {
         Ok(x)
     }
 
+    /// A finite number > 0 (a period, a time constant, an interval), or the default.
+    pub fn positive_or(&self, name: &str, default: f64) -> Result<f64, ParamError> {
+        let x = self.finite_or(name, default)?;
+        if x <= 0.0 {
+            return Err(ParamError::param(
+                name,
+                self.span(name),
+                format!("must be > 0, got {x}"),
+            ));
+        }
+        Ok(x)
+    }
+
     /// A required number.
     pub fn required_number(&self, name: &str) -> Result<f64, ParamError> {
         self.number(name)?

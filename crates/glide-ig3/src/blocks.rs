@@ -252,18 +252,6 @@ fn point(p: &Params, name: &str, default: Option<[f64; 3]>) -> Result<[f64; 3], 
     }
 }
 
-fn positive(p: &Params, name: &str, default: f64) -> Result<f64, ParamError> {
-    let v = p.number_or(name, default)?;
-    if !(v.is_finite() && v > 0.0) {
-        return Err(ParamError::param(
-            name,
-            p.span(name),
-            format!("must be finite and > 0, got {v}"),
-        ));
-    }
-    Ok(v)
-}
-
 fn build_circle(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     let axes = match p.choice("plane", &["xy", "yz", "zx"], "xy")? {
         "yz" => (1, 2),
@@ -290,7 +278,7 @@ fn build_circle(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         center: point(p, "center", Some(Robot::default().home))?,
         radius,
         axes,
-        period: positive(p, "period", 5.0)?,
+        period: p.positive_or("period", 5.0)?,
         phase: p.finite_or("phase", 0.0)?,
         ramp,
     })))
@@ -364,7 +352,7 @@ fn build_line(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         from: point(p, "from", None)?,
         to: point(p, "to", None)?,
         start: p.finite_or("start", 0.0)?,
-        duration: positive(p, "duration", 1.0)?,
+        duration: p.positive_or("duration", 1.0)?,
         profile,
     })))
 }
