@@ -84,6 +84,17 @@ pub struct Override {
 pub struct LoadOptions {
     /// `block.param=value` overrides, applied after loading with the same validation.
     pub overrides: Vec<String>,
+    /// `block=Type(param: value, ...)` replacements: the named block is built from this text instead of
+    /// the file's (same name, so its connections stay), with the same validation and error positions.
+    pub replace: Vec<String>,
+}
+
+/// One `block=Type(...)` replacement.
+struct Replacement {
+    block: String,
+    node: Node,
+    file: usize,
+    used: bool,
 }
 
 /// A flattened block waiting to be built: its parameters and the spans of their keys.
@@ -97,6 +108,7 @@ struct Ctx<'r> {
     links: Vec<FlatLink>,
     logs: Vec<(Endpoint, usize, Span)>,
     overrides: Vec<Override>,
+    replacements: Vec<Replacement>,
 }
 
 /// One scope while flattening: a file and its prefix.
@@ -226,9 +238,11 @@ fn load_source(
         links: Vec::new(),
         logs: Vec::new(),
         overrides: Vec::new(),
+        replacements: Vec::new(),
     };
     let file = ctx.sources.add(name.clone(), text);
     parse_overrides(&mut ctx, &opts.overrides);
+    parse_replacements(&mut ctx, &opts.replace);
     let Some(doc) = parse_checked(&mut ctx, file) else {
         return Err(ctx.fail());
     };
@@ -273,6 +287,18 @@ fn load_source(
         stack: canon.into_iter().collect(),
     };
     flatten(&mut ctx, &mut scope, top);
+    for r in &ctx.replacements {
+        if !r.used {
+            let known: Vec<&str> = ctx.blocks.iter().map(|(b, _, _)| b.name.as_str()).collect();
+            let msg = format!(
+                "`--replace {}=...`: no block `{}` in the diagram; blocks: {}",
+                r.block,
+                r.block,
+                known.join(", ")
+            );
+            ctx.diags.push(Diagnostic::new(r.file, r.node.span, msg));
+        }
+    }
     for o in &ctx.overrides {
         if !o.used {
             let known: Vec<&str> = ctx.blocks.iter().map(|(b, _, _)| b.name.as_str()).collect();
@@ -483,6 +509,43 @@ fn compile_diag(
         d.related.push((rf, rs, note));
     }
     d
+}
+
+fn parse_replacements(ctx: &mut Ctx<'_>, list: &[String]) {
+    for s in list {
+        let id = ctx.sources.add("--replace".to_string(), s.clone());
+        let Some((block, rhs)) = s.split_once('=') else {
+            ctx.diags.push(Diagnostic::new(
+                id,
+                Span {
+                    start: 0,
+                    end: s.len(),
+                },
+                format!("`--replace {s}`: expected `block=Type(param: value, ...)`"),
+            ));
+            continue;
+        };
+        let off = block.len() + 1;
+        match tree::parse(rhs) {
+            Ok(mut v) => {
+                shift(&mut v, off);
+                ctx.replacements.push(Replacement {
+                    block: block.trim().to_string(),
+                    node: v,
+                    file: id,
+                    used: false,
+                });
+            }
+            Err(e) => ctx.diags.push(Diagnostic::new(
+                id,
+                Span {
+                    start: off + e.pos,
+                    end: s.len(),
+                },
+                format!("`--replace {s}`: the block is not valid RON: {}", e.message),
+            )),
+        }
+    }
 }
 
 fn parse_overrides(ctx: &mut Ctx<'_>, list: &[String]) {
@@ -868,6 +931,15 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                 }
                 local.push(name.clone());
                 let full = format!("{}{name}", sc.prefix);
+                let replaced;
+                let (bnode, file) = match ctx.replacements.iter_mut().find(|r| r.block == full) {
+                    Some(r) => {
+                        r.used = true;
+                        replaced = r.node.clone();
+                        (&replaced, r.file)
+                    }
+                    None => (bnode, file),
+                };
                 let (type_name, fields): (String, Vec<(String, Span, Node)>) = match &bnode.kind {
                     Kind::Struct(Some(t), f) => (t.clone(), f.clone()),
                     Kind::Ident(t) => (t.clone(), Vec::new()),
@@ -922,6 +994,7 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                             links: Vec::new(),
                             logs: Vec::new(),
                             overrides: Vec::new(),
+                            replacements: Vec::new(),
                         };
                         to_value(&mut tmp, f, &v)
                     };
