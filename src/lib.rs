@@ -4,6 +4,7 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+pub use glide_anim as anim;
 pub use glide_blocks as blocks;
 pub use glide_cli as cli;
 pub use glide_core as core;

@@ -258,8 +258,9 @@ fn point(p: &Params, name: &str, default: Option<[f64; 3]>) -> Result<[f64; 3], 
 
 /// The Isoglide3 mechanism a block describes: robot file and overrides, the pose it is assembled at, the
 /// initial velocity, and the motors' rotor inertia reflected through the screws onto the sliders.
+/// (Public for other crates' Isoglide3 blocks, e.g. `Animation(robot: ...)`.)
 #[cfg(feature = "dynamics")]
-fn mechanism_of(p: &Params) -> Result<glide_multibody::Mechanism, ParamError> {
+pub fn mechanism_of(p: &Params) -> Result<glide_multibody::Mechanism, ParamError> {
     let robot = robot_from(p)?;
     let start = point(p, "initial", Some(robot.home))?;
     let vel = point(p, "velocity", Some([0.0; 3]))?;

@@ -58,6 +58,8 @@ pub fn register(reg: &mut Registry) -> Result<(), RegistryError> {
 pub struct Options {
     /// Bodies whose pose (position and unit quaternion w, x, y, z) gets an output port each.
     pub poses: Vec<usize>,
+    /// Output `bodies`: the pose of every moving body, body order (for the `Animation` block).
+    pub bodies: bool,
     /// Output every joint's reaction wrench (6 per joint; makes the force input direct feedthrough).
     pub reactions: bool,
     /// Output every joint's acceleration (makes the force input direct feedthrough).
@@ -72,6 +74,7 @@ impl Default for Options {
     fn default() -> Self {
         Options {
             poses: Vec::new(),
+            bodies: false,
             reactions: false,
             accelerations: false,
             singular_warn: 5e-3,
@@ -89,6 +92,13 @@ pub fn option_docs() -> Vec<ParamDoc> {
             default: "[]",
             units: "",
             meaning: "bodies whose pose gets an output port (named after the body): x, y, z, qw, qx, qy, qz",
+        },
+        ParamDoc {
+            name: "bodies",
+            kind: "bool",
+            default: "false",
+            units: "",
+            meaning: "add the `bodies` output: every moving body's pose (7 each, body order), for `Animation`",
         },
         ParamDoc {
             name: "reactions",
@@ -170,6 +180,11 @@ pub fn port_docs() -> (Vec<PortDoc>, Vec<PortDoc>) {
                 meaning: "pose of each body listed in `poses`: position (m) and unit quaternion (w, x, y, z)",
             },
             PortDoc {
+                name: "bodies",
+                width: "7 × moving bodies",
+                meaning: "with `bodies: true`: each moving body's position and quaternion (w, x, y, z), body order",
+            },
+            PortDoc {
                 name: "reactions",
                 width: "6 × joints",
                 meaning: "with `reactions: true`",
@@ -211,6 +226,17 @@ fn doc() -> BlockDoc {
         sample_time: "continuous",
         feedthrough: "`motion` always; `force` when reactions, accelerations or drive forces are output",
     }
+}
+
+/// Position and unit quaternion (w, x, y, z) of body `b` into `out` (7 values).
+fn write_pose(d: &Data, b: usize, out: &mut [f64]) {
+    let p = d.pos[b];
+    let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(d.rot[b]));
+    out[..3].copy_from_slice(p.as_slice());
+    out[3] = q.w;
+    out[4] = q.i;
+    out[5] = q.j;
+    out[6] = q.k;
 }
 
 static NEXT_ID: AtomicU64 = AtomicU64::new(1);
@@ -337,6 +363,7 @@ impl MechanismBlock {
                 opts.poses.push(b);
             }
         }
+        opts.bodies = p.bool_or("bodies", false)?;
         opts.reactions = p.bool_or("reactions", false)?;
         opts.accelerations = p.bool_or("accelerations", false)?;
         opts.singular_warn = p.finite_or("singular_warn", 5e-3)?;
@@ -471,6 +498,10 @@ impl Block for MechanismBlock {
                 Width::Fixed(7),
             ));
         }
+        if self.opts.bodies {
+            let nb = self.mech.bodies().len() - 1;
+            outputs.push(PortDecl::output("bodies", Width::Fixed(7 * nb)));
+        }
         if self.opts.reactions {
             outputs.push(PortDecl::output("reactions", Width::Fixed(6 * nj)));
         }
@@ -573,16 +604,14 @@ impl Block for MechanismBlock {
             }
             let mut port = 5;
             for &b in &self.opts.poses {
+                write_pose(d, b, y.port(port));
+                port += 1;
+            }
+            if self.opts.bodies {
                 let out = y.port(port);
-                let p = d.pos[b];
-                let q = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
-                    d.rot[b],
-                ));
-                out[..3].copy_from_slice(p.as_slice());
-                out[3] = q.w;
-                out[4] = q.i;
-                out[5] = q.j;
-                out[6] = q.k;
+                for b in 1..m.bodies().len() {
+                    write_pose(d, b, &mut out[7 * (b - 1)..7 * b]);
+                }
                 port += 1;
             }
             if self.needs_forces() {

@@ -1,0 +1,242 @@
+//! The `Animation` sink block: logs a mechanism's body poses (and a reference path) on the output grid and,
+//! after the run, writes `<name>.csv`, `<name>.scene.json` (what `glide animate` reads back), a
+//! self-contained `<name>.html`, and on request a glTF file and a PNG still.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use glide_core::{
+    Block, BlockDoc, BlockError, BlockLog, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
+    Params, PortDecl, PortDoc, Registry, RegistryError, Width,
+};
+use glide_multibody::Mechanism;
+
+use crate::gltf::View;
+use crate::scene::{Motion, Scene};
+
+/// Registers `Animation`.
+pub fn register(reg: &mut Registry) -> Result<(), RegistryError> {
+    reg.register("Animation", doc(), build)
+}
+
+/// What to write after the run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Outputs3d {
+    /// Frames per second of the HTML and glTF animations (the log is decimated to this).
+    pub fps: f64,
+    /// Shape shown first.
+    pub view: View,
+    /// Also write `<name>.gltf`.
+    pub gltf: bool,
+    /// Also write `<name>.png`, a still of the last frame.
+    pub png: bool,
+}
+
+/// Logs body poses; writes the animation files after the run.
+#[derive(Clone, Debug)]
+pub struct Animation {
+    scene: Scene,
+    out: Outputs3d,
+}
+
+impl Animation {
+    /// An animation of `mech`'s moving bodies.
+    pub fn new(scene: Scene, out: Outputs3d) -> Animation {
+        Animation { scene, out }
+    }
+}
+
+fn doc() -> BlockDoc {
+    BlockDoc {
+        category: "Sinks",
+        summary: "Animates a mechanism: logs the poses of its moving bodies (connect a mechanism block's `bodies` \
+                  output, from `bodies: true`) and writes `<out>/<name>.html`, one self-contained page (no network) \
+                  with play/pause, a time slider, playback speed, orbit/zoom/pan, convex hulls or inertia \
+                  ellipsoids, the traced body's path against the reference and the tracking error; plus \
+                  `<name>.csv` and `<name>.scene.json`, which `glide animate` reads back.",
+        params: vec![
+            ParamDoc {
+                name: "mechanism",
+                kind: "string",
+                default: "",
+                units: "",
+                meaning: "mechanism file (.mech.ron), relative to the diagram (or `robot`)",
+            },
+            ParamDoc {
+                name: "robot",
+                kind: "string",
+                default: "",
+                units: "",
+                meaning: "an Isoglide3 robot file: its mechanism as Ig3Mechanism builds it (or `mechanism`)",
+            },
+            ParamDoc {
+                name: "trace",
+                kind: "string",
+                default: "none",
+                units: "",
+                meaning: "body whose origin's path is drawn (e.g. \"platform\")",
+            },
+            ParamDoc {
+                name: "reference",
+                kind: "bool",
+                default: "false",
+                units: "",
+                meaning: "add the `reference` input (3): the path to draw against and measure the error from",
+            },
+            ParamDoc {
+                name: "fps",
+                kind: "number",
+                default: "50",
+                units: "1/s",
+                meaning: "frames per simulated second kept in the HTML and glTF files",
+            },
+            ParamDoc {
+                name: "view",
+                kind: "string",
+                default: "\"hull\"",
+                units: "",
+                meaning: "\"hull\" or \"ellipsoid\": the shape of the PNG still and glTF file",
+            },
+            ParamDoc {
+                name: "gltf",
+                kind: "bool",
+                default: "false",
+                units: "",
+                meaning: "also write `<name>.gltf` (node translation/rotation animation, buffer inline)",
+            },
+            ParamDoc {
+                name: "png",
+                kind: "bool",
+                default: "false",
+                units: "",
+                meaning: "also write `<name>.png`, a still of the last frame",
+            },
+        ],
+        inputs: vec![
+            PortDoc {
+                name: "bodies",
+                width: "7 × moving bodies",
+                meaning: "each moving body's position and unit quaternion (w, x, y, z), mechanism order",
+            },
+            PortDoc {
+                name: "reference",
+                width: "3",
+                meaning: "with `reference: true`: the reference position of the traced body",
+            },
+        ],
+        outputs: vec![],
+        sample_time: "inherited (logging follows the output grid)",
+        feedthrough: "none",
+    }
+}
+
+fn build(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let mech: Mechanism = match (p.path("mechanism")?, p.path("robot")?) {
+        (Some(path), None) => glide_multibody::load(&path)
+            .map_err(|e| ParamError::param("mechanism", p.span("mechanism"), e.to_string()))?,
+        (None, Some(_)) => glide_ig3::blocks::mechanism_of(p)?,
+        (Some(_), Some(_)) => {
+            return Err(ParamError::param(
+                "robot",
+                p.span("robot"),
+                "give `mechanism` or `robot`, not both",
+            ));
+        }
+        (None, None) => {
+            return Err(ParamError::block(
+                "needs `mechanism` (a .mech.ron file) or `robot` (an Isoglide3 robot file)",
+            ));
+        }
+    };
+    let trace = p.string("trace")?.map(str::to_string);
+    let reference = p.bool_or("reference", false)?;
+    let scene = Scene::of_mechanism(&mech, "animation", trace.as_deref(), reference)
+        .map_err(|e| ParamError::param("trace", p.span("trace"), e))?;
+    let fps = p.positive_or("fps", 50.0)?;
+    let view = match p.string("view")? {
+        None => View::Hull,
+        Some(s) => s
+            .parse()
+            .map_err(|e: String| ParamError::param("view", p.span("view"), e))?,
+    };
+    Ok(Box::new(Animation::new(
+        scene,
+        Outputs3d {
+            fps,
+            view,
+            gltf: p.bool_or("gltf", false)?,
+            png: p.bool_or("png", false)?,
+        },
+    )))
+}
+
+impl Block for Animation {
+    fn interface(&self) -> Interface {
+        let mut ins = vec![PortDecl::input(
+            "bodies",
+            Width::Fixed(7 * self.scene.n_moving()),
+            false,
+        )];
+        if self.scene.reference {
+            ins.push(PortDecl::input("reference", Width::Fixed(3), false));
+        }
+        Interface::new(ins, vec![]).logging()
+    }
+
+    fn configure(&self, _w: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::default())
+    }
+
+    fn outputs(&self, _cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        Ok(())
+    }
+
+    fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {
+        let stem = log.label.replace('/', "_");
+        let mut scene = self.scene.clone();
+        scene.title = log.label.to_string();
+        let mut written = Vec::new();
+        let csv = dir.join(format!("{stem}.csv"));
+        write_log(&csv, log, 1.0 / self.out.fps)
+            .map_err(|e| format!("cannot write {}: {e}", csv.display()))?;
+        written.push(csv);
+        let json = dir.join(format!("{stem}.scene.json"));
+        let text = serde_json::to_string(&scene).map_err(|e| e.to_string())?;
+        std::fs::write(&json, text).map_err(|e| format!("cannot write {}: {e}", json.display()))?;
+        written.push(json);
+        // The animation files are made from the frames the CSV keeps, so `glide animate` gives the same.
+        let motion = Motion::from_rows(
+            (0..log.len()).map(|i| (log.time[i], log.row(i))),
+            scene.n_moving(),
+            scene.reference,
+        )?;
+        written.extend(crate::write_all(dir, &stem, &scene, &motion, &self.out)?);
+        Ok(written)
+    }
+}
+
+/// The log as CSV at the animation's frame rate (rows at least `interval` apart, the last always kept):
+/// `time`, then the logged columns.
+fn write_log(path: &Path, log: &BlockLog<'_>, interval: f64) -> std::io::Result<()> {
+    let mut w = BufWriter::new(File::create(path)?);
+    write!(w, "time")?;
+    for n in log.names {
+        write!(w, ",{n}")?;
+    }
+    writeln!(w)?;
+    let mut last = f64::NEG_INFINITY;
+    for i in 0..log.len() {
+        let t = log.time[i];
+        if i + 1 < log.len() && t - last < interval * (1.0 - 1e-9) {
+            continue;
+        }
+        last = t;
+        write!(w, "{t}")?;
+        for v in log.row(i) {
+            write!(w, ",{v}")?;
+        }
+        writeln!(w)?;
+    }
+    w.flush()
+}
