@@ -1,4 +1,4 @@
-//! The `glide` command line: `run`, `check`, `graph` and `blocks`.
+//! The `glide` command line: `run`, `check`, `graph`, `blocks`, `ig3`, `mech`, `sweep`, `animate` and `serve`.
 //!
 //! Exit codes: 0 success, 1 the simulation failed (results so far are written), 2 bad input (diagram, options
 //! or files).
@@ -12,7 +12,9 @@ use std::time::{Duration, Instant};
 
 use clap::{Parser, Subcommand};
 
+mod anim;
 mod mech;
+mod serve;
 use glide_core::{BlockDoc, Context, Method, Observer, Registry, RunOutcome, simulate};
 use glide_diagram::{LoadOptions, Loaded, load_file};
 
@@ -56,6 +58,9 @@ enum Cmd {
         /// Parameter override `block.param=value` (RON value), repeatable.
         #[arg(long = "set", value_name = "BLOCK.PARAM=VALUE")]
         set: Vec<String>,
+        /// Replace a block, keeping its name and connections: `block=Type(param: value, ...)`, repeatable.
+        #[arg(long = "replace", value_name = "BLOCK=TYPE(...)")]
+        replace: Vec<String>,
         /// No progress bar and no summary.
         #[arg(long, short)]
         quiet: bool,
@@ -68,6 +73,9 @@ enum Cmd {
         /// Parameter override `block.param=value`, repeatable.
         #[arg(long = "set", value_name = "BLOCK.PARAM=VALUE")]
         set: Vec<String>,
+        /// Replace a block, keeping its name and connections: `block=Type(param: value, ...)`, repeatable.
+        #[arg(long = "replace", value_name = "BLOCK=TYPE(...)")]
+        replace: Vec<String>,
     },
     /// Print the diagram as Graphviz DOT (blocks in execution order, feedthrough edges solid).
     Graph {
@@ -84,6 +92,12 @@ enum Cmd {
         #[command(subcommand)]
         cmd: MechCmd,
     },
+    /// Animation files (HTML, glTF) and PNG stills from a run's `Animation` block results.
+    #[command(after_help = AFTER_HELP)]
+    Animate(anim::AnimateArgs),
+    /// A local web page to jog the Isoglide3 and run its diagrams (live IK, trajectories, plots, animation).
+    #[command(after_help = AFTER_HELP)]
+    Serve(serve::ServeArgs),
     /// Parameter sweeps and Monte Carlo runs of one compiled diagram, on all cores or sharded.
     Sweep(SweepArgs),
     /// List block types, or document one.
@@ -495,7 +509,7 @@ fn sweep_exec(
     quiet: bool,
     keep_runs: Option<&Path>,
 ) -> Result<SweepOut, u8> {
-    let loaded = load(reg, &m.diagram, m.sets.clone())?;
+    let loaded = load(reg, &m.diagram, (m.sets.clone(), Vec::new()))?;
     let metrics: Vec<glide_sweep::Metric> = m
         .metrics
         .iter()
@@ -1006,6 +1020,7 @@ pub fn registry() -> Registry {
     if let Err(e) = glide_blocks::register(&mut reg)
         .and_then(|()| glide_multibody::block::register(&mut reg))
         .and_then(|()| glide_ig3::blocks::register(&mut reg))
+        .and_then(|()| glide_anim::register(&mut reg))
     {
         eprintln!("internal error: {e}");
     }
@@ -1044,9 +1059,19 @@ fn dispatch(cli: Cli) -> u8 {
             solver,
             step,
             set,
+            replace,
             quiet,
-        } => run(&reg, &file, out, stop_time, solver, step, set, quiet),
-        Cmd::Check { file, set } => match load(&reg, &file, set) {
+        } => run(
+            &reg,
+            &file,
+            out,
+            stop_time,
+            solver,
+            step,
+            (set, replace),
+            quiet,
+        ),
+        Cmd::Check { file, set, replace } => match load(&reg, &file, (set, replace)) {
             Ok(l) => {
                 println!(
                     "{}: ok: {} blocks, {} connections, {} continuous and {} discrete states, {} rates; solver {}",
@@ -1062,7 +1087,7 @@ fn dispatch(cli: Cli) -> u8 {
             }
             Err(code) => code,
         },
-        Cmd::Graph { file } => match load(&reg, &file, Vec::new()) {
+        Cmd::Graph { file } => match load(&reg, &file, (Vec::new(), Vec::new())) {
             Ok(l) => {
                 print!("{}", dot(&l));
                 EXIT_OK
@@ -1081,6 +1106,8 @@ fn dispatch(cli: Cli) -> u8 {
                 },
         } => mech::inspect(&file, q, qd, tau, json),
         Cmd::Sweep(args) => sweep(&reg, args),
+        Cmd::Animate(args) => anim::animate(args),
+        Cmd::Serve(args) => serve::serve(&reg, args),
         Cmd::Blocks { markdown: true, .. } => {
             print!("{}", blocks_markdown(&reg));
             EXIT_OK
@@ -1089,8 +1116,15 @@ fn dispatch(cli: Cli) -> u8 {
     }
 }
 
-fn load(reg: &Registry, file: &Path, set: Vec<String>) -> Result<Loaded, u8> {
-    load_file(file, reg, &LoadOptions { overrides: set }).map_err(|e| {
+/// `--set` overrides and `--replace` replacements.
+type Edits = (Vec<String>, Vec<String>);
+
+fn load(reg: &Registry, file: &Path, (set, replace): Edits) -> Result<Loaded, u8> {
+    let opts = LoadOptions {
+        overrides: set,
+        replace,
+    };
+    load_file(file, reg, &opts).map_err(|e| {
         eprint!("{}", e.render());
         eprintln!(
             "error: {} problem(s) in {}",
@@ -1154,7 +1188,7 @@ fn run(
     stop_time: Option<f64>,
     solver: Option<String>,
     step: Option<f64>,
-    set: Vec<String>,
+    set: Edits,
     quiet: bool,
 ) -> u8 {
     let loaded = match load(reg, file, set) {
