@@ -209,3 +209,52 @@ fn replace_swaps_a_block_keeping_its_connections_and_its_errors_point_into_the_r
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o).contains("no block `wheel`"), "{}", text(&o));
 }
+
+#[test]
+fn the_khronos_gltf_validator_finds_no_errors_or_warnings_in_the_exported_files() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let module = root.join("scripts/gltf-validator/node_modules/gltf-validator");
+    if !module.exists() {
+        let msg = "the glTF-Validator is not installed: run scripts/install-gltf-validator.sh (as .ci/run does)";
+        if std::env::var("GLIDE_GLTF_VALIDATOR").as_deref() == Ok("require") {
+            panic!("{msg}");
+        }
+        eprintln!("skipping: {msg}");
+        return;
+    }
+    let dir = tmp("validator");
+    let d = dir.to_str().unwrap();
+    let o = glide(&[
+        "run",
+        "diagrams/isoglide3_circle.ron",
+        "--stop-time",
+        "0.6",
+        "-q",
+        "--out",
+        d,
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    for view in ["hull", "ellipsoid"] {
+        let f = dir.join(format!("{view}.gltf"));
+        let o = glide(&[
+            "animate",
+            d,
+            "--format",
+            "gltf",
+            "--view",
+            view,
+            "--out",
+            f.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let out = Command::new("node")
+            .arg(root.join("scripts/gltf-validator/validate.js"))
+            .arg(&f)
+            .output()
+            .expect("node runs");
+        assert!(out.status.success(), "{}", text(&out));
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(report["errors"], 0, "{view}: {report}");
+        assert_eq!(report["warnings"], 0, "{view}: {report}");
+    }
+}

@@ -368,9 +368,49 @@ fn the_html_animation_draws_without_console_errors_and_its_time_slider_moves_the
     let s2 = b.js("return window.glideViewer.state();");
     assert_eq!(s2["view"], "ellipsoid");
     assert_ne!(s2["triangles"], s1["triangles"]);
+    // Orbit (drag), pan (shift-drag) and zoom (wheel) move the camera and redraw.
+    let cam = b.js(
+        "var v = window.glideViewer, c = v.canvas, r = c.getBoundingClientRect(); \
+         var before = [v.az, v.el, v.dist, v.target[0]]; \
+         var ev = function (t, x, y, shift) { c.dispatchEvent(new PointerEvent(t, {clientX: r.left + x, \
+           clientY: r.top + y, button: 0, shiftKey: shift, pointerId: 1, bubbles: true})); }; \
+         ev('pointerdown', 100, 100, false); ev('pointermove', 160, 130, false); ev('pointerup', 160, 130, false); \
+         var orbit = [v.az, v.el]; \
+         ev('pointerdown', 100, 100, true); ev('pointermove', 140, 100, true); ev('pointerup', 140, 100, true); \
+         var pan = v.target[0]; \
+         c.dispatchEvent(new WheelEvent('wheel', {deltaY: 300, bubbles: true, cancelable: true})); \
+         return {before: before, orbit: orbit, pan: pan, dist: v.dist};",
+    );
+    assert_ne!(
+        cam["orbit"][0], cam["before"][0],
+        "drag did not orbit: {cam}"
+    );
+    assert_ne!(
+        cam["orbit"][1], cam["before"][1],
+        "drag did not orbit: {cam}"
+    );
+    assert_ne!(
+        cam["pan"], cam["before"][3],
+        "shift-drag did not pan: {cam}"
+    );
+    assert!(
+        cam["dist"].as_f64().unwrap() > cam["before"][2].as_f64().unwrap(),
+        "wheel did not zoom out: {cam}"
+    );
     // Play runs the clock forward.
-    b.js("window.glideViewer.setFrame(0); document.querySelector('.gv-play').click();");
-    b.wait("window.glideViewer.state().time > 0.2", 20);
+    // At 4× speed, playing for a wall-clock interval advances simulated time about four times as much.
+    b.js(
+        "var s = document.querySelector('.gv-speed'); s.value = '4'; s.dispatchEvent(new Event('change')); \
+         window.glideViewer.setFrame(0); window.__t0 = performance.now(); \
+         document.querySelector('.gv-play').click();",
+    );
+    b.wait("window.glideViewer.state().time > 1.0", 20);
+    let rate = b
+        .js("return window.glideViewer.state().time / ((performance.now() - window.__t0) / 1000);");
+    assert!(
+        rate.as_f64().unwrap() > 2.0,
+        "playback at 4× ran at {rate}× real time"
+    );
     assert_eq!(b.console_errors(), Vec::<String>::new());
 }
 
@@ -381,6 +421,16 @@ struct Server(
 );
 impl Drop for Server {
     fn drop(&mut self) {
+        // SIGTERM, so the server removes its run directories; then make sure.
+        let _ = Command::new("kill")
+            .args(["-TERM", &self.0.id().to_string()])
+            .status();
+        for _ in 0..100 {
+            if let Ok(Some(_)) = self.0.try_wait() {
+                return;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
         let _ = self.0.kill();
         let _ = self.0.wait();
     }

@@ -91,14 +91,30 @@ pub fn serve(_reg: &Registry, a: ServeArgs) -> u8 {
         server.runs.display()
     );
     let _ = o.flush();
-    for stream in listener.incoming() {
-        let Ok(stream) = stream else { continue };
-        let s = Arc::clone(&server);
-        std::thread::spawn(move || {
-            let _ = handle(&s, stream);
-        });
+    // Ctrl-C / SIGTERM: stop accepting, remove the run directories, exit 130 (a second signal exits at once).
+    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    crate::install_interrupt(&stop);
+    if let Err(e) = listener.set_nonblocking(true) {
+        eprintln!("error: {e}");
+        return EXIT_BAD_INPUT;
     }
-    0
+    while !stop.load(Ordering::Relaxed) {
+        match listener.accept() {
+            Ok((stream, _)) => {
+                let _ = stream.set_nonblocking(false);
+                let s = Arc::clone(&server);
+                std::thread::spawn(move || {
+                    let _ = handle(&s, stream);
+                });
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
+            Err(_) => std::thread::sleep(std::time::Duration::from_millis(20)),
+        }
+    }
+    let _ = std::fs::remove_dir_all(&server.runs);
+    crate::EXIT_INTERRUPTED
 }
 
 struct Request {
