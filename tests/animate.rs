@@ -258,3 +258,34 @@ fn the_khronos_gltf_validator_finds_no_errors_or_warnings_in_the_exported_files(
         assert_eq!(report["warnings"], 0, "{view}: {report}");
     }
 }
+
+#[test]
+fn a_run_that_fails_still_writes_the_animation_of_what_it_computed() {
+    let dir = tmp("fails");
+    let d = dir.to_str().unwrap();
+    // A line out of the robot's reach: IK fails part-way (exit 1), the frames so far are kept.
+    let o = glide(&[
+        "run",
+        "diagrams/isoglide3_circle.ron",
+        "-q",
+        "--out",
+        d,
+        "--replace",
+        "circle=Line(from: (0.5, 0.55, 0.35), to: (3, 0.5, 0.4), duration: 1)",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("cannot reach"), "{}", text(&o));
+    let csv = std::fs::read_to_string(dir.join("animation.csv")).unwrap();
+    let t_last: f64 = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(t_last > 0.1 && t_last < 1.0, "{t_last}");
+    assert!(dir.join("animation.html").exists());
+    assert!(glide(&["animate", d]).status.success());
+}
