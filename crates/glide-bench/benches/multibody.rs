@@ -194,6 +194,7 @@ fn circle(b: Bencher, name: &str) {
     glide_blocks::register(&mut reg).expect("register");
     glide_multibody::block::register(&mut reg).expect("register");
     glide_ig3::blocks::register(&mut reg).expect("register");
+    glide_anim::register(&mut reg).expect("register");
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../diagrams")
         .join(name);
