@@ -505,6 +505,18 @@ fn the_control_page_jogs_with_the_cli_s_ik_refuses_unreachable_poses_and_runs_a_
         b.js("return document.getElementById('ik-error').classList.contains('hidden');"),
         json!(true)
     );
+    // The robot is drawn there: the multibody model assembled at the pose puts its platform at P.
+    let bodies = b.js("return window.jogViewer.state().bodies;");
+    let platform = bodies
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["name"] == "platform")
+        .unwrap();
+    for (c, want) in [0.55, 0.3, 0.4].iter().enumerate() {
+        let got = platform["position"][c].as_f64().unwrap();
+        assert!((got - want).abs() < 1e-6, "platform {c}: {got} vs {want}");
+    }
 
     // An unreachable pose is refused with the CLI's reason.
     jog(2.0, 0.25, 0.35);

@@ -104,6 +104,21 @@ fn ik_answers_are_the_cli_s_and_bad_requests_get_reasons() {
         );
     }
 
+    // The robot drawn at a pose is the mechanism assembled there: its platform sits at P.
+    let v = get_json(s.1, "/api/pose?x=0.62&y=0.41&z=0.35");
+    assert_eq!(v["ok"], true);
+    let names: Vec<&str> = v["view"]["bodies"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| b["name"].as_str().unwrap())
+        .collect();
+    let k = names.iter().position(|n| *n == "platform").unwrap();
+    for (c, want) in [0.62, 0.41, 0.35].iter().enumerate() {
+        assert!((v["view"]["poses"][0][7 * k + c].as_f64().unwrap() - want).abs() < 1e-6);
+    }
+    assert_eq!(get_json(s.1, "/api/pose?x=2&y=0.25&z=0.35")["ok"], false);
+
     // The controller diagrams on offer are those with a trajectory block and an Isoglide3 mechanism.
     let d = get_json(s.1, "/api/diagrams");
     let files: Vec<&str> = d

@@ -97,6 +97,12 @@
     this.readout = root.querySelector('.gv-readout');
     this.playButton = root.querySelector('.gv-play');
     this.slider.max = String(Math.max(0, data.time.length - 1));
+    if (data.time.length <= 1) {
+      // One pose (e.g. the control page's jog view): nothing to play.
+      this.playButton.style.display = 'none';
+      this.slider.style.display = 'none';
+      root.querySelector('.gv-speed').parentNode.style.display = 'none';
+    }
 
     this.playButton.addEventListener('click', function () { self.setPlaying(!self.playing); });
     this.slider.addEventListener('input', function () { self.setFrame(parseInt(self.slider.value, 10)); });

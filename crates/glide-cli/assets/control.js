@@ -32,7 +32,22 @@
     fetch('/api/ik?' + q).then(function (r) { return r.json(); }).then(function (r) {
       if (seq !== ikSeq) return;
       showIk(r);
-      window.glideControl.ikDone++;
+      if (!r.ok) { window.glideControl.ikDone++; return; }
+      // The robot drawn at the jogged pose: the multibody model assembled there.
+      return fetch('/api/pose?' + q).then(function (x) { return x.json(); }).then(function (v) {
+        if (seq !== ikSeq) return;
+        if (v.ok) {
+          if (!window.jogViewer) {
+            window.jogViewer = new GlideViewer($('jog-viewer'), v.view);
+            window.glideViewer = null;
+          } else {
+            window.jogViewer.data.poses = v.view.poses;
+            window.jogViewer.tracePath = null;
+            window.jogViewer.draw();
+          }
+        }
+        window.glideControl.ikDone++;
+      });
     });
   }
 

@@ -229,6 +229,7 @@ fn handle(s: &Server, stream: TcpStream) -> std::io::Result<()> {
         }
         ("GET", "/api/robot") => json_response(&stream, &robot_json(&s.robot)),
         ("GET", "/api/ik") => json_response(&stream, &ik(s, &req.query)),
+        ("GET", "/api/pose") => json_response(&stream, &pose(s, &req.query)),
         ("GET", "/api/diagrams") => json_response(&stream, &diagrams(&s.diagrams)),
         ("POST", "/api/run") => {
             let v = match serde_json::from_slice::<Value>(&req.body) {
@@ -273,16 +274,62 @@ fn robot_json(r: &glide_ig3::Robot) -> Value {
            "branch": r.branch})
 }
 
-fn ik(s: &Server, q: &BTreeMap<String, String>) -> Value {
+fn query_point(q: &BTreeMap<String, String>) -> Result<[f64; 3], Value> {
     let mut p = [0.0; 3];
     for (i, k) in ["x", "y", "z"].iter().enumerate() {
         match q.get(*k).map(|v| v.trim().parse::<f64>()) {
             Some(Ok(v)) if v.is_finite() => p[i] = v,
             _ => {
-                return json!({"ok": false, "error": format!("`{k}` must be a finite number in metres")});
+                return Err(
+                    json!({"ok": false, "error": format!("`{k}` must be a finite number in metres")}),
+                );
             }
         }
     }
+    Ok(p)
+}
+
+/// The robot's bodies at a platform position, as one frame of viewer data: the multibody mechanism
+/// assembled there (so the drawing is the model a run simulates, not a separate sketch).
+fn pose(s: &Server, q: &BTreeMap<String, String>) -> Value {
+    let p = match query_point(q) {
+        Ok(p) => p,
+        Err(e) => return e,
+    };
+    let built = glide_ig3::dynamics::mechanism_spec(&s.robot, p)
+        .map_err(|e| e.to_string())
+        .and_then(|spec| glide_multibody::Mechanism::new(&spec).map_err(|e| e.to_string()));
+    let mech = match built {
+        Ok(m) => m,
+        Err(e) => return json!({"ok": false, "error": e}),
+    };
+    let mut d = glide_multibody::Data::new(&mech);
+    d.q.copy_from_slice(mech.q0());
+    mech.fk(&mut d);
+    let mut row = Vec::new();
+    for b in 1..mech.bodies().len() {
+        let r = nalgebra::Rotation3::from_matrix_unchecked(d.rot[b]);
+        let qu = nalgebra::UnitQuaternion::from_rotation_matrix(&r);
+        let x = d.pos[b];
+        row.extend([x.x, x.y, x.z, qu.w, qu.i, qu.j, qu.k]);
+    }
+    let scene = match glide_anim::Scene::of_mechanism(&mech, "jog", Some("platform"), false) {
+        Ok(sc) => sc,
+        Err(e) => return json!({"ok": false, "error": e}),
+    };
+    let motion = glide_anim::Motion {
+        time: vec![0.0],
+        poses: vec![row],
+        reference: Vec::new(),
+    };
+    json!({"ok": true, "view": glide_anim::html::viewer_data(&scene, &motion)})
+}
+
+fn ik(s: &Server, q: &BTreeMap<String, String>) -> Value {
+    let p = match query_point(q) {
+        Ok(p) => p,
+        Err(e) => return e,
+    };
     match glide_ig3::ik(&s.robot, p) {
         Ok(pose) => json!({"ok": true, "pose": crate::pose_json(&s.robot, &pose)}),
         Err(e) => json!({"ok": false, "error": e.to_string()}),
