@@ -16,6 +16,8 @@ enum Op {
     Time,
     Neg,
     Not,
+    /// `x^2`, the most common power, as one multiplication (correctly rounded, as `powf` aims to be).
+    Square,
     Bin(fn(f64, f64) -> f64),
     Call1(fn(f64) -> f64),
     Call2(fn(f64, f64) -> f64),
@@ -29,6 +31,7 @@ impl std::fmt::Debug for Op {
             Op::Time => write!(f, "Time"),
             Op::Neg => write!(f, "Neg"),
             Op::Not => write!(f, "Not"),
+            Op::Square => write!(f, "Square"),
             Op::Bin(_) => write!(f, "Bin"),
             Op::Call1(_) => write!(f, "Call1"),
             Op::Call2(_) => write!(f, "Call2"),
@@ -144,7 +147,7 @@ impl Parser<'_> {
         // Net stack effect of each op.
         match op {
             Op::Const(_) | Op::Input(_) | Op::Time => self.depth += 1,
-            Op::Neg | Op::Not | Op::Call1(_) => {}
+            Op::Neg | Op::Not | Op::Square | Op::Call1(_) => {}
             Op::Bin(_) | Op::Call2(_) => self.depth -= 1,
         }
         self.max_depth = self.max_depth.max(self.depth);
@@ -240,7 +243,13 @@ impl Parser<'_> {
         if self.peek2("^") {
             // Right-associative, binding tighter than unary minus on its left: -a^b = -(a^b).
             self.unary()?;
-            self.push(Op::Bin(f64::powf));
+            if matches!(self.code.last(), Some(Op::Const(c)) if *c == 2.0) {
+                self.code.pop();
+                self.depth -= 1;
+                self.push(Op::Square);
+            } else {
+                self.push(Op::Bin(f64::powf));
+            }
         }
         Ok(())
     }
@@ -421,6 +430,7 @@ impl Expr {
                     sp += 1;
                 }
                 Op::Neg => st[sp - 1] = -st[sp - 1],
+                Op::Square => st[sp - 1] *= st[sp - 1],
                 Op::Not => st[sp - 1] = b2f(st[sp - 1] == 0.0),
                 Op::Call1(f) => st[sp - 1] = f(st[sp - 1]),
                 Op::Bin(f) | Op::Call2(f) => {
@@ -549,6 +559,37 @@ mod tests {
         assert_eq!(ev("u[0] == 2", &[2.0]), 1.0);
         assert!((ev("atan2(1, 1) * 4", &[]) - std::f64::consts::PI).abs() < 1e-15);
         assert_eq!(ev("1.5e2 + 2E-1", &[]), 150.2);
+    }
+
+    #[test]
+    fn squares_are_one_multiplication_and_agree_with_pow() {
+        // `x^2` compiles to x·x (IEEE multiplication: the correctly rounded square); glibc's pow is within
+        // 1 ulp of it. Other powers and negative exponents still go through powf.
+        let sq = Expr::parse("u^2").unwrap();
+        assert!(matches!(sq.code.as_slice(), [Op::Input(0), Op::Square]));
+        for x in [
+            0.0,
+            -0.0,
+            1.5,
+            -3.0,
+            1e-160,
+            1e200,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            0.1,
+            7.0e-3,
+        ] {
+            let (a, b) = (sq.eval(&[x], 0.0), x.powf(2.0));
+            assert!(
+                a == b || (a - b).abs() <= f64::EPSILON * b.abs(),
+                "{x}: {a} vs {b}"
+            );
+            assert_eq!(a.is_sign_negative(), b.is_sign_negative());
+        }
+        assert!(sq.eval(&[f64::NAN], 0.0).is_nan());
+        assert_eq!(ev("2^-2", &[]), 0.25);
+        assert_eq!(ev("(1 + 2)^2 - 3^2^1", &[]), 0.0);
+        assert_eq!(ev("-u^2", &[3.0]), -9.0);
     }
 
     #[test]
