@@ -13,6 +13,7 @@ use std::time::{Duration, Instant};
 use clap::{Parser, Subcommand};
 
 mod anim;
+mod fmu;
 mod mech;
 mod serve;
 use glide_core::{BlockDoc, Context, Method, Observer, Registry, RunOutcome, simulate};
@@ -27,7 +28,7 @@ pub const EXIT_BAD_INPUT: u8 = 2;
 /// Exit code of a run or sweep stopped by Ctrl-C (SIGINT) or SIGTERM; what was computed is written.
 pub const EXIT_INTERRUPTED: u8 = 130;
 
-const AFTER_HELP: &str = "Exit codes:\n  0  success\n  1  the simulation failed (results computed so far are written)\n  2  bad input: malformed diagram, unknown block type, bad parameter or option, unreadable file\n  130  interrupted (Ctrl-C, SIGTERM): a run writes its results so far, a sweep every finished case";
+pub(crate) const AFTER_HELP: &str = "Exit codes:\n  0  success\n  1  the simulation failed (results computed so far are written)\n  2  bad input: malformed diagram, unknown block type, bad parameter or option, unreadable file\n  130  interrupted (Ctrl-C, SIGTERM): a run writes its results so far, a sweep every finished case";
 
 #[derive(Parser, Debug)]
 #[command(name = "glide", version, about = "Glide: block-diagram simulation of controlled mechanisms", after_help = AFTER_HELP)]
@@ -91,6 +92,11 @@ enum Cmd {
     Mech {
         #[command(subcommand)]
         cmd: MechCmd,
+    },
+    /// FMUs: `info` (interfaces, variables, default experiment) and `simulate` (one FMU on its own, CSV).
+    Fmu {
+        #[command(subcommand)]
+        cmd: fmu::FmuCmd,
     },
     /// Animation files (HTML, glTF) and PNG stills from a run's `Animation` block results.
     #[command(after_help = AFTER_HELP)]
@@ -1021,6 +1027,7 @@ pub fn registry() -> Registry {
         .and_then(|()| glide_multibody::block::register(&mut reg))
         .and_then(|()| glide_ig3::blocks::register(&mut reg))
         .and_then(|()| glide_anim::register(&mut reg))
+        .and_then(|()| glide_fmi::register(&mut reg))
     {
         eprintln!("internal error: {e}");
     }
@@ -1107,6 +1114,7 @@ fn dispatch(cli: Cli) -> u8 {
         } => mech::inspect(&file, q, qd, tau, json),
         Cmd::Sweep(args) => sweep(&reg, args),
         Cmd::Animate(args) => anim::animate(args),
+        Cmd::Fmu { cmd } => fmu::fmu(cmd),
         Cmd::Serve(args) => serve::serve(&reg, args),
         Cmd::Blocks { markdown: true, .. } => {
             print!("{}", blocks_markdown(&reg));

@@ -27,6 +27,11 @@ pub struct PortDecl {
     pub width: Width,
     /// For inputs: whether the outputs at time `t` depend on this input at time `t`. Ignored for outputs.
     pub feedthrough: bool,
+    /// For outputs: the inputs (indices) this output depends on directly, when narrower than every
+    /// feedthrough input (as an FMU's ModelStructure says). `None`: all of them. Lets the engine order a
+    /// diagram that loops through the block without looping through a dependency (it then evaluates the
+    /// block's outputs more than once per pass). Ignored for inputs.
+    pub depends_on: Option<Vec<usize>>,
 }
 
 impl PortDecl {
@@ -36,6 +41,7 @@ impl PortDecl {
             name: name.to_string(),
             width,
             feedthrough,
+            depends_on: None,
         }
     }
 
@@ -45,7 +51,14 @@ impl PortDecl {
             name: name.to_string(),
             width,
             feedthrough: false,
+            depends_on: None,
         }
+    }
+
+    /// An output that depends directly only on the given inputs (see [`PortDecl::depends_on`]).
+    pub fn depending_on(mut self, inputs: Vec<usize>) -> Self {
+        self.depends_on = Some(inputs);
+        self
     }
 }
 

@@ -519,8 +519,12 @@ impl DiagramBuilder {
                 g.add_edge(nodes[r.src], nodes[r.dst], ri);
             }
         }
-        let order: Vec<usize> = match toposort(&g, None) {
+        let eval: Vec<usize> = match toposort(&g, None) {
             Ok(o) => o.into_iter().map(|ni| g[ni]).collect(),
+            // A loop through blocks may still be no loop through the outputs' declared dependencies.
+            Err(_) if port_order(&res, &ifaces, n).is_some() => {
+                port_order(&res, &ifaces, n).unwrap_or_default()
+            }
             Err(_) => {
                 for scc in tarjan_scc(&g) {
                     let in_scc = |ni: NodeIndex| scc.contains(&ni);
@@ -574,6 +578,16 @@ impl DiagramBuilder {
             }
         };
 
+        // Each block once, where it is first evaluated (events, initialisation and checks use this order).
+        let mut order: Vec<usize> = Vec::with_capacity(n);
+        let mut seen = vec![false; n];
+        for &b in &eval {
+            if !seen[b] {
+                seen[b] = true;
+                order.push(b);
+            }
+        }
+
         // Buffer layout.
         let mut offsets = Vec::new();
         let mut slots = Vec::with_capacity(n);
@@ -611,7 +625,10 @@ impl DiagramBuilder {
                 let mut list: Vec<&Resolved> = feeds[b][p].iter().map(|&ri| &res[ri]).collect();
                 list.sort_by_key(|r| self.links[r.link].1.range.map_or(0, |r| r.0));
                 // A port fed by one contiguous source is read in place from the signal buffer.
-                if let (true, [r]) = (DIRECT_INPUTS, list.as_slice()) {
+                // (Not from the block's own outputs: they are being written while it reads its inputs.)
+                if let (true, [r]) = (DIRECT_INPUTS, list.as_slice())
+                    && r.src != b
+                {
                     let (se, de) = (&self.links[r.link].0, &self.links[r.link].1);
                     if de.range.is_none() {
                         let (sa, sb) = se
@@ -776,8 +793,15 @@ impl DiagramBuilder {
                 .filter(|&b| f(&slots[b]))
                 .collect::<Vec<_>>()
         };
-        let cont_order = by_order(&|s| s.rate == Rate::Continuous);
-        let const_order = by_order(&|s| s.rate == Rate::Constant);
+        let by_eval = |f: &dyn Fn(&Slot) -> bool| {
+            eval.iter()
+                .copied()
+                .filter(|&b| f(&slots[b]))
+                .collect::<Vec<_>>()
+        };
+        let eval_order = eval.clone();
+        let cont_order = by_eval(&|s| s.rate == Rate::Continuous);
+        let const_order = by_eval(&|s| s.rate == Rate::Constant);
         let update_blocks = by_order(&|s| matches!(s.rate, Rate::Discrete(_)) && !s.xd.is_empty());
         let with_x = by_order(&|s| !s.x.is_empty());
         let with_zc = by_order(&|s| !s.zc.is_empty());
@@ -799,6 +823,7 @@ impl DiagramBuilder {
             offsets,
             copies,
             order,
+            eval_order,
             cont_order,
             const_order,
             rates,
@@ -1112,6 +1137,56 @@ fn combine(list: &[SampleTime]) -> Result<SampleTime, String> {
         }
     }
     Ok(fastest)
+}
+
+/// An evaluation order over output ports instead of blocks: output `q` of a block depends on the sources of
+/// the feedthrough inputs its `depends_on` lists (all, when `None`). A block appears once per run of
+/// consecutive port nodes, so a block on a block-level loop that is no port-level loop is evaluated before
+/// and after the blocks between. `None` if the port graph has a cycle (a real algebraic loop).
+fn port_order(res: &[Resolved], ifaces: &[Interface], n: usize) -> Option<Vec<usize>> {
+    let mut g: DiGraph<usize, ()> = DiGraph::new();
+    let mut base = Vec::with_capacity(n);
+    for (b, f) in ifaces.iter().enumerate().take(n) {
+        base.push(g.node_count());
+        for _ in 0..f.outputs.len().max(1) {
+            g.add_node(b);
+        }
+    }
+    for r in res {
+        if !ifaces[r.dst].inputs[r.dst_port].feedthrough {
+            continue;
+        }
+        let src = NodeIndex::new(base[r.src] + r.src_port);
+        let outs = &ifaces[r.dst].outputs;
+        if outs.is_empty() {
+            g.add_edge(src, NodeIndex::new(base[r.dst]), ());
+        }
+        for (q, o) in outs.iter().enumerate() {
+            if o.depends_on
+                .as_ref()
+                .is_none_or(|d| d.contains(&r.dst_port))
+            {
+                g.add_edge(src, NodeIndex::new(base[r.dst] + q), ());
+            }
+        }
+    }
+    let topo = toposort(&g, None).ok()?;
+    let mut eval: Vec<usize> = Vec::with_capacity(topo.len());
+    // Port nodes of the block evaluated last, since that evaluation.
+    let mut run: Vec<NodeIndex> = Vec::new();
+    for ni in topo {
+        let b = g[ni];
+        // A node needing an output of the same evaluation (the block feeding itself) needs a new one.
+        let needs_own = g
+            .neighbors_directed(ni, petgraph::Direction::Incoming)
+            .any(|p| run.contains(&p));
+        if eval.last() != Some(&b) || needs_own {
+            eval.push(b);
+            run.clear();
+        }
+        run.push(ni);
+    }
+    Some(eval)
 }
 
 #[cfg(test)]

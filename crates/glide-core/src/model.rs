@@ -77,6 +77,8 @@ pub struct Model {
     pub(crate) offsets: Vec<usize>,
     pub(crate) copies: Vec<Copy>,
     pub(crate) order: Vec<usize>,
+    /// Output evaluation order: `order`, or with a block repeated where port-level dependencies need it.
+    pub(crate) eval_order: Vec<usize>,
     pub(crate) cont_order: Vec<usize>,
     pub(crate) const_order: Vec<usize>,
     pub(crate) rates: Vec<(f64, f64)>,

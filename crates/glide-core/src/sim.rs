@@ -198,7 +198,7 @@ fn outputs_major(
     if !hits.iter().any(|&h| h) {
         return outputs_cont(m, sig, t, x, true);
     }
-    for &b in &m.order {
+    for &b in &m.eval_order {
         match m.slots[b].rate {
             Rate::Continuous => eval_outputs(m, b, sig, t, x, true)?,
             Rate::Discrete(r) if hits[r] => eval_outputs(m, b, sig, t, x, true)?,
@@ -292,6 +292,11 @@ fn sgn(z: f64) -> i8 {
 #[inline]
 fn crossed(base: i8, z: f64, dir: ZcDirection) -> Option<ZcDirection> {
     let s = sgn(z);
+    // `base` ±2: the function was just handled crossing to that side, and a value of exactly 0 stays on
+    // it (as FMI's z ≤ 0 domain does), so an event that leaves it at 0 does not fire again and again.
+    if base.abs() == 2 && s == 0 {
+        return None;
+    }
     if base < 0 && s >= 0 && dir != ZcDirection::Falling {
         Some(ZcDirection::Rising)
     } else if base > 0 && s <= 0 && dir != ZcDirection::Rising {
@@ -550,8 +555,8 @@ impl Major<'_> {
             // The crossings just handled now have the sign they crossed to.
             for i in 0..m.n_zc {
                 match ev.fired[i].take() {
-                    Some(ZcDirection::Rising) => ev.sign[i] = 1,
-                    Some(ZcDirection::Falling) => ev.sign[i] = -1,
+                    Some(ZcDirection::Rising) => ev.sign[i] = 2,
+                    Some(ZcDirection::Falling) => ev.sign[i] = -2,
                     _ => {}
                 }
             }

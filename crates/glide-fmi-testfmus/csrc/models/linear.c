@@ -1,0 +1,20 @@
+/* A linear first-order system: T x' = k u - x, y = x. A parameter fail_at makes the FMU return an error
+   from the first derivative or step evaluated at t >= fail_at (to test error handling). */
+#define NX 1
+#define NZ 0
+static const int SX[] = {0};
+static const int DX[] = {1};
+enum { X = 0, DER_X = 1, U = 2, K = 3, T = 4, Y = 5, FAIL_AT = 6 };
+static void model_start(Model *m) {
+    m->r[X] = 0.0; m->r[U] = 1.0; m->r[K] = 1.0; m->r[T] = 0.5; m->r[FAIL_AT] = 1e300;
+}
+static void model_eval(Model *m) {
+    m->r[DER_X] = (m->r[K] * m->r[U] - m->r[X]) / m->r[T];
+    m->r[Y] = m->r[X];
+    if (m->time >= m->r[FAIL_AT] && !m->failed) {
+        m->failed = 1;
+        snprintf(m->msg, sizeof m->msg, "failing on purpose at t = %g (fail_at)", m->time);
+    }
+}
+static void model_z(Model *m, double *z) { (void)m; (void)z; }
+static void model_event(Model *m) { (void)m; }

@@ -1,0 +1,609 @@
+//! The `Fmu` block: an FMU's inputs and outputs as ports, its parameters as tunable block parameters.
+//! Model exchange: its continuous states are integrated by Glide's solver, event indicators are zero
+//! crossings, time events and event iteration follow the standard, `completedIntegratorStep` after every
+//! accepted step. Co-simulation: `doStep` at the block's sample time, inputs held between steps.
+//!
+//! A compiled diagram is shared by runs; each run (context) gets its own FMU instance, created in
+//! `initialize` and freed in `terminate`; the context's work memory holds its slot.
+
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+use glide_core::{
+    Block, BlockDoc, BlockError, Cx, Event, Interface, Layout, Outputs, ParamDoc, ParamError,
+    ParamValue, Params, PortDecl, PortDoc, Registry, RegistryError, SampleTime, StateMut, Width,
+    ZcDirection,
+};
+
+use crate::error::FmiError;
+use crate::ffi::{Instance, Kind, VarSet};
+use crate::md::ModelDescription;
+use crate::unpack::Fmu;
+
+/// Registers `Fmu`.
+pub fn register(reg: &mut Registry) -> Result<(), RegistryError> {
+    reg.register("Fmu", doc(), build)
+}
+
+/// A port name for an FMU variable: letters, digits and `_` (others become `_`).
+pub fn port_name(var: &str) -> String {
+    var.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+fn doc() -> BlockDoc {
+    BlockDoc {
+        category: "FMI",
+        summary: "An FMU (FMI 2.0 or 3.0) as a block. One input port per numeric input variable and one output port \
+                  per output (named after the variable, other characters than letters, digits and `_` as `_`); \
+                  Integer and Boolean values are carried as numbers. Direct feedthrough comes from the ModelStructure \
+                  dependencies. Parameters (causality parameter, fixed or tunable) are block parameters of the same \
+                  name, settable with `parameters: {...}` and `--set block.parameters=...`. ModelExchange: states \
+                  integrated by the diagram's solver, event indicators as zero crossings, time events, event \
+                  iteration. CoSimulation: doStep every `step` seconds. Each run has its own instance.",
+        params: vec![
+            ParamDoc {
+                name: "path",
+                kind: "string",
+                default: "required",
+                units: "",
+                meaning: "the .fmu file, relative to the diagram",
+            },
+            ParamDoc {
+                name: "interface",
+                kind: "string",
+                default: "CoSimulation if offered",
+                units: "",
+                meaning: "\"CoSimulation\" or \"ModelExchange\"",
+            },
+            ParamDoc {
+                name: "parameters",
+                kind: "map",
+                default: "{}",
+                units: "",
+                meaning: "values of FMU parameters and start values by variable name, e.g. {\"k\": 2.0}",
+            },
+            ParamDoc {
+                name: "step",
+                kind: "number",
+                default: "the FMU's DefaultExperiment stepSize, else 1e-3",
+                units: "s",
+                meaning: "CoSimulation communication step (the block's sample time)",
+            },
+        ],
+        inputs: vec![PortDoc {
+            name: "<input variable>",
+            width: "1",
+            meaning: "one per numeric input of the FMU, model-description order",
+        }],
+        outputs: vec![PortDoc {
+            name: "<output variable>",
+            width: "1",
+            meaning: "one per numeric output of the FMU, model-description order",
+        }],
+        sample_time: "ModelExchange: continuous; CoSimulation: discrete, period `step`",
+        feedthrough: "from the ModelStructure: an output listed without `dependencies` depends on every input",
+    }
+}
+
+/// One run's instance and what it needs between calls.
+struct Inst {
+    inst: Instance,
+    u: Vec<f64>,
+    next_time: Option<f64>,
+    /// An error seen where the engine cannot take one (zero-crossing functions); reported at the next call.
+    pending: Option<FmiError>,
+}
+
+/// An FMU block.
+pub struct FmuBlock {
+    name: String,
+    fmu: Arc<Fmu>,
+    kind: Kind,
+    step: f64,
+    inputs: Vec<usize>,
+    outputs: Vec<usize>,
+    in_set: VarSet,
+    out_set: VarSet,
+    feedthrough: Vec<bool>,
+    params: Vec<(usize, f64)>,
+    param_set: VarSet,
+    /// Start values given in `parameters` for non-parameter variables (inputs, states): set before
+    /// initialisation.
+    starts: Vec<(usize, f64)>,
+    start_set: VarSet,
+    nx: usize,
+    nz: usize,
+    slots: Mutex<Vec<Option<Arc<Mutex<Inst>>>>>,
+}
+
+impl std::fmt::Debug for FmuBlock {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "FmuBlock({}, {:?})", self.name, self.kind)
+    }
+}
+
+fn build(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let Some(path) = p.path("path")? else {
+        return Err(ParamError::block(
+            "needs `path`: the .fmu file, relative to the diagram",
+        ));
+    };
+    let kind = match p.string("interface")? {
+        None => None,
+        Some("CoSimulation" | "cs") => Some(Kind::CoSimulation),
+        Some("ModelExchange" | "me") => Some(Kind::ModelExchange),
+        Some(other) => {
+            return Err(ParamError::param(
+                "interface",
+                p.span("interface"),
+                format!("`{other}`: expected \"CoSimulation\" or \"ModelExchange\""),
+            ));
+        }
+    };
+    let mut given: Vec<(String, f64, Option<glide_core::Span>)> = Vec::new();
+    if let Some(v) = p.get("parameters") {
+        let ParamValue::Map(items) = &v.value else {
+            return Err(ParamError::param(
+                "parameters",
+                Some(v.span),
+                format!(
+                    "expected a map {{\"name\": value, ...}}, found {}",
+                    v.value.kind()
+                ),
+            ));
+        };
+        for (k, val) in items {
+            let x = match &val.value {
+                ParamValue::Number(x) => *x,
+                ParamValue::Bool(b) => *b as i32 as f64,
+                other => {
+                    return Err(ParamError::param(
+                        "parameters",
+                        Some(val.span),
+                        format!(
+                            "`{k}`: expected a number or boolean, found {}",
+                            other.kind()
+                        ),
+                    ));
+                }
+            };
+            given.push((k.clone(), x, Some(val.span)));
+        }
+    }
+    let step = p.number("step")?;
+    FmuBlock::open(&path, kind, &given, step)
+        .map(|b| Box::new(b) as Box<dyn Block>)
+        .map_err(|e| ParamError::param(e.0, p.span(e.0).or(e.2), e.1))
+}
+
+impl FmuBlock {
+    /// Opens `path` with `kind` (default: co-simulation if offered), the given parameter and start values,
+    /// and the co-simulation `step`. Errors: (the parameter to blame, the message, a span).
+    pub fn open(
+        path: &Path,
+        kind: Option<Kind>,
+        given: &[(String, f64, Option<glide_core::Span>)],
+        step: Option<f64>,
+    ) -> Result<FmuBlock, (&'static str, String, Option<glide_core::Span>)> {
+        let fmu = Fmu::open(path).map_err(|e| ("path", e.to_string(), None))?;
+        let md = &fmu.md;
+        let kind = kind.unwrap_or(if md.co_simulation.is_some() {
+            Kind::CoSimulation
+        } else {
+            Kind::ModelExchange
+        });
+        fmu.identifier(kind)
+            .map_err(|e| ("interface", e.to_string(), None))?;
+        // The binary must exist and have the functions before any run.
+        let lib = fmu
+            .library(kind, false)
+            .map_err(|e| ("path", e.to_string(), None))?;
+        crate::ffi::check_library(md, &lib, kind).map_err(|e| ("path", e.to_string(), None))?;
+        let inputs = md.inputs();
+        let outputs = md.output_vars();
+        let feedthrough = inputs
+            .iter()
+            .map(|&i| outputs.iter().any(|&o| md.depends(o, i)))
+            .collect();
+        let mut params = Vec::new();
+        for (i, v) in md.variables.iter().enumerate() {
+            if v.causality == "parameter"
+                && matches!(v.variability.as_str(), "fixed" | "tunable")
+                && v.ty.numeric()
+            {
+                let start = v.start.as_deref().and_then(parse_start).unwrap_or(0.0);
+                params.push((i, start));
+            }
+        }
+        let mut starts = Vec::new();
+        for (name, x, span) in given {
+            let Some(i) = md.variable(name) else {
+                let known: Vec<&str> = md
+                    .variables
+                    .iter()
+                    .filter(|v| {
+                        matches!(v.causality.as_str(), "parameter" | "input") || v.start.is_some()
+                    })
+                    .map(|v| v.name.as_str())
+                    .collect();
+                return Err((
+                    "parameters",
+                    format!(
+                        "the FMU has no variable `{name}` (settable: {})",
+                        known.join(", ")
+                    ),
+                    *span,
+                ));
+            };
+            let v = &md.variables[i];
+            if !v.ty.numeric() {
+                return Err((
+                    "parameters",
+                    format!("`{name}` is not a numeric variable"),
+                    *span,
+                ));
+            }
+            if v.variability == "constant" || v.causality == "output" && v.start.is_none() {
+                return Err((
+                    "parameters",
+                    format!("`{name}` ({} {}) cannot be set", v.variability, v.causality),
+                    *span,
+                ));
+            }
+            match params.iter_mut().find(|(k, _)| *k == i) {
+                Some(p) => p.1 = *x,
+                None => starts.push((i, *x)),
+            }
+        }
+        let step = step.or(md.experiment.step).unwrap_or(1e-3);
+        if kind == Kind::CoSimulation && !(step.is_finite() && step > 0.0) {
+            return Err((
+                "step",
+                format!("must be a positive number of seconds, got {step}"),
+                None,
+            ));
+        }
+        let pidx: Vec<usize> = params.iter().map(|p| p.0).collect();
+        let sidx: Vec<usize> = starts.iter().map(|p| p.0).collect();
+        let nx = if kind == Kind::ModelExchange {
+            md.derivatives.len()
+        } else {
+            0
+        };
+        let nz = if kind == Kind::ModelExchange {
+            md.n_event_indicators
+        } else {
+            0
+        };
+        Ok(FmuBlock {
+            name: md.model_name.clone(),
+            in_set: VarSet::new(md, &inputs),
+            out_set: VarSet::new(md, &outputs),
+            param_set: VarSet::new(md, &pidx),
+            start_set: VarSet::new(md, &sidx),
+            inputs,
+            outputs,
+            feedthrough,
+            params,
+            starts,
+            kind,
+            step,
+            nx,
+            nz,
+            fmu: Arc::new(fmu),
+            slots: Mutex::new(Vec::new()),
+        })
+    }
+
+    /// The model description.
+    pub fn model_description(&self) -> &ModelDescription {
+        &self.fmu.md
+    }
+
+    fn instance(&self, cx: &Cx<'_>) -> Result<Arc<Mutex<Inst>>, BlockError> {
+        let id = cx.work()[0];
+        let slots = self
+            .slots
+            .lock()
+            .map_err(|_| BlockError::new("FMU instance table poisoned"))?;
+        let k = id as usize;
+        match (id >= 1.0)
+            .then(|| slots.get(k - 1).cloned().flatten())
+            .flatten()
+        {
+            Some(i) => Ok(i),
+            None => Err(BlockError::new(format!(
+                "FMU `{}`: no instance for this run",
+                self.name
+            ))),
+        }
+    }
+
+    fn with<R>(
+        &self,
+        cx: &Cx<'_>,
+        f: impl FnOnce(&mut Inst) -> Result<R, FmiError>,
+    ) -> Result<R, BlockError> {
+        let i = self.instance(cx)?;
+        let mut g = i
+            .lock()
+            .map_err(|_| BlockError::new("FMU instance poisoned"))?;
+        if let Some(e) = g.pending.take() {
+            return Err(BlockError::new(e.to_string()));
+        }
+        f(&mut g).map_err(|e| BlockError::new(e.to_string()))
+    }
+
+    fn set_inputs(&self, cx: &Cx<'_>, g: &mut Inst) -> Result<(), FmiError> {
+        if self.inputs.is_empty() {
+            return Ok(());
+        }
+        for k in 0..self.inputs.len() {
+            g.u[k] = cx.input(k)[0];
+        }
+        let Inst { inst, u, .. } = g;
+        inst.set(&self.in_set, u)
+    }
+
+    /// Model exchange: time, states and inputs into the FMU.
+    fn set_continuous(&self, cx: &Cx<'_>, g: &mut Inst) -> Result<(), FmiError> {
+        g.inst.set_time(cx.t())?;
+        if self.nx > 0 {
+            g.inst.set_states(cx.x())?;
+        }
+        self.set_inputs(cx, g)
+    }
+}
+
+fn parse_start(s: &str) -> Option<f64> {
+    match s.trim() {
+        "true" => Some(1.0),
+        "false" => Some(0.0),
+        t => t.parse().ok(),
+    }
+}
+
+impl Block for FmuBlock {
+    fn interface(&self) -> Interface {
+        let md = &self.fmu.md;
+        let ins = self
+            .inputs
+            .iter()
+            .zip(&self.feedthrough)
+            .map(|(&i, &ft)| {
+                PortDecl::input(&port_name(&md.variables[i].name), Width::Fixed(1), ft)
+            })
+            .collect();
+        let outs = self
+            .outputs
+            .iter()
+            .map(|&o| {
+                let port = PortDecl::output(&port_name(&md.variables[o].name), Width::Fixed(1));
+                // The inputs this output depends on, from the ModelStructure (states do not count here).
+                match md
+                    .outputs
+                    .iter()
+                    .find(|u| u.index == o)
+                    .and_then(|u| u.deps.as_ref())
+                {
+                    None => port,
+                    Some(d) => port.depending_on(
+                        (0..self.inputs.len())
+                            .filter(|&k| d.contains(&self.inputs[k]))
+                            .collect(),
+                    ),
+                }
+            })
+            .collect();
+        let mut f = Interface::new(ins, outs);
+        for &(i, v) in &self.params {
+            f = f.param(&md.variables[i].name, vec![v]);
+        }
+        match self.kind {
+            Kind::CoSimulation => f.sample_time(SampleTime::Discrete {
+                period: self.step,
+                offset: 0.0,
+            }),
+            Kind::ModelExchange => f
+                .sample_time(SampleTime::Continuous)
+                .with_time_events()
+                .with_major_steps(),
+        }
+    }
+
+    fn configure(&self, _w: &[usize]) -> Result<Layout, String> {
+        let mut l = Layout::outputs(vec![1; self.outputs.len()]).work(1);
+        match self.kind {
+            Kind::CoSimulation => l = l.discrete("steps", 1),
+            Kind::ModelExchange => {
+                if self.nx > 0 {
+                    l = l.continuous("x", self.nx);
+                }
+                l = l.zero_crossings((0..self.nz).map(|_| ZcDirection::Either));
+            }
+        }
+        Ok(l)
+    }
+
+    fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        let md = &self.fmu.md;
+        let once = match self.kind {
+            Kind::CoSimulation => md.co_simulation.as_ref(),
+            Kind::ModelExchange => md.model_exchange.as_ref(),
+        }
+        .is_some_and(|i| i.once_per_process);
+        let err = |e: FmiError| BlockError::new(e.to_string());
+        let lib = self.fmu.library(self.kind, once).map_err(err)?;
+        let scratch = md.variables.len().max(1);
+        let mut inst = Instance::new(
+            md,
+            &lib,
+            &self.fmu.resources(),
+            self.kind,
+            &self.name,
+            scratch,
+        )
+        .map_err(err)?;
+        // Start values before initialisation mode (as the standard orders for inputs and states).
+        if !self.starts.is_empty() {
+            let v: Vec<f64> = self.starts.iter().map(|p| p.1).collect();
+            inst.set(&self.start_set, &v).map_err(err)?;
+        }
+        if !self.params.is_empty() {
+            let v: Vec<f64> = (0..self.params.len()).map(|k| cx.scalar(k)).collect();
+            inst.set(&self.param_set, &v).map_err(err)?;
+        }
+        inst.enter_initialization(cx.t(), None, None).map_err(err)?;
+        inst.exit_initialization().map_err(err)?;
+        let mut next_time = None;
+        if self.kind == Kind::ModelExchange {
+            let r = inst.event_iteration().map_err(err)?;
+            next_time = r.next_time;
+            if self.nx > 0 {
+                inst.states(s.x).map_err(err)?;
+            }
+        }
+        let g = Inst {
+            inst,
+            u: vec![0.0; self.inputs.len()],
+            next_time,
+            pending: None,
+        };
+        let mut slots = self
+            .slots
+            .lock()
+            .map_err(|_| BlockError::new("FMU instance table poisoned"))?;
+        let k = match slots.iter().position(Option::is_none) {
+            Some(k) => k,
+            None => {
+                slots.push(None);
+                slots.len() - 1
+            }
+        };
+        slots[k] = Some(Arc::new(Mutex::new(g)));
+        s.work[0] = (k + 1) as f64;
+        Ok(())
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        if self.outputs.is_empty() {
+            return Ok(());
+        }
+        self.with(cx, |g| {
+            match self.kind {
+                Kind::ModelExchange => self.set_continuous(cx, g)?,
+                Kind::CoSimulation => {
+                    if self.feedthrough.iter().any(|&f| f) {
+                        self.set_inputs(cx, g)?;
+                    }
+                }
+            }
+            g.inst.get(&self.out_set, y.all())
+        })
+    }
+
+    fn derivatives(&self, cx: &Cx<'_>, dx: &mut [f64]) -> Result<(), BlockError> {
+        if self.nx == 0 {
+            return Ok(());
+        }
+        self.with(cx, |g| {
+            self.set_continuous(cx, g)?;
+            g.inst.derivatives(dx)
+        })
+    }
+
+    fn zero_crossings(&self, cx: &Cx<'_>, z: &mut [f64]) {
+        let Ok(i) = self.instance(cx) else { return };
+        let Ok(mut g) = i.lock() else { return };
+        let r = self
+            .set_continuous(cx, &mut g)
+            .and_then(|()| g.inst.indicators(z));
+        if let Err(e) = r {
+            z.fill(f64::NAN);
+            g.pending = Some(e);
+        }
+    }
+
+    fn next_time_event(&self, cx: &Cx<'_>) -> Option<f64> {
+        let i = self.instance(cx).ok()?;
+        let g = i.lock().ok()?;
+        g.next_time
+    }
+
+    fn event(&self, cx: &Cx<'_>, _ev: &Event<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        if self.kind != Kind::ModelExchange {
+            return Ok(());
+        }
+        self.with(cx, |g| {
+            g.inst.set_time(cx.t())?;
+            if self.nx > 0 {
+                g.inst.set_states(s.x)?;
+            }
+            self.set_inputs(cx, g)?;
+            g.inst.enter_event_mode()?;
+            let r = g.inst.event_iteration()?;
+            g.next_time = r.next_time;
+            if r.states_changed && self.nx > 0 {
+                g.inst.states(s.x)?;
+            }
+            Ok(())
+        })
+    }
+
+    fn major_step(&self, cx: &Cx<'_>, _work: &mut [f64]) -> Result<(), BlockError> {
+        if self.kind != Kind::ModelExchange {
+            return Ok(());
+        }
+        self.with(cx, |g| {
+            self.set_continuous(cx, g)?;
+            if g.inst.completed_step()? {
+                // A step event: handled at once; it may not reinitialise states (the engine owns them here).
+                g.inst.enter_event_mode()?;
+                let r = g.inst.event_iteration()?;
+                g.next_time = r.next_time;
+                if r.states_changed {
+                    return Err(FmiError::new(
+                        &self.name,
+                        "completedIntegratorStep",
+                        "a step event that reinitialises the continuous states is not supported"
+                            .into(),
+                    ));
+                }
+            }
+            Ok(())
+        })
+    }
+
+    fn update(&self, cx: &Cx<'_>, xd: &mut [f64]) -> Result<(), BlockError> {
+        self.with(cx, |g| {
+            self.set_inputs(cx, g)?;
+            g.inst.do_step(cx.t(), self.step)
+        })?;
+        xd[0] += 1.0;
+        Ok(())
+    }
+
+    fn terminate(&self, cx: &Cx<'_>) {
+        self.release(cx.work()[0]);
+    }
+}
+
+impl FmuBlock {
+    /// Frees the instance in slot `id` (1-based; 0: none).
+    fn release(&self, id: f64) {
+        if id >= 1.0
+            && let Ok(mut slots) = self.slots.lock()
+            && let Some(s) = slots.get_mut(id as usize - 1)
+        {
+            *s = None;
+        }
+    }
+}
