@@ -279,6 +279,26 @@ fn feedthrough_comes_from_the_model_structure_so_only_real_algebraic_loops_are_r
         assert!(o.status.success(), "{}", text(&o));
         let (_, rows) = csv(&log);
         assert!(rows.iter().all(|r| r[1] == 6.0 && r[2] == 3.0), "{rows:?}");
+        if v == 3 {
+            // A Float32 output (FMI 3): y in single precision, through fmi3GetFloat32.
+            let out = tmp("f32").join("f.csv");
+            let o = glide(&[
+                "fmu",
+                "simulate",
+                &path,
+                "--set",
+                "u=1.1",
+                "--out",
+                &p(&out),
+            ]);
+            assert!(o.status.success(), "{}", text(&o));
+            let (head, rows) = csv(&out);
+            assert_eq!(head, ["time", "y", "z", "y32"]);
+            assert!(
+                rows.iter().all(|r| r[1] == 2.2 && r[3] == (2.2f32) as f64),
+                "{rows:?}"
+            );
+        }
     }
 }
 

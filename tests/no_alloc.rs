@@ -91,3 +91,68 @@ fn simulating_allocates_nothing_per_step() {
         assert_eq!(a1, a2, "{name}: allocations grow with the number of steps");
     }
 }
+
+#[test]
+fn fmu_blocks_allocate_nothing_per_step() {
+    // An FMU's instance is created (and allocated) when a run starts; its steps allocate nothing: runs of
+    // 0.5 s and 2 s allocate the same. Model exchange with events (bouncing ball, stair) and co-simulation.
+    let reg = glide::cli::registry();
+    let dir = std::env::temp_dir().join(format!("glide-noalloc-fmu-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (model, iface, solver) in [
+        (
+            "bouncingball",
+            "ModelExchange",
+            "(method: \"ode45\", rel_tol: 1e-8, abs_tol: 1e-10)",
+        ),
+        (
+            "stair",
+            "ModelExchange",
+            "(method: \"ode45\", max_step: 0.01)",
+        ),
+        ("vanderpol", "CoSimulation", "(method: \"rk4\", step: 0.01)"),
+    ] {
+        for v in [2, 3] {
+            let f = dir.join(format!("{model}{v}.ron"));
+            let fmu = glide_fmi_testfmus::fmu(model, v);
+            let outs = if model == "stair" {
+                "\"m.y\", \"m.count\""
+            } else if model == "bouncingball" {
+                "\"m.h\""
+            } else {
+                "\"m.x0\""
+            };
+            std::fs::write(
+                &f,
+                format!(
+                    "Diagram(stop_time: 2.0, solver: {solver}, blocks: {{ \"m\": Fmu(path: {:?}, interface: \"{iface}\") }}, connections: [], log: [{outs}])",
+                    fmu.display().to_string()
+                ),
+            )
+            .unwrap();
+            let l = load_file(&f, &reg, &LoadOptions::default()).unwrap();
+            let count = |stop: f64| {
+                let mut o = l.options;
+                o.stop_time = stop;
+                o.output_interval = Some(0.01);
+                let mut ctx = Context::new(&l.model);
+                let before = allocs();
+                let out = simulate(&l.model, &mut ctx, &o, &mut ());
+                assert!(out.is_ok(), "{model} FMI {v}: {:?}", out.error);
+                (allocs() - before, out.stats.steps)
+            };
+            // (A first run grows the block's instance table once.)
+            count(0.1);
+            let (a1, s1) = count(0.5);
+            let (a2, s2) = count(2.0);
+            assert!(
+                s2 > s1,
+                "{model}: the longer run takes more steps ({s1} vs {s2})"
+            );
+            assert_eq!(
+                a1, a2,
+                "{model} FMI {v}: allocations grow with the number of steps"
+            );
+        }
+    }
+}

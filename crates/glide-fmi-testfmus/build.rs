@@ -112,8 +112,10 @@ fn models() -> Vec<M> {
                 v("k", 2, "Real", "parameter", "tunable", Some("2"), None),
                 v("z", 3, "Real", "output", "continuous", None, None),
                 v("c", 4, "Real", "parameter", "fixed", Some("3"), None),
+                // FMI 3 only: y again, as Float32.
+                v("y32", 301, "Float32", "output", "continuous", None, None),
             ],
-            outputs: vec![(1, Some(vec![0])), (3, Some(vec![]))],
+            outputs: vec![(1, Some(vec![0])), (3, Some(vec![])), (301, Some(vec![0]))],
             nz: 0,
             once: false,
             stop: 1.0,
@@ -135,7 +137,9 @@ fn initial(v: &V) -> &'static str {
 }
 
 fn md2(m: &M) -> String {
-    let index = |vr: u32| m.vars.iter().position(|v| v.1 == vr).expect("vr") + 1;
+    // FMI 2 has no Float32.
+    let vars: Vec<&V> = m.vars.iter().filter(|v| v.2 != "Float32").collect();
+    let index = |vr: u32| vars.iter().position(|v| v.1 == vr).expect("vr") + 1;
     let mut s = format!(
         "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<fmiModelDescription fmiVersion=\"2.0\" modelName=\"{0}\" guid=\"{1}\" \
          generationTool=\"glide-fmi-testfmus\" numberOfEventIndicators=\"{2}\">\n  <ModelExchange modelIdentifier=\"{0}\" \
@@ -149,7 +153,7 @@ fn md2(m: &M) -> String {
         m.stop,
         m.step
     );
-    for v in &m.vars {
+    for v in &vars {
         let mut typed = String::new();
         if let Some(st) = v.5 {
             let st = if v.2 == "Boolean" {
@@ -176,7 +180,11 @@ fn md2(m: &M) -> String {
     s += "  </ModelVariables>\n  <ModelStructure>\n";
     if !m.outputs.is_empty() {
         s += "    <Outputs>\n";
-        for (vr, deps) in &m.outputs {
+        for (vr, deps) in m
+            .outputs
+            .iter()
+            .filter(|(vr, _)| vars.iter().any(|v| v.1 == *vr))
+        {
             let d = match deps {
                 None => String::new(),
                 Some(d) => format!(
@@ -191,7 +199,7 @@ fn md2(m: &M) -> String {
         }
         s += "    </Outputs>\n";
     }
-    let ders: Vec<&V> = m.vars.iter().filter(|v| v.6.is_some()).collect();
+    let ders: Vec<&&V> = vars.iter().filter(|v| v.6.is_some()).collect();
     if !ders.is_empty() {
         s += "    <Derivatives>\n";
         for v in ders {

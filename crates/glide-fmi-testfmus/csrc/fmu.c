@@ -348,11 +348,17 @@ EXPORT int fmi3GetFloat64(void *c, const unsigned *vr, size_t n, double *v, size
 EXPORT int fmi3SetFloat64(void *c, const unsigned *vr, size_t n, const double *v, size_t nv) {
     (void)nv; return set_real(c, vr, n, v);
 }
+/* Float32 variables: value references 300 + k are the reals r[k] in single precision. */
 EXPORT int fmi3GetFloat32(void *c, const unsigned *vr, size_t n, float *v, size_t nv) {
-    (void)c; (void)vr; (void)n; (void)v; (void)nv; return 3;
+    Instance *i = c; (void)nv;
+    model_eval(&i->m);
+    for (size_t k = 0; k < n; k++) { if (!check_vr(i, vr[k], 300, 300 + NR)) return 3; v[k] = (float)i->m.r[vr[k] - 300]; }
+    return 0;
 }
 EXPORT int fmi3SetFloat32(void *c, const unsigned *vr, size_t n, const float *v, size_t nv) {
-    (void)c; (void)vr; (void)n; (void)v; (void)nv; return 3;
+    Instance *i = c; (void)nv;
+    for (size_t k = 0; k < n; k++) { if (!check_vr(i, vr[k], 300, 300 + NR)) return 3; i->m.r[vr[k] - 300] = v[k]; }
+    return 0;
 }
 EXPORT int fmi3GetInt32(void *c, const unsigned *vr, size_t n, int32_t *v, size_t nv) {
     Instance *i = c; (void)nv;

@@ -295,6 +295,8 @@ pub struct Instance {
     log: Box<Log>,
     kind: Kind,
     initialized: bool,
+    /// The worst status any call returned (Error: no more calls but FreeInstance; Fatal: none at all).
+    worst: std::cell::Cell<c_int>,
     // Scratch for type conversions (sized at creation; no allocation per call).
     tf32: Vec<f32>,
     ti32: Vec<i32>,
@@ -488,6 +490,7 @@ impl Instance {
             log,
             kind,
             initialized: false,
+            worst: std::cell::Cell::new(0),
             tf32: vec![0.0; scratch],
             ti32: vec![0; scratch],
             tbool: vec![false; scratch],
@@ -497,6 +500,9 @@ impl Instance {
     }
 
     fn check(&self, func: &'static str, status: c_int) -> Result<(), FmiError> {
+        if status > self.worst.get() {
+            self.worst.set(status);
+        }
         if status <= 1 {
             Ok(())
         } else {
@@ -1092,17 +1098,24 @@ pub struct EventResult {
 impl Drop for Instance {
     fn drop(&mut self) {
         let c = self.comp;
-        // SAFETY: live instance, freed exactly once; terminate only after initialisation.
+        let worst = self.worst.get();
+        // After Fatal the standard allows no call at all (the instance is leaked, not crashed); after Error
+        // (or Discard) only FreeInstance; otherwise Terminate (once initialised), then FreeInstance.
+        if worst >= 4 {
+            return;
+        }
+        let terminate = self.initialized && worst <= 1;
+        // SAFETY: live instance, freed exactly once.
         unsafe {
             match &self.api {
                 Api::V2 { c: f, .. } => {
-                    if self.initialized {
+                    if terminate {
                         (f.terminate)(c);
                     }
                     (f.free_instance)(c);
                 }
                 Api::V3 { c: f, .. } => {
-                    if self.initialized {
+                    if terminate {
                         (f.terminate)(c);
                     }
                     (f.free_instance)(c);
