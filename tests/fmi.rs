@@ -563,3 +563,34 @@ fn the_unpacked_fmu_is_removed_when_the_block_is_dropped_and_parallel_runs_have_
         assert!(!d.exists(), "{} was not removed", d.display());
     }
 }
+
+#[test]
+fn a_step_event_from_completed_integrator_step_reinitialises_the_state() {
+    // The linear FMU asks for event mode at the first accepted step at or after t = 1 (its step_event_at);
+    // the event resets x to 0. Afterwards y = 1 − e^(−(t − t_e)/T) again, with t_e within one step of 1.
+    for v in [2, 3] {
+        let d = format!(
+            r#"Diagram(name: "stepev", stop_time: 2.0, solver: (method: "ode45", rel_tol: 1e-10, abs_tol: 1e-12, max_step: 0.01),
+            output: (interval: 0.01),
+            blocks: {{ "u": Constant(value: 1.0),
+                      "m": Fmu(path: {:?}, interface: "ModelExchange", parameters: {{"step_event_at": 1.0}}) }},
+            connections: [("u", "m.u")], log: ["m.y"])"#,
+            p(&fmu("linear", v))
+        );
+        let (o, log) = run_diagram(&format!("stepev{v}"), &d);
+        assert!(o.status.success(), "{}", text(&o));
+        let (_, rows) = csv(&log);
+        let at = |t: f64| rows.iter().find(|r| (r[0] - t).abs() < 1e-9).unwrap()[1];
+        // Before: the plain step response.
+        assert!((at(0.99) - (1.0 - (-0.99f64 / 0.5).exp())).abs() < 1e-8);
+        // After: reset at t_e in [1, 1.01].
+        let y = at(1.5);
+        let te = 1.5 + 0.5 * (1.0 - y).ln();
+        assert!((1.0 - 1e-9..=1.01 + 1e-9).contains(&te), "reset at {te}");
+        let y2 = at(2.0);
+        assert!(
+            (y2 - (1.0 - (-(2.0 - te) / 0.5).exp())).abs() < 1e-7,
+            "{y2}"
+        );
+    }
+}

@@ -252,7 +252,7 @@ EXPORT int fmi2NewDiscreteStates(void *c, EventInfo2 *e) {
 }
 EXPORT int fmi2EnterContinuousTimeMode(void *c) { ((Instance *)c)->in_event_mode = 0; return 0; }
 EXPORT int fmi2CompletedIntegratorStep(void *c, int noSet, int *enter, int *term) {
-    (void)c; (void)noSet; *enter = 0; *term = 0; return 0;
+    (void)noSet; *enter = model_step_event(&((Instance *)c)->m); *term = 0; return 0;
 }
 EXPORT int fmi2SetTime(void *c, double t) { ((Instance *)c)->m.time = t; return 0; }
 EXPORT int fmi2SetContinuousStates(void *c, const double *x, size_t n) {
@@ -388,7 +388,7 @@ EXPORT int fmi3UpdateDiscreteStates(void *c, bool *need, bool *term, bool *nom, 
 }
 EXPORT int fmi3EnterContinuousTimeMode(void *c) { ((Instance *)c)->in_event_mode = 0; return 0; }
 EXPORT int fmi3CompletedIntegratorStep(void *c, bool noSet, bool *enter, bool *term) {
-    (void)c; (void)noSet; *enter = false; *term = false; return 0;
+    (void)noSet; *enter = model_step_event(&((Instance *)c)->m); *term = false; return 0;
 }
 EXPORT int fmi3SetTime(void *c, double t) { ((Instance *)c)->m.time = t; return 0; }
 EXPORT int fmi3SetContinuousStates(void *c, const double *x, size_t n) {

@@ -98,6 +98,9 @@ struct Inst {
     inst: Instance,
     u: Vec<f64>,
     next_time: Option<f64>,
+    /// The FMU asked for event mode after an accepted step (a step event): signalled to the engine by the
+    /// block's extra zero-crossing function, so the event is handled at once, states included.
+    step_event: bool,
     /// An error seen where the engine cannot take one (zero-crossing functions); reported at the next call.
     pending: Option<FmiError>,
 }
@@ -427,7 +430,10 @@ impl Block for FmuBlock {
                 if self.nx > 0 {
                     l = l.continuous("x", self.nx);
                 }
-                l = l.zero_crossings((0..self.nz).map(|_| ZcDirection::Either));
+                // The FMU's event indicators, then one function that falls when the FMU asks for a step event.
+                l = l
+                    .zero_crossings((0..self.nz).map(|_| ZcDirection::Either))
+                    .zero_crossings([ZcDirection::Falling]);
             }
         }
         Ok(l)
@@ -475,6 +481,7 @@ impl Block for FmuBlock {
             inst,
             u: vec![0.0; self.inputs.len()],
             next_time,
+            step_event: false,
             pending: None,
         };
         let mut slots = self
@@ -523,9 +530,14 @@ impl Block for FmuBlock {
     fn zero_crossings(&self, cx: &Cx<'_>, z: &mut [f64]) {
         let Ok(i) = self.instance(cx) else { return };
         let Ok(mut g) = i.lock() else { return };
-        let r = self
-            .set_continuous(cx, &mut g)
-            .and_then(|()| g.inst.indicators(z));
+        let n = self.nz;
+        z[n] = if g.step_event { -1.0 } else { 1.0 };
+        let r = if n == 0 {
+            Ok(())
+        } else {
+            self.set_continuous(cx, &mut g)
+                .and_then(|()| g.inst.indicators(&mut z[..n]))
+        };
         if let Err(e) = r {
             z.fill(f64::NAN);
             g.pending = Some(e);
@@ -551,6 +563,7 @@ impl Block for FmuBlock {
             g.inst.enter_event_mode()?;
             let r = g.inst.event_iteration()?;
             g.next_time = r.next_time;
+            g.step_event = false;
             if r.states_changed && self.nx > 0 {
                 g.inst.states(s.x)?;
             }
@@ -565,18 +578,10 @@ impl Block for FmuBlock {
         self.with(cx, |g| {
             self.set_continuous(cx, g)?;
             if g.inst.completed_step()? {
-                // A step event: handled at once; it may not reinitialise states (the engine owns them here).
-                g.inst.enter_event_mode()?;
-                let r = g.inst.event_iteration()?;
-                g.next_time = r.next_time;
-                if r.states_changed {
-                    return Err(FmiError::new(
-                        &self.name,
-                        "completedIntegratorStep",
-                        "a step event that reinitialises the continuous states is not supported"
-                            .into(),
-                    ));
-                }
+                // A step event: the extra zero-crossing function falls, and the engine handles the event at
+                // the start of the next step (within its zero-crossing tolerance of now), where the states
+                // may be reinitialised.
+                g.step_event = true;
             }
             Ok(())
         })

@@ -19,3 +19,4 @@ static void model_event(Model *m) {
         m->bv[0] = 1;
     }
 }
+static int model_step_event(Model *m) { (void)m; return 0; }

@@ -8,3 +8,4 @@ static void model_start(Model *m) { m->r[U] = 0.0; m->r[K] = 2.0; m->r[C] = 3.0;
 static void model_eval(Model *m) { m->r[Y] = m->r[K] * m->r[U]; m->r[Z] = m->r[C]; }
 static void model_z(Model *m, double *z) { (void)m; (void)z; }
 static void model_event(Model *m) { (void)m; }
+static int model_step_event(Model *m) { (void)m; return 0; }

@@ -1,12 +1,14 @@
-/* A linear first-order system: T x' = k u - x, y = x. A parameter fail_at makes the FMU return an error
+/* A linear first-order system: T x' = k u - x, y = x. A parameter step_event_at asks for a step event that
+   resets x to 0. A parameter fail_at makes the FMU return an error
    from the first derivative or step evaluated at t >= fail_at (to test error handling). */
 #define NX 1
 #define NZ 0
 static const int SX[] = {0};
 static const int DX[] = {1};
-enum { X = 0, DER_X = 1, U = 2, K = 3, T = 4, Y = 5, FAIL_AT = 6 };
+enum { X = 0, DER_X = 1, U = 2, K = 3, T = 4, Y = 5, FAIL_AT = 6, STEP_EVENT_AT = 7, STEP_EVENT_DONE = 8 };
 static void model_start(Model *m) {
     m->r[X] = 0.0; m->r[U] = 1.0; m->r[K] = 1.0; m->r[T] = 0.5; m->r[FAIL_AT] = 1e300;
+    m->r[STEP_EVENT_AT] = 1e300; m->r[STEP_EVENT_DONE] = 0.0;
 }
 static void model_eval(Model *m) {
     m->r[DER_X] = (m->r[K] * m->r[U] - m->r[X]) / m->r[T];
@@ -17,4 +19,13 @@ static void model_eval(Model *m) {
     }
 }
 static void model_z(Model *m, double *z) { (void)m; (void)z; }
-static void model_event(Model *m) { (void)m; }
+/* A step event (from CompletedIntegratorStep) at the first accepted step at or after step_event_at: the
+   event resets the state x to 0. */
+static int model_step_event(Model *m) { return m->time >= m->r[STEP_EVENT_AT] && m->r[STEP_EVENT_DONE] == 0.0; }
+static void model_event(Model *m) {
+    if (model_step_event(m)) {
+        m->r[X] = 0.0;
+        m->r[STEP_EVENT_DONE] = 1.0;
+        m->states_changed = 1;
+    }
+}

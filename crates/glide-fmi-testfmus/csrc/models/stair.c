@@ -14,3 +14,4 @@ static void model_event(Model *m) {
         m->next_event += 1.0;
     }
 }
+static int model_step_event(Model *m) { (void)m; return 0; }

@@ -11,3 +11,4 @@ static void model_eval(Model *m) {
 }
 static void model_z(Model *m, double *z) { (void)m; (void)z; }
 static void model_event(Model *m) { (void)m; }
+static int model_step_event(Model *m) { (void)m; return 0; }
