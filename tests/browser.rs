@@ -12,6 +12,9 @@ use std::time::{Duration, Instant};
 
 use serde_json::{Value, json};
 
+mod common;
+use common::start_server;
+
 const CHROMEDRIVER: &str = "/usr/bin/chromedriver";
 const CHROMIUM: &str = "/usr/bin/chromium";
 
@@ -412,50 +415,6 @@ fn the_html_animation_draws_without_console_errors_and_its_time_slider_moves_the
         "playback at 4× ran at {rate}× real time"
     );
     assert_eq!(b.console_errors(), Vec::<String>::new());
-}
-
-struct Server(
-    Child,
-    u16,
-    #[allow(dead_code)] BufReader<std::process::ChildStdout>,
-);
-impl Drop for Server {
-    fn drop(&mut self) {
-        // SIGTERM, so the server removes its run directories; then make sure.
-        let _ = Command::new("kill")
-            .args(["-TERM", &self.0.id().to_string()])
-            .status();
-        for _ in 0..100 {
-            if let Ok(Some(_)) = self.0.try_wait() {
-                return;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn start_server() -> Server {
-    let mut child = glide()
-        .current_dir(root())
-        .args(["serve", "--port", "0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    // Kept open for the server's life: it keeps printing to it.
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    out.read_line(&mut line).unwrap();
-    let port: u16 = line
-        .trim()
-        .trim_end_matches('/')
-        .rsplit(':')
-        .next()
-        .and_then(|p| p.parse().ok())
-        .unwrap_or_else(|| panic!("no URL in `{line}`"));
-    Server(child, port, out)
 }
 
 #[test]

@@ -1,59 +1,14 @@
 //! `glide serve`'s HTTP API without a browser: IK answers equal `glide ig3 ik`, bad requests get reasons
 //! (never a crash), runs report the CLI's errors, and files outside a run directory are not served.
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 
 use serde_json::{Value, json};
 
-struct Server(
-    Child,
-    u16,
-    #[allow(dead_code)] BufReader<std::process::ChildStdout>,
-);
-impl Drop for Server {
-    fn drop(&mut self) {
-        // SIGTERM, so the server removes its run directories; then make sure.
-        let _ = Command::new("kill")
-            .args(["-TERM", &self.0.id().to_string()])
-            .status();
-        for _ in 0..100 {
-            if let Ok(Some(_)) = self.0.try_wait() {
-                return;
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
-        let _ = self.0.kill();
-        let _ = self.0.wait();
-    }
-}
-
-fn start() -> Server {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_glide"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(["serve", "--port", "0"])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    let mut line = String::new();
-    out.read_line(&mut line).unwrap();
-    assert!(
-        line.starts_with("Glide control page: http://127.0.0.1:"),
-        "{line}"
-    );
-    let port = line
-        .trim()
-        .trim_end_matches('/')
-        .rsplit(':')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
-    Server(child, port, out)
-}
+mod common;
+use common::start_server as start;
 
 /// (status code, body) of one request.
 fn request(port: u16, method: &str, path: &str, body: &str) -> (u16, Vec<u8>) {

@@ -511,61 +511,76 @@ fn compile_diag(
     d
 }
 
-fn parse_replacements(ctx: &mut Ctx<'_>, list: &[String]) {
-    for s in list {
-        let id = ctx.sources.add("--replace".to_string(), s.clone());
-        let Some((block, rhs)) = s.split_once('=') else {
+/// One `LHS=RON` command-line item (`flag` is `--set` or `--replace`): its source id, the left-hand side and
+/// the parsed value, positioned in the item's own source. Problems become diagnostics.
+fn parse_assignment(
+    ctx: &mut Ctx<'_>,
+    flag: &str,
+    s: &str,
+    expected: &str,
+    what: &str,
+) -> Option<(usize, String, Node)> {
+    let id = ctx.sources.add(flag.to_string(), s.to_string());
+    let Some((lhs, rhs)) = s.split_once('=') else {
+        ctx.diags.push(Diagnostic::new(
+            id,
+            Span {
+                start: 0,
+                end: s.len(),
+            },
+            format!("`{flag} {s}`: expected `{expected}`"),
+        ));
+        return None;
+    };
+    let off = lhs.len() + 1;
+    match tree::parse(rhs) {
+        Ok(mut v) => {
+            shift(&mut v, off);
+            Some((id, lhs.to_string(), v))
+        }
+        Err(e) => {
             ctx.diags.push(Diagnostic::new(
-                id,
-                Span {
-                    start: 0,
-                    end: s.len(),
-                },
-                format!("`--replace {s}`: expected `block=Type(param: value, ...)`"),
-            ));
-            continue;
-        };
-        let off = block.len() + 1;
-        match tree::parse(rhs) {
-            Ok(mut v) => {
-                shift(&mut v, off);
-                ctx.replacements.push(Replacement {
-                    block: block.trim().to_string(),
-                    node: v,
-                    file: id,
-                    used: false,
-                });
-            }
-            Err(e) => ctx.diags.push(Diagnostic::new(
                 id,
                 Span {
                     start: off + e.pos,
                     end: s.len(),
                 },
-                format!("`--replace {s}`: the block is not valid RON: {}", e.message),
-            )),
+                format!("`{flag} {s}`: {what} is not valid RON: {}", e.message),
+            ));
+            None
+        }
+    }
+}
+
+fn parse_replacements(ctx: &mut Ctx<'_>, list: &[String]) {
+    for s in list {
+        if let Some((file, block, node)) = parse_assignment(
+            ctx,
+            "--replace",
+            s,
+            "block=Type(param: value, ...)",
+            "the block",
+        ) {
+            ctx.replacements.push(Replacement {
+                block: block.trim().to_string(),
+                node,
+                file,
+                used: false,
+            });
         }
     }
 }
 
 fn parse_overrides(ctx: &mut Ctx<'_>, list: &[String]) {
     for s in list {
-        let id = ctx.sources.add("--set".to_string(), s.clone());
-        let whole = Span {
-            start: 0,
-            end: s.len(),
-        };
-        let Some((lhs, rhs)) = s.split_once('=') else {
-            ctx.diags.push(Diagnostic::new(
-                id,
-                whole,
-                format!("`--set {s}`: expected `block.param=value`"),
-            ));
+        let Some((file, lhs, value)) =
+            parse_assignment(ctx, "--set", s, "block.param=value", "the value")
+        else {
             continue;
         };
         let Some((block, param)) = lhs.trim().rsplit_once('.') else {
             ctx.diags.push(Diagnostic::new(
-                id,
+                file,
                 Span {
                     start: 0,
                     end: lhs.len(),
@@ -574,27 +589,13 @@ fn parse_overrides(ctx: &mut Ctx<'_>, list: &[String]) {
             ));
             continue;
         };
-        let off = lhs.len() + 1;
-        match tree::parse(rhs) {
-            Ok(mut v) => {
-                shift(&mut v, off);
-                ctx.overrides.push(Override {
-                    block: block.trim().to_string(),
-                    param: param.trim().to_string(),
-                    value: v,
-                    file: id,
-                    used: false,
-                });
-            }
-            Err(e) => ctx.diags.push(Diagnostic::new(
-                id,
-                Span {
-                    start: off + e.pos,
-                    end: s.len(),
-                },
-                format!("`--set {s}`: the value is not valid RON: {}", e.message),
-            )),
-        }
+        ctx.overrides.push(Override {
+            block: block.trim().to_string(),
+            param: param.trim().to_string(),
+            value,
+            file,
+            used: false,
+        });
     }
 }
 
