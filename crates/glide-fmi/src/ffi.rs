@@ -287,6 +287,42 @@ impl VarSet {
     }
 }
 
+/// Converts the slots of `g` from `vals` into `buf`, then calls `f` with the value references and values
+/// (0, no call, for an empty group).
+fn set_group<T>(
+    g: &Group,
+    vals: &[f64],
+    buf: &mut [T],
+    conv: impl Fn(f64) -> T,
+    f: impl FnOnce(&[u32], &[T]) -> c_int,
+) -> c_int {
+    if g.vrs.is_empty() {
+        return 0;
+    }
+    for (k, &sl) in g.slots.iter().enumerate() {
+        buf[k] = conv(vals[sl]);
+    }
+    f(&g.vrs, &buf[..g.vrs.len()])
+}
+
+/// Calls `f` to fill `buf` for the value references of `g`, then converts into the slots of `out`.
+fn get_group<T: Copy>(
+    g: &Group,
+    out: &mut [f64],
+    buf: &mut [T],
+    conv: impl Fn(T) -> f64,
+    f: impl FnOnce(&[u32], &mut [T]) -> c_int,
+) -> c_int {
+    if g.vrs.is_empty() {
+        return 0;
+    }
+    let s = f(&g.vrs, &mut buf[..g.vrs.len()]);
+    for (k, &sl) in g.slots.iter().enumerate() {
+        out[sl] = conv(buf[k]);
+    }
+    s
+}
+
 /// A live FMU instance. Freed (after `fmiXTerminate` if initialised) when dropped.
 pub struct Instance {
     api: Api,
@@ -578,274 +614,209 @@ impl Instance {
 
     /// Sets `vals[k]` for the k-th variable of `set` (booleans: non-zero is true; integers rounded).
     pub fn set(&mut self, set: &VarSet, vals: &[f64]) -> Result<(), FmiError> {
-        let c = self.comp;
-        let mut status = 0;
-        let mut func = "";
-        let mut worst = |s: c_int, f: &'static str| {
-            if s > status {
-                status = s;
-                func = f;
-            }
+        let Instance {
+            api,
+            comp,
+            tf64,
+            tf32,
+            ti32,
+            tbool,
+            ..
+        } = self;
+        let c = *comp;
+        // SAFETY (every call below): the value-reference and value slices have the same length, and the
+        // instance is live; FMI 3 passes scalars, so nValues equals nvr.
+        let calls: [(c_int, &'static str); 4] = match api {
+            Api::V2 { c: f, .. } => [
+                (
+                    set_group(
+                        &set.f64s,
+                        vals,
+                        tf64,
+                        |x| x,
+                        |v, b| unsafe { (f.set_real)(c, v.as_ptr(), v.len(), b.as_ptr()) },
+                    ),
+                    "fmi2SetReal",
+                ),
+                (
+                    set_group(
+                        &set.i32s,
+                        vals,
+                        ti32,
+                        |x| x.round() as i32,
+                        |v, b| unsafe { (f.set_integer)(c, v.as_ptr(), v.len(), b.as_ptr()) },
+                    ),
+                    "fmi2SetInteger",
+                ),
+                (
+                    set_group(
+                        &set.bools,
+                        vals,
+                        ti32,
+                        |x| (x != 0.0) as i32,
+                        |v, b| unsafe { (f.set_boolean)(c, v.as_ptr(), v.len(), b.as_ptr()) },
+                    ),
+                    "fmi2SetBoolean",
+                ),
+                (0, ""),
+            ],
+            Api::V3 { c: f, .. } => [
+                (
+                    set_group(
+                        &set.f64s,
+                        vals,
+                        tf64,
+                        |x| x,
+                        |v, b| unsafe { (f.set_f64)(c, v.as_ptr(), v.len(), b.as_ptr(), b.len()) },
+                    ),
+                    "fmi3SetFloat64",
+                ),
+                (
+                    set_group(
+                        &set.f32s,
+                        vals,
+                        tf32,
+                        |x| x as f32,
+                        |v, b| unsafe { (f.set_f32)(c, v.as_ptr(), v.len(), b.as_ptr(), b.len()) },
+                    ),
+                    "fmi3SetFloat32",
+                ),
+                (
+                    set_group(
+                        &set.i32s,
+                        vals,
+                        ti32,
+                        |x| x.round() as i32,
+                        |v, b| unsafe { (f.set_i32)(c, v.as_ptr(), v.len(), b.as_ptr(), b.len()) },
+                    ),
+                    "fmi3SetInt32",
+                ),
+                (
+                    set_group(
+                        &set.bools,
+                        vals,
+                        tbool,
+                        |x| x != 0.0,
+                        |v, b| unsafe { (f.set_bool)(c, v.as_ptr(), v.len(), b.as_ptr(), b.len()) },
+                    ),
+                    "fmi3SetBoolean",
+                ),
+            ],
         };
-        match &self.api {
-            Api::V2 { c: f, .. } => {
-                let g = &set.f64s;
-                if !g.vrs.is_empty() {
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        self.tf64[k] = vals[sl];
-                    }
-                    // SAFETY: vrs and values have g.vrs.len() elements.
-                    worst(
-                        unsafe { (f.set_real)(c, g.vrs.as_ptr(), g.vrs.len(), self.tf64.as_ptr()) },
-                        "fmi2SetReal",
-                    );
-                }
-                for (g, boolean) in [(&set.i32s, false), (&set.bools, true)] {
-                    if g.vrs.is_empty() {
-                        continue;
-                    }
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        self.ti32[k] = if boolean {
-                            (vals[sl] != 0.0) as i32
-                        } else {
-                            vals[sl].round() as i32
-                        };
-                    }
-                    // SAFETY: as above.
-                    let s = unsafe {
-                        if boolean {
-                            (f.set_boolean)(c, g.vrs.as_ptr(), g.vrs.len(), self.ti32.as_ptr())
-                        } else {
-                            (f.set_integer)(c, g.vrs.as_ptr(), g.vrs.len(), self.ti32.as_ptr())
-                        }
-                    };
-                    worst(
-                        s,
-                        if boolean {
-                            "fmi2SetBoolean"
-                        } else {
-                            "fmi2SetInteger"
-                        },
-                    );
-                }
-            }
-            Api::V3 { c: f, .. } => {
-                let g = &set.f64s;
-                if !g.vrs.is_empty() {
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        self.tf64[k] = vals[sl];
-                    }
-                    // SAFETY: vrs and values have g.vrs.len() elements (scalars).
-                    worst(
-                        unsafe {
-                            (f.set_f64)(
-                                c,
-                                g.vrs.as_ptr(),
-                                g.vrs.len(),
-                                self.tf64.as_ptr(),
-                                g.vrs.len(),
-                            )
-                        },
-                        "fmi3SetFloat64",
-                    );
-                }
-                let g = &set.f32s;
-                if !g.vrs.is_empty() {
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        self.tf32[k] = vals[sl] as f32;
-                    }
-                    // SAFETY: as above.
-                    worst(
-                        unsafe {
-                            (f.set_f32)(
-                                c,
-                                g.vrs.as_ptr(),
-                                g.vrs.len(),
-                                self.tf32.as_ptr(),
-                                g.vrs.len(),
-                            )
-                        },
-                        "fmi3SetFloat32",
-                    );
-                }
-                let g = &set.i32s;
-                if !g.vrs.is_empty() {
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        self.ti32[k] = vals[sl].round() as i32;
-                    }
-                    // SAFETY: as above.
-                    worst(
-                        unsafe {
-                            (f.set_i32)(
-                                c,
-                                g.vrs.as_ptr(),
-                                g.vrs.len(),
-                                self.ti32.as_ptr(),
-                                g.vrs.len(),
-                            )
-                        },
-                        "fmi3SetInt32",
-                    );
-                }
-                let g = &set.bools;
-                if !g.vrs.is_empty() {
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        self.tbool[k] = vals[sl] != 0.0;
-                    }
-                    // SAFETY: as above.
-                    worst(
-                        unsafe {
-                            (f.set_bool)(
-                                c,
-                                g.vrs.as_ptr(),
-                                g.vrs.len(),
-                                self.tbool.as_ptr(),
-                                g.vrs.len(),
-                            )
-                        },
-                        "fmi3SetBoolean",
-                    );
-                }
-            }
-        }
-        self.check(if func.is_empty() { "set" } else { func }, status)
+        self.check_worst(&calls, "set")
     }
 
     /// Gets the variables of `set` into `out` (booleans as 0/1).
     pub fn get(&mut self, set: &VarSet, out: &mut [f64]) -> Result<(), FmiError> {
-        let c = self.comp;
-        let mut status = 0;
-        let mut func = "";
-        let mut worst = |s: c_int, f: &'static str| {
-            if s > status {
-                status = s;
-                func = f;
-            }
+        let Instance {
+            api,
+            comp,
+            tf64,
+            tf32,
+            ti32,
+            tbool,
+            ..
+        } = self;
+        let c = *comp;
+        // SAFETY (every call below): as in `set`, with buffers the FMU writes.
+        let calls: [(c_int, &'static str); 4] = match api {
+            Api::V2 { c: f, .. } => [
+                (
+                    get_group(
+                        &set.f64s,
+                        out,
+                        tf64,
+                        |x| x,
+                        |v, b| unsafe { (f.get_real)(c, v.as_ptr(), v.len(), b.as_mut_ptr()) },
+                    ),
+                    "fmi2GetReal",
+                ),
+                (
+                    get_group(
+                        &set.i32s,
+                        out,
+                        ti32,
+                        |x| x as f64,
+                        |v, b| unsafe { (f.get_integer)(c, v.as_ptr(), v.len(), b.as_mut_ptr()) },
+                    ),
+                    "fmi2GetInteger",
+                ),
+                (
+                    get_group(
+                        &set.bools,
+                        out,
+                        ti32,
+                        |x| (x != 0) as i32 as f64,
+                        |v, b| unsafe { (f.get_boolean)(c, v.as_ptr(), v.len(), b.as_mut_ptr()) },
+                    ),
+                    "fmi2GetBoolean",
+                ),
+                (0, ""),
+            ],
+            Api::V3 { c: f, .. } => [
+                (
+                    get_group(
+                        &set.f64s,
+                        out,
+                        tf64,
+                        |x| x,
+                        |v, b| unsafe {
+                            (f.get_f64)(c, v.as_ptr(), v.len(), b.as_mut_ptr(), b.len())
+                        },
+                    ),
+                    "fmi3GetFloat64",
+                ),
+                (
+                    get_group(
+                        &set.f32s,
+                        out,
+                        tf32,
+                        |x| x as f64,
+                        |v, b| unsafe {
+                            (f.get_f32)(c, v.as_ptr(), v.len(), b.as_mut_ptr(), b.len())
+                        },
+                    ),
+                    "fmi3GetFloat32",
+                ),
+                (
+                    get_group(
+                        &set.i32s,
+                        out,
+                        ti32,
+                        |x| x as f64,
+                        |v, b| unsafe {
+                            (f.get_i32)(c, v.as_ptr(), v.len(), b.as_mut_ptr(), b.len())
+                        },
+                    ),
+                    "fmi3GetInt32",
+                ),
+                (
+                    get_group(
+                        &set.bools,
+                        out,
+                        tbool,
+                        |x| x as i32 as f64,
+                        |v, b| unsafe {
+                            (f.get_bool)(c, v.as_ptr(), v.len(), b.as_mut_ptr(), b.len())
+                        },
+                    ),
+                    "fmi3GetBoolean",
+                ),
+            ],
         };
-        match &self.api {
-            Api::V2 { c: f, .. } => {
-                let g = &set.f64s;
-                if !g.vrs.is_empty() {
-                    // SAFETY: vrs and buffer have g.vrs.len() elements.
-                    worst(
-                        unsafe {
-                            (f.get_real)(c, g.vrs.as_ptr(), g.vrs.len(), self.tf64.as_mut_ptr())
-                        },
-                        "fmi2GetReal",
-                    );
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        out[sl] = self.tf64[k];
-                    }
-                }
-                for (g, boolean) in [(&set.i32s, false), (&set.bools, true)] {
-                    if g.vrs.is_empty() {
-                        continue;
-                    }
-                    // SAFETY: as above.
-                    let s = unsafe {
-                        if boolean {
-                            (f.get_boolean)(c, g.vrs.as_ptr(), g.vrs.len(), self.ti32.as_mut_ptr())
-                        } else {
-                            (f.get_integer)(c, g.vrs.as_ptr(), g.vrs.len(), self.ti32.as_mut_ptr())
-                        }
-                    };
-                    worst(
-                        s,
-                        if boolean {
-                            "fmi2GetBoolean"
-                        } else {
-                            "fmi2GetInteger"
-                        },
-                    );
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        out[sl] = if boolean {
-                            (self.ti32[k] != 0) as i32 as f64
-                        } else {
-                            self.ti32[k] as f64
-                        };
-                    }
-                }
-            }
-            Api::V3 { c: f, .. } => {
-                let g = &set.f64s;
-                if !g.vrs.is_empty() {
-                    // SAFETY: vrs and buffer have g.vrs.len() elements (scalars).
-                    worst(
-                        unsafe {
-                            (f.get_f64)(
-                                c,
-                                g.vrs.as_ptr(),
-                                g.vrs.len(),
-                                self.tf64.as_mut_ptr(),
-                                g.vrs.len(),
-                            )
-                        },
-                        "fmi3GetFloat64",
-                    );
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        out[sl] = self.tf64[k];
-                    }
-                }
-                let g = &set.f32s;
-                if !g.vrs.is_empty() {
-                    // SAFETY: as above.
-                    worst(
-                        unsafe {
-                            (f.get_f32)(
-                                c,
-                                g.vrs.as_ptr(),
-                                g.vrs.len(),
-                                self.tf32.as_mut_ptr(),
-                                g.vrs.len(),
-                            )
-                        },
-                        "fmi3GetFloat32",
-                    );
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        out[sl] = self.tf32[k] as f64;
-                    }
-                }
-                let g = &set.i32s;
-                if !g.vrs.is_empty() {
-                    // SAFETY: as above.
-                    worst(
-                        unsafe {
-                            (f.get_i32)(
-                                c,
-                                g.vrs.as_ptr(),
-                                g.vrs.len(),
-                                self.ti32.as_mut_ptr(),
-                                g.vrs.len(),
-                            )
-                        },
-                        "fmi3GetInt32",
-                    );
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        out[sl] = self.ti32[k] as f64;
-                    }
-                }
-                let g = &set.bools;
-                if !g.vrs.is_empty() {
-                    // SAFETY: as above.
-                    worst(
-                        unsafe {
-                            (f.get_bool)(
-                                c,
-                                g.vrs.as_ptr(),
-                                g.vrs.len(),
-                                self.tbool.as_mut_ptr(),
-                                g.vrs.len(),
-                            )
-                        },
-                        "fmi3GetBoolean",
-                    );
-                    for (k, &sl) in g.slots.iter().enumerate() {
-                        out[sl] = self.tbool[k] as i32 as f64;
-                    }
-                }
-            }
+        self.check_worst(&calls, "get")
+    }
+
+    /// The worst status of several calls, checked against the function that returned it.
+    fn check_worst(
+        &self,
+        calls: &[(c_int, &'static str)],
+        what: &'static str,
+    ) -> Result<(), FmiError> {
+        match calls.iter().copied().max_by_key(|c| c.0) {
+            Some((s, f)) if s > 0 => self.check(f, s),
+            _ => self.check(what, 0),
         }
-        self.check(if func.is_empty() { "get" } else { func }, status)
     }
 
     /// Co-simulation: one communication step from `t` by `h`.
@@ -919,51 +890,46 @@ impl Instance {
 
     /// Model exchange: state derivatives.
     pub fn derivatives(&mut self, dx: &mut [f64]) -> Result<(), FmiError> {
-        let c = self.comp;
-        match &self.api {
-            // SAFETY: dx has dx.len() elements.
-            Api::V2 { me: Some(f), .. } => self.check("fmi2GetDerivatives", unsafe {
-                (f.get_derivatives)(c, dx.as_mut_ptr(), dx.len())
-            }),
-            // SAFETY: as above.
-            Api::V3 { me: Some(f), .. } => self
-                .check("fmi3GetContinuousStateDerivatives", unsafe {
-                    (f.get_derivatives)(c, dx.as_mut_ptr(), dx.len())
-                }),
-            _ => Err(self.not_me()),
-        }
+        self.me_vector(Vector::Derivatives, dx)
     }
 
     /// Model exchange: event indicators.
     pub fn indicators(&mut self, z: &mut [f64]) -> Result<(), FmiError> {
-        let c = self.comp;
-        match &self.api {
-            // SAFETY: z has z.len() elements.
-            Api::V2 { me: Some(f), .. } => self.check("fmi2GetEventIndicators", unsafe {
-                (f.get_indicators)(c, z.as_mut_ptr(), z.len())
-            }),
-            // SAFETY: as above.
-            Api::V3 { me: Some(f), .. } => self.check("fmi3GetEventIndicators", unsafe {
-                (f.get_indicators)(c, z.as_mut_ptr(), z.len())
-            }),
-            _ => Err(self.not_me()),
-        }
+        self.me_vector(Vector::Indicators, z)
     }
 
     /// Model exchange: the FMU's continuous states.
     pub fn states(&mut self, x: &mut [f64]) -> Result<(), FmiError> {
-        let c = self.comp;
-        match &self.api {
-            // SAFETY: x has x.len() elements.
-            Api::V2 { me: Some(f), .. } => self.check("fmi2GetContinuousStates", unsafe {
-                (f.get_states)(c, x.as_mut_ptr(), x.len())
-            }),
-            // SAFETY: as above.
-            Api::V3 { me: Some(f), .. } => self.check("fmi3GetContinuousStates", unsafe {
-                (f.get_states)(c, x.as_mut_ptr(), x.len())
-            }),
-            _ => Err(self.not_me()),
-        }
+        self.me_vector(Vector::States, x)
+    }
+
+    /// One of the model-exchange functions that fill a vector (the same signature in FMI 2 and 3).
+    fn me_vector(&mut self, which: Vector, out: &mut [f64]) -> Result<(), FmiError> {
+        type Fill = unsafe extern "C" fn(Comp, *mut f64, usize) -> c_int;
+        let (f, name): (Fill, &'static str) = match (&self.api, which) {
+            (Api::V2 { me: Some(f), .. }, Vector::Derivatives) => {
+                (f.get_derivatives, "fmi2GetDerivatives")
+            }
+            (Api::V2 { me: Some(f), .. }, Vector::Indicators) => {
+                (f.get_indicators, "fmi2GetEventIndicators")
+            }
+            (Api::V2 { me: Some(f), .. }, Vector::States) => {
+                (f.get_states, "fmi2GetContinuousStates")
+            }
+            (Api::V3 { me: Some(f), .. }, Vector::Derivatives) => {
+                (f.get_derivatives, "fmi3GetContinuousStateDerivatives")
+            }
+            (Api::V3 { me: Some(f), .. }, Vector::Indicators) => {
+                (f.get_indicators, "fmi3GetEventIndicators")
+            }
+            (Api::V3 { me: Some(f), .. }, Vector::States) => {
+                (f.get_states, "fmi3GetContinuousStates")
+            }
+            _ => return Err(self.not_me()),
+        };
+        // SAFETY: live model-exchange instance; `out` has `out.len()` elements.
+        let s = unsafe { f(self.comp, out.as_mut_ptr(), out.len()) };
+        self.check(name, s)
     }
 
     /// Model exchange: enters event mode (after initialisation the instance already is in it).
@@ -1084,6 +1050,14 @@ impl Instance {
     pub fn kind(&self) -> Kind {
         self.kind
     }
+}
+
+/// The vectors a model-exchange FMU fills.
+#[derive(Clone, Copy, Debug)]
+enum Vector {
+    Derivatives,
+    Indicators,
+    States,
 }
 
 /// What an event iteration found.
