@@ -120,17 +120,10 @@ fn ig3_10s_rk4_1ms(b: Bencher) {
     glide_blocks::register(&mut reg).expect("register");
     glide_multibody::block::register(&mut reg).expect("register");
     glide_ig3::blocks::register(&mut reg).expect("register");
-    let text = r#"Diagram(
-        name: "ig3_hold",
-        blocks: {
-            "f": Constant(value: [0.5437582576711963, -7.862518814273431, 74.2274163085558]),
-            "robot": Ig3Mechanism(),
-        },
-        connections: [("f", "robot.force")],
-    )"#;
+
     let l = glide_diagram::load_str(
         "ig3_hold.ron",
-        text,
+        glide_bench::IG3_HOLD,
         std::path::Path::new("."),
         &reg,
         &glide_diagram::LoadOptions::default(),

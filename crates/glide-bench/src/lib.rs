@@ -167,3 +167,14 @@ pub fn mixed_100() -> Model {
     }
     b.compile().expect("mixed model compiles")
 }
+
+/// The Isoglide3 holding a point of the paper's circle under its static slider forces: the model of the
+/// `ig3_10s_rk4_1ms` benchmark and the `profile_ig3` example.
+pub const IG3_HOLD: &str = r#"Diagram(
+    name: "ig3_hold",
+    blocks: {
+        "f": Constant(value: [0.5437582576711963, -7.862518814273431, 74.2274163085558]),
+        "robot": Ig3Mechanism(),
+    },
+    connections: [("f", "robot.force")],
+)"#;

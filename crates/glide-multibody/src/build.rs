@@ -564,9 +564,13 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
                 .collect()
         })
         .collect();
-    let revolute = coord_joint
+    let revolute: Vec<bool> = coord_joint
         .iter()
         .map(|&j| joints[j].kind == JointKind::Revolute)
+        .collect();
+    let rotates = path
+        .iter()
+        .map(|p: &Vec<usize>| p.iter().any(|&k| revolute[k]))
         .collect();
     let mut mech = Mechanism {
         name: spec.name.clone(),
@@ -585,6 +589,8 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         char_len,
         sel_rows: Vec::new(),
         dep: Vec::new(),
+        dep_slot: vec![usize::MAX; n],
+        rotates,
         ind: (0..n).collect(),
         n_free: n,
         actuated,
@@ -869,6 +875,10 @@ fn partition(
     let n_free = ind.len();
     ind.extend((0..n).filter(|&k| !dep.contains(&k) && class(k) == 2));
     m.sel_rows = sel;
+    m.dep_slot = vec![usize::MAX; n];
+    for (i, &k) in dep.iter().enumerate() {
+        m.dep_slot[k] = i;
+    }
     m.dep = dep;
     m.ind = ind;
     m.n_free = n_free;

@@ -72,6 +72,8 @@ pub struct Data {
     /// [`Mechanism::world_inertias`]).
     pub(crate) iw: Vec<M3>,
     pub(crate) cw: Vec<V3>,
+    /// Whether `iw` holds every body's world inertia once (the non-rotating bodies' never change).
+    pub(crate) iw_ready: bool,
     /// Velocity columns of a cut joint's two paths (capacity: the longest path).
     pub(crate) colc: Vec<(usize, V3, V3)>,
     pub(crate) colp: Vec<(usize, V3, V3)>,
@@ -84,6 +86,13 @@ pub struct Data {
     pub(crate) nullb: Vec<f64>,
     /// Correction of the dependent coordinates made by the last [`Mechanism::set_state`].
     pub(crate) delta: Vec<f64>,
+    /// Per body, the angular and linear (at the world origin) velocity columns of the free independent
+    /// coordinates, `nf` per body (the body Jacobians `J_b N` of the projected dynamics).
+    pub(crate) jw: Vec<V3>,
+    pub(crate) jv: Vec<V3>,
+    /// Per body, the spatial acceleration the known part of q̈ adds to the velocity-product one.
+    pub(crate) dal: Vec<V3>,
+    pub(crate) da0: Vec<V3>,
     /// Newton iterations of the last position solve.
     pub iterations: usize,
     /// Whether the last position solve met the tight tolerance (a new solve started at its result would
@@ -137,6 +146,7 @@ impl Data {
             ns: vec![V3::zeros(); nb],
             iw: vec![M3::zeros(); nb],
             cw: vec![V3::zeros(); nb],
+            iw_ready: false,
             colc: Vec::with_capacity(m.path.iter().map(Vec::len).max().unwrap_or(0)),
             colp: Vec::with_capacity(m.path.iter().map(Vec::len).max().unwrap_or(0)),
             sc: vec![(0.0, 1.0, 0.0); n],
@@ -144,6 +154,10 @@ impl Data {
             kap: vec![0.0; r],
             nullb: vec![0.0; nr * nr],
             delta: vec![0.0; m.dep.len()],
+            jw: vec![V3::zeros(); nb * nd],
+            jv: vec![V3::zeros(); nb * nd],
+            dal: vec![V3::zeros(); nb],
+            da0: vec![V3::zeros(); nb],
             iterations: 0,
             tight: false,
         }
@@ -622,10 +636,13 @@ impl Mechanism {
         d.sc_valid = false;
         self.fk(d);
         d.sc_valid = true;
+        let ni = self.ind.len();
+        let m = ni + 1;
+        // One solve for the correction and the velocity map: J_V [Δ | N_V] = [−Φ | −J_U], row-major in t1.
         let mut err: f64 = 0.0;
         for (i, &row) in self.sel_rows.iter().enumerate() {
             let p = self.row_phi(d, &self.rows[row]);
-            d.t2[i] = -p;
+            d.t1[i * m] = -p;
             err = err.max(p.abs());
         }
         if !err.is_finite() {
@@ -634,15 +651,28 @@ impl Mechanism {
                 "the joint coordinates are not finite".into(),
             ));
         }
+        let n = self.n_coords();
+        let mut map_ready = false;
         let out = self.factor_dependent(d).and_then(|()| {
-            linalg::lu_solve(&d.lu[..r * r], r, &d.piv[..r], &mut d.t2[..r]);
-            let step = d.t2[..r].iter().fold(0.0f64, |m, x| m.max(x.abs()));
+            for i in 0..r {
+                for (c, &k) in self.ind.iter().enumerate() {
+                    d.t1[i * m + 1 + c] = -d.jsel[i * n + k];
+                }
+            }
+            linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], &mut d.t1[..r * m], m);
+            let mut step: f64 = 0.0;
+            for i in 0..r {
+                let x = d.t1[i * m];
+                d.t2[i] = x;
+                step = step.max(x.abs());
+            }
             if step <= 1e-6 {
                 for (i, &k) in self.dep.iter().enumerate() {
                     d.q[k] += d.t2[i];
                 }
                 // Move the poses with the correction to first order: its square (≤ 1e-12) is below rounding.
                 self.nudge_poses(d);
+                map_ready = true;
                 Ok(())
             } else {
                 d.sc_valid = false;
@@ -655,7 +685,11 @@ impl Mechanism {
         for (i, &k) in self.dep.iter().enumerate() {
             d.delta[i] = d.q[k] - v[i];
         }
-        self.velocity_map(d, ud);
+        if map_ready {
+            self.finish_velocity_map(d, ud, 1, m);
+        } else {
+            self.velocity_map(d, ud);
+        }
         Ok(())
     }
 
@@ -665,10 +699,6 @@ impl Mechanism {
         // Twists (rotation, translation at the world origin) accumulate down the tree in d.ch / d.fs.
         d.ch[0] = V3::zeros();
         d.fs[0] = V3::zeros();
-        let mut dep_slot = [usize::MAX; 256];
-        for (i, &k) in self.dep.iter().enumerate().take(256) {
-            dep_slot[k.min(255)] = i;
-        }
         for &j in &self.tree {
             let jt = &self.joints[j];
             let (p, c) = (jt.parent, jt.child);
@@ -678,7 +708,7 @@ impl Mechanism {
                 let (zk, ok) = (d.z[k], d.o[k]);
                 d.z[k] = zk + w.cross(&zk);
                 d.o[k] = ok + v + w.cross(&ok);
-                let i = dep_slot[k.min(255)];
+                let i = self.dep_slot[k];
                 if i != usize::MAX {
                     let dq = d.t2[i];
                     match jt.kind {
@@ -695,8 +725,11 @@ impl Mechanism {
         }
         for b in 1..self.bodies.len() {
             let (w, v) = (d.ch[b], d.fs[b]);
-            let (r, pb) = (d.rot[b], d.pos[b]);
-            d.rot[b] = r + w.cross_matrix() * r;
+            let pb = d.pos[b];
+            if self.rotates[b] {
+                let r = d.rot[b];
+                d.rot[b] = r + w.cross_matrix() * r;
+            }
             d.pos[b] = pb + v + w.cross(&pb);
         }
     }
@@ -716,10 +749,6 @@ impl Mechanism {
         let r = self.sel_rows.len();
         let ni = self.ind.len();
         // N = [I; -J_V⁻¹ J_U], all independent columns in one solve.
-        d.nmat[..n * ni].fill(0.0);
-        for (c, &k) in self.ind.iter().enumerate() {
-            d.nmat[k * ni + c] = 1.0;
-        }
         if r > 0 {
             for i in 0..r {
                 for (c, &k) in self.ind.iter().enumerate() {
@@ -727,9 +756,22 @@ impl Mechanism {
                 }
             }
             linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], &mut d.t1[..r * ni], ni);
-            for (i, &kd) in self.dep.iter().enumerate() {
-                d.nmat[kd * ni..(kd + 1) * ni].copy_from_slice(&d.t1[i * ni..(i + 1) * ni]);
-            }
+        }
+        self.finish_velocity_map(d, ud, 0, ni);
+    }
+
+    /// `N` from the solved dependent rows `N_V` in `d.t1` (row `i` at `i * stride + offset`), then every
+    /// coordinate's rate and the body velocities.
+    fn finish_velocity_map(&self, d: &mut Data, ud: &[f64], offset: usize, stride: usize) {
+        let n = self.n_coords();
+        let ni = self.ind.len();
+        d.nmat[..n * ni].fill(0.0);
+        for (c, &k) in self.ind.iter().enumerate() {
+            d.nmat[k * ni + c] = 1.0;
+        }
+        for (i, &kd) in self.dep.iter().enumerate() {
+            let src = i * stride + offset;
+            d.nmat[kd * ni..(kd + 1) * ni].copy_from_slice(&d.t1[src..src + ni]);
         }
         for k in 0..n {
             let row = &d.nmat[k * ni..(k + 1) * ni];
@@ -764,8 +806,8 @@ impl Mechanism {
         // Rows of one cut joint share their two frame points: their velocities and accelerations once.
         let mut i = 0;
         while i < r {
-            let r0 = self.rows[self.sel_rows[i]];
-            let kin = self.point_kinematics(d, &r0);
+            let r0 = &self.rows[self.sel_rows[i]];
+            let kin = self.point_kinematics(d, r0);
             while i < r && self.rows[self.sel_rows[i]].cut == r0.cut {
                 d.t1[i] = -self.gamma_at(d, &self.rows[self.sel_rows[i]], &kin);
                 i += 1;

@@ -5,20 +5,36 @@
 use crate::data::Data;
 use crate::error::MechError;
 use crate::linalg;
-use crate::model::{Mechanism, Row, V3};
+use crate::model::{M3, Mechanism, Row, V3};
 use crate::spec::{Actuation, JointKind};
 
 /// A wrench: moment about the world origin and force, world coordinates.
 type Wrench = (V3, V3);
 
+/// `R I Rᵀ` for a symmetric `I`: the six distinct entries only.
+#[inline]
+fn rotated_inertia(r: &M3, i: &M3) -> M3 {
+    let a = r * i;
+    let e =
+        |p: usize, q: usize| a[(p, 0)] * r[(q, 0)] + a[(p, 1)] * r[(q, 1)] + a[(p, 2)] * r[(q, 2)];
+    let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
+    M3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+}
+
 impl Mechanism {
     /// World-axes inertias and centres of mass of the bodies into `d` (after [`Mechanism::fk`]).
+    ///
+    /// A body that cannot rotate (no revolute coordinate on its path) keeps the world inertia computed at
+    /// the first call.
     pub fn world_inertias(&self, d: &mut Data) {
         for (b, body) in self.bodies.iter().enumerate().skip(1) {
             let r = d.rot[b];
             d.cw[b] = d.pos[b] + r * body.com;
-            d.iw[b] = r * body.inertia * r.transpose();
+            if self.rotates[b] || !d.iw_ready {
+                d.iw[b] = rotated_inertia(&r, &body.inertia);
+            }
         }
+        d.iw_ready = true;
     }
 
     /// Mass matrix into `d.mass` (composite rigid bodies in world coordinates; after [`Mechanism::fk`]).
@@ -99,8 +115,16 @@ impl Mechanism {
 
     /// Bias forces `c(q, q̇)` (Coriolis, centrifugal, gravity) into `d.bias` by Newton–Euler with q̈ = 0
     /// (after the world inertias and the q̈ = 0 accelerations).
+    #[cfg(test)]
     pub(crate) fn bias_forces(&self, d: &mut Data) {
-        // Needs `world_inertias` and the q̈ = 0 accelerations.
+        self.tree_forces(d);
+        let n = self.n_coords();
+        d.bias[..n].copy_from_slice(&d.t1[..n]);
+    }
+
+    /// Newton–Euler backward pass at the body accelerations in `d`: each coordinate's generalized force
+    /// `s_kᵀ W_subtree` (without armature) into `d.t1` (after the world inertias).
+    fn tree_forces(&self, d: &mut Data) {
         for b in 1..self.bodies.len() {
             let (n, f) = self.body_wrench(d, b);
             d.ns[b] = n;
@@ -113,7 +137,7 @@ impl Mechanism {
             let (p, c) = (jt.parent, jt.child);
             let (n, f) = (d.ns[c], d.fs[c]);
             if let Some(k) = jt.coord {
-                d.bias[k] = self.s_dot(d, k, &n, &f);
+                d.t1[k] = self.s_dot(d, k, &n, &f);
             }
             d.ns[p] += n;
             d.fs[p] += f;
@@ -154,14 +178,14 @@ impl Mechanism {
             }
         }
         for (ci, &j) in self.cuts.iter().enumerate() {
-            let Some(row) = self.cut_coord[ci] else {
+            let Some(row) = &self.cut_coord[ci] else {
                 continue;
             };
             let jt = &self.joints[j];
             let mut tau = 0.0;
             let passive = jt.spring != 0.0 || jt.damping != 0.0 || jt.limits.is_some();
             if passive {
-                let (q, qd) = self.cut_coord_state(d, &row);
+                let (q, qd) = self.cut_coord_state(d, row);
                 tau += Self::passive_force(jt, q, qd);
             }
             if jt.actuation == Actuation::Force
@@ -171,7 +195,7 @@ impl Mechanism {
             }
             if tau != 0.0 {
                 let mut jr = std::mem::take(&mut d.t2);
-                self.row_jac(d, &row, &mut jr[..n]);
+                self.row_jac(d, row, &mut jr[..n]);
                 for k in 0..n {
                     d.applied[k] += tau * jr[k];
                 }
@@ -181,6 +205,7 @@ impl Mechanism {
     }
 
     /// `M`, `c`, `Q` and the q̈ = 0 offset at the state left by [`Mechanism::solve_state`].
+    #[cfg(test)]
     fn prepare(&self, d: &mut Data, force: &[f64]) {
         self.world_inertias(d);
         self.accel_offset(d);
@@ -207,7 +232,189 @@ impl Mechanism {
     /// Forward dynamics at the state left by [`Mechanism::solve_state`]: accelerations of every coordinate
     /// into `d.qdd` and of the free independent ones returned in `udd`. `force`: one per actuated joint;
     /// `driven_acc`: accelerations of the motion-driven joints.
+    ///
+    /// Projected Newton–Euler (Kane's equations in the free coordinates): with `q̈ = N ü + q̈₀`, each body's
+    /// velocity columns `J_b N` and its Newton–Euler wrench at `q̈₀` give the reduced mass matrix
+    /// `Σ_b (J_b N)ᵀ M_b (J_b N)` and right-hand side `Nᵀ Q − Σ_b (J_b N)ᵀ W_b(q̈₀)` directly, without the
+    /// coordinate mass matrix (the composite-rigid-body `Nᵀ M N` of [`Mechanism::reduced_mass`] is the
+    /// second method the tests compare with).
     pub fn forward_dynamics(
+        &self,
+        d: &mut Data,
+        force: &[f64],
+        driven_acc: &[f64],
+        udd: &mut [f64],
+    ) -> Result<(), MechError> {
+        self.projection_inputs(d, force, driven_acc);
+        let n = self.n_coords();
+        let ni = self.ind.len();
+        let nf = self.n_free;
+        match nf {
+            0 => {}
+            1 => self.project::<1>(d, nf),
+            2 => self.project::<2>(d, nf),
+            3 => self.project::<3>(d, nf),
+            4 => self.project::<4>(d, nf),
+            5..=8 => self.project::<8>(d, nf),
+            9..=64 => self.project::<64>(d, nf),
+            _ => {
+                return Err(MechError::Solve(format!(
+                    "forward dynamics supports up to 64 free coordinates; this mechanism has {nf}"
+                )));
+            }
+        }
+        let red = &mut d.red[..nf * nf];
+        if !linalg::cholesky(red, nf) {
+            return Err(MechError::Solve(
+                "the reduced mass matrix is not positive definite (a body without inertia in some direction, \
+                 or a singular configuration)"
+                    .into(),
+            ));
+        }
+        linalg::cholesky_solve(red, nf, &mut d.rhs[..nf]);
+        udd[..nf].copy_from_slice(&d.rhs[..nf]);
+        for k in 0..n {
+            let mut s = 0.0;
+            for a in 0..nf {
+                s += d.nmat[k * ni + a] * d.rhs[a];
+            }
+            d.qdd[k] += s;
+        }
+        Ok(())
+    }
+
+    /// What [`Mechanism::project`] needs: the world inertias, the q̈ = 0 accelerations and offset, the
+    /// applied forces, and the known part of q̈, `q̈₀ = N_P ü_P + g`, in `d.qdd`.
+    fn projection_inputs(&self, d: &mut Data, force: &[f64], driven_acc: &[f64]) {
+        self.world_inertias(d);
+        self.accel_offset(d);
+        self.applied_forces(d, force);
+        let ni = self.ind.len();
+        let nf = self.n_free;
+        for k in 0..self.n_coords() {
+            let mut s = d.gv[k];
+            for (p, &a) in driven_acc.iter().enumerate() {
+                s += d.nmat[k * ni + nf + p] * a;
+            }
+            d.qdd[k] = s;
+        }
+    }
+
+    /// The reduced mass matrix and right-hand side of the projected equations into `d.red` (row-major
+    /// `nf × nf`) and `d.rhs`, in one pass down the tree (after the q̈ = 0 accelerations, the world inertias,
+    /// the applied forces and `d.qdd = q̈₀`).
+    ///
+    /// Per tree joint, the child body's velocity columns of the free coordinates `J_b N` (kept in `d.jw`,
+    /// `d.jv` for the descendants) and the spatial acceleration `q̈₀` adds to the velocity-product one (in
+    /// `d.dal`, `d.da0`); then the body's share: `(J_b N)ᵀ M_b (J_b N)` and `−(J_b N)ᵀ W_b(q̈₀)`.
+    ///
+    /// `F` is the number of free coordinates for `F ≤ 4` (loops of known length, unrolled); above, `F` is
+    /// a capacity and `nf_dyn` the count.
+    pub(crate) fn project<const F: usize>(&self, d: &mut Data, nf_dyn: usize) {
+        let nf = if F <= 4 { F } else { nf_dyn };
+        debug_assert!(nf == nf_dyn && nf <= F);
+        let n = self.n_coords();
+        let ni = self.ind.len();
+        let mut red = [[0.0f64; F]; F];
+        let mut rhs = [0.0f64; F];
+        // Coordinate forces: Nᵀ (Q − armature q̈₀), and the armature's mass.
+        for k in 0..n {
+            let nk = &d.nmat[k * ni..k * ni + nf];
+            let arm = self.joints[self.coord_joint[k]].armature;
+            let qk = d.applied[k] - arm * d.qdd[k];
+            for a in 0..nf {
+                rhs[a] += nk[a] * qk;
+            }
+            if arm != 0.0 {
+                for a in 0..nf {
+                    for b in 0..=a {
+                        red[a][b] += arm * nk[a] * nk[b];
+                    }
+                }
+            }
+        }
+        for a in 0..nf {
+            d.jw[a] = V3::zeros();
+            d.jv[a] = V3::zeros();
+        }
+        d.dal[0] = V3::zeros();
+        d.da0[0] = V3::zeros();
+        let mut cw = [V3::zeros(); F];
+        let mut cv = [V3::zeros(); F];
+        for &j in &self.tree {
+            let jt = &self.joints[j];
+            let (p, b) = (jt.parent, jt.child);
+            cw[..nf].copy_from_slice(&d.jw[p * ni..p * ni + nf]);
+            cv[..nf].copy_from_slice(&d.jv[p * ni..p * ni + nf]);
+            let (mut dal, mut da0) = (d.dal[p], d.da0[p]);
+            if let Some(k) = jt.coord {
+                let nk = &d.nmat[k * ni..k * ni + nf];
+                let qdd = d.qdd[k];
+                let z = d.z[k];
+                if self.revolute[k] {
+                    let sv = d.o[k].cross(&z);
+                    for a in 0..nf {
+                        cw[a] += z * nk[a];
+                        cv[a] += sv * nk[a];
+                    }
+                    dal += z * qdd;
+                    da0 += sv * qdd;
+                } else {
+                    for a in 0..nf {
+                        cv[a] += z * nk[a];
+                    }
+                    da0 += z * qdd;
+                }
+            }
+            d.jw[b * ni..b * ni + nf].copy_from_slice(&cw[..nf]);
+            d.jv[b * ni..b * ni + nf].copy_from_slice(&cv[..nf]);
+            d.dal[b] = dal;
+            d.da0[b] = da0;
+            // The body's share, about its centre of mass c: the column's velocity of c is v_a + ω_a × c,
+            // and (J_b N)ᵀ W = ω_a · n_c + v_c,a · f.
+            let c = d.cw[b];
+            let m = self.bodies[b].mass;
+            if !self.rotates[b] {
+                // No angular velocity, acceleration or columns: a particle's share.
+                let f = (d.a0[b] + da0 - self.gravity) * m;
+                for a in 0..nf {
+                    rhs[a] -= cv[a].dot(&f);
+                    for bb in 0..=a {
+                        red[a][bb] += m * cv[a].dot(&cv[bb]);
+                    }
+                }
+                continue;
+            }
+            let iw = d.iw[b];
+            let w = d.w[b];
+            let al = d.al[b] + dal;
+            let ac = d.a0[b] + da0 + al.cross(&c) + w.cross(&(d.v0[b] + w.cross(&c)));
+            let f = (ac - self.gravity) * m;
+            let nc = iw * al + w.cross(&(iw * w));
+            let mut ia = [V3::zeros(); F];
+            for a in 0..nf {
+                let wa = cw[a];
+                cv[a] += wa.cross(&c);
+                ia[a] = iw * wa;
+                rhs[a] -= wa.dot(&nc) + cv[a].dot(&f);
+                for bb in 0..=a {
+                    red[a][bb] += m * cv[a].dot(&cv[bb]) + wa.dot(&ia[bb]);
+                }
+            }
+        }
+        for a in 0..nf {
+            for bb in 0..=a {
+                d.red[a * nf + bb] = red[a][bb];
+                d.red[bb * nf + a] = red[a][bb];
+            }
+            d.rhs[a] = rhs[a];
+        }
+    }
+
+    /// The former forward dynamics through the coordinate mass matrix (composite rigid bodies, `Nᵀ M N`):
+    /// the second method the projected one is tested against.
+    #[cfg(test)]
+    pub(crate) fn forward_dynamics_crba(
         &self,
         d: &mut Data,
         force: &[f64],
@@ -325,7 +532,9 @@ impl Mechanism {
         if na > 64 {
             return Err(MechError::Solve("more than 64 actuated joints".into()));
         }
-        self.prepare(d, &zero[..na]);
+        self.world_inertias(d);
+        self.accel_offset(d);
+        self.applied_forces(d, &zero[..na]);
         let n = self.n_coords();
         let ni = self.ind.len();
         for k in 0..n {
@@ -442,15 +651,13 @@ impl Mechanism {
         d.nullb = basis;
     }
 
-    /// `R = M q̈ + c − Q` into `d.t1` (the mass matrix is zero off the branches: `related`).
+    /// `R = M q̈ + c − Q` into `d.t1`, by recursive Newton–Euler at `d.qdd` (after the world inertias and
+    /// the applied forces; leaves the body accelerations at `d.qdd`).
     fn residual_forces(&self, d: &mut Data) {
-        let n = self.n_coords();
-        for i in 0..n {
-            let mut s = d.bias[i] - d.applied[i];
-            for &k in &self.related[i] {
-                s += d.mass[i * n + k] * d.qdd[k];
-            }
-            d.t1[i] = s;
+        self.accelerations(d, true);
+        self.tree_forces(d);
+        for (k, &j) in self.coord_joint.iter().enumerate() {
+            d.t1[k] += self.joints[j].armature * d.qdd[k] - d.applied[k];
         }
     }
 
@@ -617,6 +824,149 @@ impl Mechanism {
             };
             q[slot] = a;
             qd[slot] = b;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use crate::{Data, Mechanism};
+
+    fn mechanism(file: &str, edit: &[(&str, &str)]) -> Mechanism {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../diagrams/mechanisms")
+            .join(file);
+        let mut text = std::fs::read_to_string(path).unwrap();
+        for (a, b) in edit {
+            assert!(text.contains(a), "{file}: {a}");
+            text = text.replacen(a, b, 1);
+        }
+        crate::parse(&text, file).unwrap()
+    }
+
+    /// The mechanisms of `diagrams/mechanisms`, some with armature, springs, dampers and limit stops added
+    /// (on tree and cut joints), so every term of the equations is exercised.
+    fn cases() -> Vec<Mechanism> {
+        vec![
+            mechanism("pendulum.mech.ron", &[]),
+            mechanism("double_pendulum.mech.ron", &[]),
+            mechanism(
+                "slider_crank.mech.ron",
+                &[
+                    (
+                        "initial: -0.4)",
+                        "initial: -0.4, armature: 0.02, spring: 3, rest: 0.1, damping: 0.4)",
+                    ),
+                    (
+                        "axis: (1, 0, 0), initial: 0.39)",
+                        "axis: (1, 0, 0), initial: 0.39, armature: 0.5, damping: 2)",
+                    ),
+                    (
+                        "axis: (0, -1, 0))",
+                        "axis: (0, -1, 0), spring: 1.5, damping: 0.3)",
+                    ),
+                ],
+            ),
+            mechanism("four_bar.mech.ron", &[]),
+            mechanism("isoglide3.mech.ron", &[]),
+        ]
+    }
+
+    /// A state near the assembly: independent coordinates moved a little, with rates.
+    fn state(m: &Mechanism, d: &mut Data, s: f64) -> Vec<f64> {
+        let ni = m.independent().len();
+        let u: Vec<f64> = m
+            .independent()
+            .iter()
+            .enumerate()
+            .map(|(i, &k)| m.q0()[k] + 0.01 * s * (i as f64 + 1.0))
+            .collect();
+        let ud: Vec<f64> = (0..ni).map(|i| 0.3 * s - 0.2 * i as f64).collect();
+        let g: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
+        m.solve_state(d, &u, &ud, &g).unwrap();
+        (0..m.actuated().len())
+            .map(|a| 0.7 - 0.4 * a as f64 * s)
+            .collect()
+    }
+
+    fn close(a: f64, b: f64, scale: f64) -> bool {
+        (a - b).abs() <= 1e-11 * scale.max(1.0)
+    }
+
+    #[test]
+    fn projected_forward_dynamics_equals_the_composite_rigid_body_reduction() {
+        // Second method: the coordinate mass matrix M (composite rigid bodies), the bias forces c (Newton–Euler
+        // at q̈ = 0) and the dense reduction (Nᵀ M N) ü = Nᵀ (Q − c − M q̈₀).
+        for m in cases() {
+            for s in [-1.0, 0.5, 2.0] {
+                let mut d = Data::new(&m);
+                let force = state(&m, &mut d, s);
+                let acc: Vec<f64> = (0..m.driven().len()).map(|p| 1.5 - p as f64).collect();
+                let nf = m.n_free();
+                let (mut u1, mut u2) = (vec![0.0; nf], vec![0.0; nf]);
+                m.forward_dynamics_crba(&mut d, &force, &acc, &mut u2)
+                    .unwrap();
+                let q2 = d.qdd.clone();
+                m.forward_dynamics(&mut d, &force, &acc, &mut u1).unwrap();
+                let scale = u2.iter().chain(&q2).fold(0.0f64, |x, y| x.max(y.abs()));
+                for (a, b) in u1.iter().zip(&u2).chain(d.qdd.iter().zip(&q2)) {
+                    assert!(close(*a, *b, scale), "{}: {a} vs {b}", m.name());
+                }
+                assert!(scale > 1e-3, "{}: a nontrivial acceleration", m.name());
+            }
+        }
+    }
+
+    #[test]
+    fn projection_with_a_run_time_count_equals_the_unrolled_one() {
+        // The capacity variants (5–8 and 9–64 free coordinates) run the same arithmetic with a run-time loop
+        // count: on the 1-, 2- and 3-coordinate mechanisms they must give the unrolled variant's numbers.
+        for m in cases() {
+            let mut d = Data::new(&m);
+            let force = state(&m, &mut d, 0.7);
+            let acc: Vec<f64> = (0..m.driven().len()).map(|p| 0.5 + p as f64).collect();
+            let nf = m.n_free();
+            let mut got = Vec::new();
+            for f in [0, 8, 64] {
+                m.projection_inputs(&mut d, &force, &acc);
+                match (f, nf) {
+                    (0, 1) => m.project::<1>(&mut d, nf),
+                    (0, 2) => m.project::<2>(&mut d, nf),
+                    (0, 3) => m.project::<3>(&mut d, nf),
+                    (8, _) => m.project::<8>(&mut d, nf),
+                    _ => m.project::<64>(&mut d, nf),
+                }
+                got.push((d.red[..nf * nf].to_vec(), d.rhs[..nf].to_vec()));
+            }
+            assert!(got.iter().all(|g| *g == got[0]), "{}: {got:?}", m.name());
+            assert!(nf == 0 || got[0].0.iter().any(|&x| x != 0.0));
+        }
+    }
+
+    #[test]
+    fn newton_euler_residual_equals_the_mass_matrix_one() {
+        // R = M q̈ + c − Q by recursive Newton–Euler against the composite-rigid-body M and the bias c, at an
+        // arbitrary q̈ (not the dynamics' own, so R is not in the constraint forces' range only).
+        for m in cases() {
+            let mut d = Data::new(&m);
+            let force = state(&m, &mut d, 1.0);
+            m.prepare(&mut d, &force);
+            let n = m.n_coords();
+            for k in 0..n {
+                d.qdd[k] = 0.9 - 0.35 * k as f64;
+            }
+            let expected: Vec<f64> = (0..n)
+                .map(|i| {
+                    // d.mass carries the armature on its diagonal.
+                    (0..n).map(|k| d.mass[i * n + k] * d.qdd[k]).sum::<f64>() + d.bias[i]
+                        - d.applied[i]
+                })
+                .collect();
+            m.residual_forces(&mut d);
+            let scale = expected.iter().fold(0.0f64, |x, y| x.max(y.abs()));
+            for (a, b) in d.t1[..n].iter().zip(&expected) {
+                assert!(close(*a, *b, scale), "{}: {a} vs {b}", m.name());
+            }
         }
     }
 }

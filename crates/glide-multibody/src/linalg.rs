@@ -67,6 +67,14 @@ pub fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
 /// Solves `A X = B` in place for `m` right-hand sides at once (`b` row-major `n×m`), with the factors from
 /// [`lu`]. The columns' dependency chains interleave, so this is faster than `m` separate solves.
 pub fn lu_solve_multi(a: &[f64], n: usize, piv: &[usize], b: &mut [f64], m: usize) {
+    // Up to four right-hand sides, a row of `b` is a fixed-size array: the column loops unroll.
+    match m {
+        1 => return lu_solve_rows::<1>(a, n, piv, b.as_chunks_mut().0),
+        2 => return lu_solve_rows::<2>(a, n, piv, b.as_chunks_mut().0),
+        3 => return lu_solve_rows::<3>(a, n, piv, b.as_chunks_mut().0),
+        4 => return lu_solve_rows::<4>(a, n, piv, b.as_chunks_mut().0),
+        _ => {}
+    }
     let b = &mut b[..n * m];
     for k in 0..n {
         let p = piv[k];
@@ -99,6 +107,39 @@ pub fn lu_solve_multi(a: &[f64], n: usize, piv: &[usize], b: &mut [f64], m: usiz
         let d = a[i * n + i];
         for x in bi.iter_mut() {
             *x *= d;
+        }
+    }
+}
+
+/// [`lu_solve_multi`] for `M` right-hand sides, `b[i]` holding row `i` of all of them.
+fn lu_solve_rows<const M: usize>(a: &[f64], n: usize, piv: &[usize], b: &mut [[f64; M]]) {
+    let a = &a[..n * n];
+    let b = &mut b[..n];
+    for (k, &p) in piv[..n].iter().enumerate() {
+        if p != k {
+            b.swap(k, p);
+        }
+    }
+    for i in 1..n {
+        let (done, rest) = b.split_at_mut(i);
+        let bi = &mut rest[0];
+        for (f, bj) in a[i * n..i * n + i].iter().zip(done.iter()) {
+            for c in 0..M {
+                bi[c] -= f * bj[c];
+            }
+        }
+    }
+    for i in (0..n).rev() {
+        let (head, tail) = b.split_at_mut(i + 1);
+        let bi = &mut head[i];
+        let row = &a[i * n..(i + 1) * n];
+        for (f, bj) in row[i + 1..].iter().zip(tail.iter()) {
+            for c in 0..M {
+                bi[c] -= f * bj[c];
+            }
+        }
+        for x in bi.iter_mut() {
+            *x *= row[i];
         }
     }
 }
@@ -189,21 +230,44 @@ mod tests {
 
     #[test]
     fn multi_rhs_solve_matches_single_solves() {
-        let a0 = [4.0, 1.0, 0.5, 2.0, 5.0, 1.0, 0.0, 1.0, 3.0];
-        let mut a = a0;
-        let mut piv = [0; 3];
-        assert!(lu(&mut a, 3, &mut piv));
-        // Columns (1, 2, 3) and (0, -1, 4), row-major 3×2.
-        let mut b = [1.0, 0.0, 2.0, -1.0, 3.0, 4.0];
-        lu_solve_multi(&a, 3, &piv, &mut b, 2);
-        for (c, col) in [[1.0, 2.0, 3.0], [0.0, -1.0, 4.0]].iter().enumerate() {
-            let mut x = *col;
-            lu_solve(&a, 3, &piv, &mut x);
-            for i in 0..3 {
-                assert!((x[i] - b[i * 2 + c]).abs() < 1e-15);
-                // And A x = col.
-                let ax: f64 = (0..3).map(|j| a0[i * 3 + j] * x[j]).sum();
-                assert!((ax - col[i]).abs() < 1e-14);
+        // A 7×7 matrix that needs row swaps (zero leading entry), and 1 to 6 right-hand sides: the unrolled
+        // (m ≤ 4) and general paths must each give the single solves' x, with A x = b to rounding.
+        let n = 7;
+        let a0: Vec<f64> = (0..n * n)
+            .map(|i| {
+                let (r, c) = (i / n, i % n);
+                if i == 0 {
+                    0.0
+                } else {
+                    ((r * 5 + c * 3) % 7) as f64 - 3.0 + if r == c { 6.0 } else { 0.0 }
+                }
+            })
+            .collect();
+        let mut a = a0.clone();
+        let mut piv = [0; 7];
+        assert!(lu(&mut a, n, &mut piv));
+        assert!(
+            piv.iter().enumerate().any(|(k, &p)| p != k),
+            "pivoting happens"
+        );
+        for m in 1..=6 {
+            let cols: Vec<Vec<f64>> = (0..m)
+                .map(|c| {
+                    (0..n)
+                        .map(|i| (i as f64 - 2.5) * (c as f64 + 1.0) + 0.3)
+                        .collect()
+                })
+                .collect();
+            let mut b: Vec<f64> = (0..n * m).map(|k| cols[k % m][k / m]).collect();
+            lu_solve_multi(&a, n, &piv, &mut b, m);
+            for (c, col) in cols.iter().enumerate() {
+                let mut x = col.clone();
+                lu_solve(&a, n, &piv, &mut x);
+                for i in 0..n {
+                    assert!((x[i] - b[i * m + c]).abs() < 1e-13, "m = {m}");
+                    let ax: f64 = (0..n).map(|j| a0[i * n + j] * x[j]).sum();
+                    assert!((ax - col[i]).abs() < 1e-12, "m = {m}");
+                }
             }
         }
     }

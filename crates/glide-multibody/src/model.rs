@@ -148,6 +148,11 @@ pub struct Mechanism {
     pub(crate) sel_rows: Vec<usize>,
     /// Dependent coordinates (one per selected row).
     pub(crate) dep: Vec<usize>,
+    /// Each coordinate's index in `dep`, or `usize::MAX` if independent.
+    pub(crate) dep_slot: Vec<usize>,
+    /// Whether each body's path from the ground has a revolute coordinate (else its orientation, and its
+    /// world inertia, never change, and its angular velocity and acceleration are zero).
+    pub(crate) rotates: Vec<bool>,
     /// Independent coordinates: free ones first, then prescribed.
     pub(crate) ind: Vec<usize>,
     /// Number of free independent coordinates (the state of the block is `ind[..n_free]` and their rates).
