@@ -837,15 +837,19 @@ impl Mechanism {
             }
             anorm = anorm.max(col);
         }
-        let b = &mut d.t2[..r * r];
-        b.fill(0.0);
-        for (i, &row) in self.sel_rows.iter().enumerate() {
-            b[i * r + i] = 1.0 / self.row_scale(row);
-        }
-        linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], b, r);
+        // Four columns per solve (the unrolled multi-right-hand-side path).
         let mut inv_norm: f64 = 0.0;
-        for c in 0..r {
-            inv_norm = inv_norm.max((0..r).map(|i| b[i * r + c].abs()).sum());
+        for g in (0..r).step_by(4) {
+            let w = (r - g).min(4);
+            let b = &mut d.t2[..r * w];
+            b.fill(0.0);
+            for c in 0..w {
+                b[(g + c) * w + c] = 1.0 / self.row_scale(self.sel_rows[g + c]);
+            }
+            linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], b, w);
+            for c in 0..w {
+                inv_norm = inv_norm.max((0..r).map(|i| b[i * w + c].abs()).sum());
+            }
         }
         if anorm == 0.0 || !inv_norm.is_finite() {
             0.0

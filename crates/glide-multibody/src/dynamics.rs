@@ -752,9 +752,9 @@ impl Mechanism {
             let r = d.rot[b];
             let c = d.pos[b] + r * body.com;
             let vc = d.point_velocity(b, &c);
-            let w = d.w[b];
-            let iw = r * body.inertia * r.transpose();
-            t += 0.5 * (body.mass * vc.norm_squared() + w.dot(&(iw * w)));
+            // ωᵀ (R I Rᵀ) ω with the angular velocity in body axes.
+            let wb = r.tr_mul(&d.w[b]);
+            t += 0.5 * (body.mass * vc.norm_squared() + wb.dot(&(body.inertia * wb)));
             v -= body.mass * self.gravity.dot(&c);
         }
         let pe = |jt: &crate::model::Joint, q: f64| {

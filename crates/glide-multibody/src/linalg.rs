@@ -44,6 +44,12 @@ pub fn lu(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
 
 /// Solves `A x = b` in place with the factors from [`lu`].
 pub fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
+    lu_solve_rows::<1>(a, n, piv, b[..n].as_chunks_mut().0);
+}
+
+/// [`lu_solve`] by dot products (the tests' second implementation).
+#[cfg(test)]
+fn lu_solve_dot(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
     let b = &mut b[..n];
     for k in 0..n {
         b.swap(k, piv[k]);
@@ -262,7 +268,7 @@ mod tests {
             lu_solve_multi(&a, n, &piv, &mut b, m);
             for (c, col) in cols.iter().enumerate() {
                 let mut x = col.clone();
-                lu_solve(&a, n, &piv, &mut x);
+                lu_solve_dot(&a, n, &piv, &mut x);
                 for i in 0..n {
                     assert!((x[i] - b[i * m + c]).abs() < 1e-13, "m = {m}");
                     let ax: f64 = (0..n).map(|j| a0[i * n + j] * x[j]).sum();
