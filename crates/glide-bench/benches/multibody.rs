@@ -1,7 +1,8 @@
 //! Multibody benchmarks (divan) on the Isoglide3 mechanism (10 bodies, 12 joints, 2 cut joints closing the
 //! loops, 3 redundant constraints): the full loop-closure solve, the block's per-evaluation state update
 //! (one Newton correction), one forward-dynamics evaluation, a whole solver stage, 10 s of motion at a 1 ms
-//! rk4 step through the engine (`Ig3Mechanism` holding the static forces), and the paper's circle diagrams.
+//! rk4 step through the engine (`Ig3Mechanism` driven by sines about a spring-damper, `glide_bench::IG3_MOTION`),
+//! and the paper's circle diagrams.
 //!
 //! Run with `cargo bench -p glide-bench --bench multibody`. Results: docs/PERFORMANCE.md.
 
@@ -113,7 +114,7 @@ fn rhs_solve_and_dynamics(b: Bencher) {
     });
 }
 
-/// 10 s at a 1 ms rk4 step of the Isoglide3 holding its pose under the static forces, through the engine.
+/// 10 s of Isoglide3 motion at a 1 ms rk4 step through the engine (`glide_bench::IG3_MOTION`).
 #[divan::bench(sample_count = 10)]
 fn ig3_10s_rk4_1ms(b: Bencher) {
     let mut reg = glide_core::Registry::new();
@@ -122,8 +123,8 @@ fn ig3_10s_rk4_1ms(b: Bencher) {
     glide_ig3::blocks::register(&mut reg).expect("register");
 
     let l = glide_diagram::load_str(
-        "ig3_hold.ron",
-        glide_bench::IG3_HOLD,
+        "ig3_motion.ron",
+        glide_bench::IG3_MOTION,
         std::path::Path::new("."),
         &reg,
         &glide_diagram::LoadOptions::default(),

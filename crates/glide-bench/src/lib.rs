@@ -168,13 +168,32 @@ pub fn mixed_100() -> Model {
     b.compile().expect("mixed model compiles")
 }
 
-/// The Isoglide3 holding a point of the paper's circle under its static slider forces: the model of the
+/// Ten seconds of Isoglide3 motion: the slider forces are the static ones at the home pose plus 20 N sines at
+/// 0.5 Hz (three phases) and a spring-damper about home (400 N/m, 40 N·s/m, through Gain and Sum blocks), so
+/// the platform keeps moving, about ±6 cm at up to 0.2 m/s, without leaving the workspace. The model of the
 /// `ig3_10s_rk4_1ms` benchmark and the `profile_ig3` example.
-pub const IG3_HOLD: &str = r#"Diagram(
-    name: "ig3_hold",
+///
+/// (A robot merely holding its pose is no benchmark: its state changes by less than an ulp per stage, so the
+/// Mechanism block's exact evaluation memo skips most of the work.)
+pub const IG3_MOTION: &str = r#"Diagram(
+    name: "ig3_motion",
     blocks: {
-        "f": Constant(value: [0.5437582576711963, -7.862518814273431, 74.2274163085558]),
+        "drive": Sine(amplitude: [20.0, 20.0, 20.0], frequency: 3.141592653589793,
+                      phase: [0.0, 1.5707963267948966, 0.7],
+                      bias: [0.5437582576711963, -7.862518814273431, 74.2274163085558]),
         "robot": Ig3Mechanism(),
+        "d": Selector(indices: [0, 4, 8]),
+        "v": Selector(indices: [0, 4, 8]),
+        "offset": Sum(signs: "+-"),
+        "home": Constant(value: [0.5, 0.25, 0.35]),
+        "spring": Gain(k: -400.0),
+        "damper": Gain(k: -40.0),
+        "force": Sum(signs: "+++"),
     },
-    connections: [("f", "robot.force")],
+    connections: [
+        ("robot.q", "d"), ("robot.qd", "v"),
+        ("d", "offset.in1"), ("home", "offset.in2"), ("offset", "spring"), ("v", "damper"),
+        ("drive", "force.in1"), ("spring", "force.in2"), ("damper", "force.in3"),
+        ("force", "robot.force"),
+    ],
 )"#;
