@@ -20,7 +20,7 @@ fn main() {
         Some(path) => {
             let l =
                 glide_diagram::load_file(std::path::Path::new(&path), &reg, &opts).expect("loads");
-            let mut o = l.options.clone();
+            let mut o = l.options;
             o.stop_time = o.start_time + secs;
             (l, o)
         }
