@@ -37,13 +37,6 @@ impl Mechanism {
         d.iw_ready = true;
     }
 
-    /// World centres of mass of the bodies into `d.cw` (after [`Mechanism::fk`]).
-    fn centres_of_mass(&self, d: &mut Data) {
-        for (b, body) in self.bodies.iter().enumerate().skip(1) {
-            d.cw[b] = d.pos[b] + d.rot[b] * body.com;
-        }
-    }
-
     /// Mass matrix into `d.mass` (composite rigid bodies in world coordinates; after [`Mechanism::fk`]).
     pub fn mass_matrix(&self, d: &mut Data) {
         self.world_inertias(d);
@@ -290,10 +283,10 @@ impl Mechanism {
         Ok(())
     }
 
-    /// What [`Mechanism::project`] needs: the centres of mass, the q̈ = 0 accelerations and offset, the
+    /// What [`Mechanism::project`] needs: the world inertias, the q̈ = 0 accelerations and offset, the
     /// applied forces, and the known part of q̈, `q̈₀ = N_P ü_P + g`, in `d.qdd`.
     fn projection_inputs(&self, d: &mut Data, force: &[f64], driven_acc: &[f64]) {
-        self.centres_of_mass(d);
+        self.world_inertias(d);
         self.accel_offset(d);
         self.applied_forces(d, force);
         let ni = self.ind.len();
@@ -317,9 +310,6 @@ impl Mechanism {
     ///
     /// `F` is the number of free coordinates for `F ≤ 4` (loops of known length, unrolled); above, `F` is
     /// a capacity and `nf_dyn` the count.
-    // Not inlined: the large-capacity variants' stack arrays would otherwise size (and probe) the caller's
-    // frame on every call.
-    #[inline(never)]
     pub(crate) fn project<const F: usize>(&self, d: &mut Data, nf_dyn: usize) {
         let nf = if F <= 4 { F } else { nf_dyn };
         debug_assert!(nf == nf_dyn && nf <= F);
@@ -395,26 +385,20 @@ impl Mechanism {
                 }
                 continue;
             }
-            // Angular terms in body axes, where the inertia is the file's (no world inertia needed):
-            // ω_a · (R I Rᵀ) ω_b = (Rᵀ ω_a) · I (Rᵀ ω_b).
-            let r = &d.rot[b];
-            let inertia = &self.bodies[b].inertia;
+            let iw = d.iw[b];
             let w = d.w[b];
             let al = d.al[b] + dal;
             let ac = d.a0[b] + da0 + al.cross(&c) + w.cross(&(d.v0[b] + w.cross(&c)));
             let f = (ac - self.gravity) * m;
-            let wb = r.tr_mul(&w);
-            let nc = inertia * r.tr_mul(&al) + wb.cross(&(inertia * wb));
-            let mut wab = [V3::zeros(); F];
+            let nc = iw * al + w.cross(&(iw * w));
             let mut ia = [V3::zeros(); F];
             for a in 0..nf {
                 let wa = cw[a];
                 cv[a] += wa.cross(&c);
-                wab[a] = r.tr_mul(&wa);
-                ia[a] = inertia * wab[a];
-                rhs[a] -= wab[a].dot(&nc) + cv[a].dot(&f);
+                ia[a] = iw * wa;
+                rhs[a] -= wa.dot(&nc) + cv[a].dot(&f);
                 for bb in 0..=a {
-                    red[a][bb] += m * cv[a].dot(&cv[bb]) + wab[a].dot(&ia[bb]);
+                    red[a][bb] += m * cv[a].dot(&cv[bb]) + wa.dot(&ia[bb]);
                 }
             }
         }
@@ -601,7 +585,6 @@ impl Mechanism {
         let n = self.n_coords();
         let nr = self.rows.len();
         let r = self.sel_rows.len();
-        self.world_inertias(d);
         self.residual_forces(d);
         d.lambda[..nr].fill(0.0);
         if r > 0 {
