@@ -10,7 +10,8 @@
 //!   rows and the independent coordinates: redundant constraints are counted, never an error.
 //! - [`Data`]: per-evaluation buffers. Positions of the dependent coordinates come from a Newton solve of
 //!   the loop-closure equations (so constraint drift cannot build up), velocities from `q̇ = N u̇`; the
-//!   dynamics is reduced onto the independent coordinates: `Nᵀ M N ü = Nᵀ (Q − c − M g)`.
+//!   dynamics is formed directly in the independent coordinates, `Nᵀ M N ü = Nᵀ (Q − c − M g)`, by projected
+//!   Newton–Euler (Kane's equations) without the coordinate mass matrix.
 //! - [`block`]: the `Mechanism` diagram block.
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
