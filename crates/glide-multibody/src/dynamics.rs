@@ -310,6 +310,9 @@ impl Mechanism {
     ///
     /// `F` is the number of free coordinates for `F ≤ 4` (loops of known length, unrolled); above, `F` is
     /// a capacity and `nf_dyn` the count.
+    // Not inlined: the large-capacity variants' stack arrays (37 KB for 64) would otherwise size, and
+    // probe, the caller's frame on every call.
+    #[inline(never)]
     pub(crate) fn project<const F: usize>(&self, d: &mut Data, nf_dyn: usize) {
         let nf = if F <= 4 { F } else { nf_dyn };
         debug_assert!(nf == nf_dyn && nf <= F);
