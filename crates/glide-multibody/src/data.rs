@@ -164,13 +164,13 @@ impl Data {
     }
 
     /// Velocity of the body point at world position `r`.
-    #[inline]
+    #[inline(always)]
     pub fn point_velocity(&self, b: usize, r: &V3) -> V3 {
         self.v0[b] + self.w[b].cross(r)
     }
 
     /// Acceleration of the body point at world position `r` (after the accelerations are computed).
-    #[inline]
+    #[inline(always)]
     pub fn point_acceleration(&self, b: usize, r: &V3) -> V3 {
         self.a0[b] + self.al[b].cross(r) + self.w[b].cross(&self.point_velocity(b, r))
     }
@@ -301,7 +301,7 @@ impl Mechanism {
     }
 
     /// World positions of a row's parent and child frame origins.
-    #[inline]
+    #[inline(always)]
     fn row_points(&self, d: &Data, r: &Row) -> (V3, V3) {
         (
             d.pos[r.parent] + d.rot[r.parent] * r.pp,
@@ -310,6 +310,7 @@ impl Mechanism {
     }
 
     /// The value of a row.
+    #[inline(always)]
     pub(crate) fn row_phi(&self, d: &Data, r: &Row) -> f64 {
         let (rp, rc) = self.row_points(d, r);
         match r.kind {
@@ -336,7 +337,7 @@ impl Mechanism {
     }
 
     /// [`Mechanism::row_map`] with the row's frame points already known.
-    #[inline]
+    #[inline(always)]
     fn row_map_at(&self, d: &Data, r: &Row, rp: V3, rc: V3) -> RowMap {
         let zero = V3::zeros();
         let (lc, ac, lp, ap) = match r.kind {
@@ -444,7 +445,7 @@ impl Mechanism {
     }
 
     /// Velocities and accelerations (q̈ = 0) of a row's two frame points.
-    #[inline]
+    #[inline(always)]
     fn point_kinematics(&self, d: &Data, r: &Row) -> PointKin {
         let (rp, rc) = self.row_points(d, r);
         let (p, c) = (r.parent, r.child);
@@ -464,6 +465,7 @@ impl Mechanism {
     }
 
     /// [`Mechanism::row_gamma`] with the frame points' kinematics already known.
+    #[inline(always)]
     fn gamma_at(&self, d: &Data, r: &Row, k: &PointKin) -> f64 {
         let (p, c) = (r.parent, r.child);
         let (wp, wc) = (d.w[p], d.w[c]);
