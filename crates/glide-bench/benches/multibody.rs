@@ -42,6 +42,20 @@ fn setup() -> (Mechanism, Vec<f64>, Vec<f64>, Vec<f64>) {
     (m, u, ud, guess)
 }
 
+/// The state as integration leaves it: the solved dependent coordinates 1e-10 off the constraints, and
+/// buffers solved there.
+fn off_constraints() -> (Mechanism, Vec<f64>, Vec<f64>, Data, Vec<f64>) {
+    let (m, u, ud, guess) = setup();
+    let mut d = Data::new(&m);
+    m.solve_state(&mut d, &u, &ud, &guess).expect("solves");
+    let mut v = vec![0.0; guess.len()];
+    m.dependent_values(&d, &mut v);
+    for x in &mut v {
+        *x += 1e-10;
+    }
+    (m, u, ud, d, v)
+}
+
 /// Loop closure: Newton on the dependent coordinates from the warm start, then the velocity map.
 #[divan::bench]
 fn solve_state(b: Bencher) {
@@ -57,28 +71,14 @@ fn solve_state(b: Bencher) {
 /// the constraints, as integration leaves them), one Newton correction, the velocity map and body velocities.
 #[divan::bench]
 fn set_state(b: Bencher) {
-    let (m, u, ud, guess) = setup();
-    let mut d = Data::new(&m);
-    m.solve_state(&mut d, &u, &ud, &guess).expect("solves");
-    let mut v = vec![0.0; guess.len()];
-    m.dependent_values(&d, &mut v);
-    for x in &mut v {
-        *x += 1e-10;
-    }
+    let (m, u, ud, mut d, v) = off_constraints();
     b.bench_local(|| m.set_state(&mut d, black_box(&u), &ud, &v).expect("ok"));
 }
 
 /// `set_state` and forward dynamics: one solver stage of the Mechanism block.
 #[divan::bench]
 fn stage_set_state_and_dynamics(b: Bencher) {
-    let (m, u, ud, guess) = setup();
-    let mut d = Data::new(&m);
-    m.solve_state(&mut d, &u, &ud, &guess).expect("solves");
-    let mut v = vec![0.0; guess.len()];
-    m.dependent_values(&d, &mut v);
-    for x in &mut v {
-        *x += 1e-10;
-    }
+    let (m, u, ud, mut d, v) = off_constraints();
     let f = [1.0, -8.0, 74.0];
     let mut udd = [0.0; 3];
     b.bench_local(|| {

@@ -246,8 +246,6 @@ impl Mechanism {
         udd: &mut [f64],
     ) -> Result<(), MechError> {
         self.projection_inputs(d, force, driven_acc);
-        let n = self.n_coords();
-        let ni = self.ind.len();
         let nf = self.n_free;
         match nf {
             0 => {}
@@ -263,6 +261,15 @@ impl Mechanism {
                 )));
             }
         }
+        self.solve_reduced(d, udd)
+    }
+
+    /// Solves the reduced system in `d.red`, `d.rhs` (`nf × nf`, symmetric) for the free accelerations `udd`
+    /// by Cholesky, and adds `N ü` to `d.qdd`.
+    fn solve_reduced(&self, d: &mut Data, udd: &mut [f64]) -> Result<(), MechError> {
+        let n = self.n_coords();
+        let ni = self.ind.len();
+        let nf = self.n_free;
         let red = &mut d.red[..nf * nf];
         if !linalg::cholesky(red, nf) {
             return Err(MechError::Solve(
@@ -459,23 +466,7 @@ impl Mechanism {
                 d.red[a * nf + b] = s;
             }
         }
-        if !linalg::cholesky(&mut d.red[..nf * nf], nf) {
-            return Err(MechError::Solve(
-                "the reduced mass matrix is not positive definite (a body without inertia in some direction, \
-                 or a singular configuration)"
-                    .into(),
-            ));
-        }
-        linalg::cholesky_solve(&d.red[..nf * nf], nf, &mut d.rhs[..nf]);
-        udd[..nf].copy_from_slice(&d.rhs[..nf]);
-        for k in 0..n {
-            let mut s = 0.0;
-            for a in 0..nf {
-                s += d.nmat[k * ni + a] * d.rhs[a];
-            }
-            d.qdd[k] += s;
-        }
-        Ok(())
+        self.solve_reduced(d, udd)
     }
 
     /// The right-hand side of the free independent coordinates: positions and velocities from (`u`, `ud`)
