@@ -46,9 +46,10 @@ pub struct Data {
     pub(crate) nmat: Vec<f64>,
     /// Acceleration offset `q̈ = N ü + g`.
     pub(crate) gv: Vec<f64>,
-    /// Mass matrix (coordinates²).
+    /// Mass matrix (coordinates², after [`Mechanism::mass_matrix`]).
     pub mass: Vec<f64>,
-    /// Bias forces: Coriolis, centrifugal and gravity (`M q̈ + c = Q + Jᵀ λ`).
+    /// Bias forces: Coriolis, centrifugal and gravity (`M q̈ + c = Q + Jᵀ λ`; after
+    /// [`Mechanism::bias_forces`]).
     pub bias: Vec<f64>,
     /// Applied generalized forces: actuation, springs, dampers, limit stops.
     pub applied: Vec<f64>,

@@ -113,10 +113,12 @@ impl Mechanism {
         (n + c.cross(&f), f)
     }
 
-    /// Bias forces `c(q, q̇)` (Coriolis, centrifugal, gravity) into `d.bias` by Newton–Euler with q̈ = 0
-    /// (after the world inertias and the q̈ = 0 accelerations).
-    #[cfg(test)]
-    pub(crate) fn bias_forces(&self, d: &mut Data) {
+    /// Bias forces `c(q, q̇)` (Coriolis, centrifugal, gravity) into `d.bias`, by Newton–Euler with q̈ = 0
+    /// (after positions and velocities, e.g. [`Mechanism::solve_state`]). The forward dynamics does not need
+    /// them; this is for inspection and the tests' second method.
+    pub fn bias_forces(&self, d: &mut Data) {
+        self.world_inertias(d);
+        self.accelerations(d, false);
         self.tree_forces(d);
         let n = self.n_coords();
         d.bias[..n].copy_from_slice(&d.t1[..n]);
