@@ -253,6 +253,19 @@ impl Mechanism {
         }
     }
 
+    /// Coordinate `k`'s motion axis, the body twist per unit rate: angular part and linear part at the
+    /// world origin, `(z, o × z)` for a revolute joint and `(0, z)` for a prismatic one (after
+    /// [`Mechanism::fk`]).
+    #[inline(always)]
+    pub(crate) fn motion_axis(&self, d: &Data, k: usize) -> (V3, V3) {
+        let z = d.z[k];
+        if self.revolute[k] {
+            (z, d.o[k].cross(&z))
+        } else {
+            (V3::zeros(), z)
+        }
+    }
+
     /// Body velocities from `d.qd` (after [`Mechanism::fk`]).
     pub fn velocities(&self, d: &mut Data) {
         for &j in &self.tree {
@@ -260,14 +273,9 @@ impl Mechanism {
             let (p, c) = (jt.parent, jt.child);
             let (mut w, mut v) = (d.w[p], d.v0[p]);
             if let Some(k) = jt.coord {
-                let qd = d.qd[k];
-                match jt.kind {
-                    JointKind::Revolute => {
-                        w += d.z[k] * qd;
-                        v += d.o[k].cross(&d.z[k]) * qd;
-                    }
-                    _ => v += d.z[k] * qd,
-                }
+                let (sw, sv) = self.motion_axis(d, k);
+                w += sw * d.qd[k];
+                v += sv * d.qd[k];
             }
             d.w[c] = w;
             d.v0[c] = v;
@@ -284,10 +292,7 @@ impl Mechanism {
             if let Some(k) = jt.coord {
                 // ṡ q̇ = (V_c ×ₘ s) q̇ with V_c the child's spatial velocity, plus s q̈.
                 let (wc, vc) = (d.w[c], d.v0[c]);
-                let (sw, sv) = match jt.kind {
-                    JointKind::Revolute => (d.z[k], d.o[k].cross(&d.z[k])),
-                    _ => (V3::zeros(), d.z[k]),
-                };
+                let (sw, sv) = self.motion_axis(d, k);
                 let qd = d.qd[k];
                 al += wc.cross(&sw) * qd;
                 a += (wc.cross(&sv) + vc.cross(&sw)) * qd;
@@ -713,14 +718,9 @@ impl Mechanism {
                 d.o[k] = ok + v + w.cross(&ok);
                 let i = self.dep_slot[k];
                 if i != usize::MAX {
-                    let dq = d.t2[i];
-                    match jt.kind {
-                        JointKind::Revolute => {
-                            w += d.z[k] * dq;
-                            v += d.o[k].cross(&d.z[k]) * dq;
-                        }
-                        _ => v += d.z[k] * dq,
-                    }
+                    let (sw, sv) = self.motion_axis(d, k);
+                    w += sw * d.t2[i];
+                    v += sv * d.t2[i];
                 }
             }
             d.ch[c] = w;

@@ -72,16 +72,8 @@ impl Mechanism {
             let b = jt.child;
             let (m, h, jj) = (d.cm[b], d.ch[b], d.cj[b]);
             // F = I_C s: top (moment) = J ω + h × v, bottom (force) = m v − h × ω.
-            let (top, bot) = match jt.kind {
-                JointKind::Revolute => {
-                    let (w, v) = (d.z[k], d.o[k].cross(&d.z[k]));
-                    (jj * w + h.cross(&v), v * m - h.cross(&w))
-                }
-                _ => {
-                    let v = d.z[k];
-                    (h.cross(&v), v * m)
-                }
-            };
+            let (w, v) = self.motion_axis(d, k);
+            let (top, bot) = (jj * w + h.cross(&v), v * m - h.cross(&w));
             for &l in &self.path[b] {
                 let v = self.s_dot(d, l, &top, &bot);
                 d.mass[l * n + k] = v;
@@ -361,22 +353,13 @@ impl Mechanism {
             let (mut dal, mut da0) = (d.dal[p], d.da0[p]);
             if let Some(k) = jt.coord {
                 let nk = &d.nmat[k * ni..k * ni + nf];
-                let qdd = d.qdd[k];
-                let z = d.z[k];
-                if self.revolute[k] {
-                    let sv = d.o[k].cross(&z);
-                    for a in 0..nf {
-                        cw[a] += z * nk[a];
-                        cv[a] += sv * nk[a];
-                    }
-                    dal += z * qdd;
-                    da0 += sv * qdd;
-                } else {
-                    for a in 0..nf {
-                        cv[a] += z * nk[a];
-                    }
-                    da0 += z * qdd;
+                let (sw, sv) = self.motion_axis(d, k);
+                for a in 0..nf {
+                    cw[a] += sw * nk[a];
+                    cv[a] += sv * nk[a];
                 }
+                dal += sw * d.qdd[k];
+                da0 += sv * d.qdd[k];
             }
             d.jw[b * ni..b * ni + nf].copy_from_slice(&cw[..nf]);
             d.jv[b * ni..b * ni + nf].copy_from_slice(&cv[..nf]);
