@@ -5,7 +5,9 @@ use glide_core::{
     Params, PortDecl, PortDoc, SampleTime, StateMut, Width, ZcDirection,
 };
 
-use crate::{at, expand_width};
+use glide_core::kernel::KernelBuilder;
+
+use crate::{at, copy_of, expand_width};
 
 /// When an external reset fires.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -137,6 +139,19 @@ impl Block for Integrator {
             *x = at(x0, i).clamp(at(lo, i), at(up, i).max(at(lo, i)));
         }
         Ok(())
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        // Without limits: `y = x` and `ẋ = u` (the limited integrator's clamp and stop are left to the
+        // block).
+        if self.has_upper() || self.has_lower() {
+            return;
+        }
+        for i in 0..kb.n_states() {
+            let (x, u) = (kb.state(i), kb.input(0, i));
+            kb.output(0, i, copy_of(kb, x));
+            kb.derivative(i, copy_of(kb, u));
+        }
     }
 
     #[inline]

@@ -5,7 +5,9 @@ use glide_core::{
     PortDoc, SampleTime, StateMut,
 };
 
-use crate::{at, sample_time, sample_time_doc};
+use glide_core::kernel::{Affine, KernelBuilder, Post};
+
+use crate::{at, bcast, sample_time, sample_time_doc};
 
 fn limits(
     p: &Params,
@@ -63,6 +65,27 @@ impl Block for Saturation {
             w[0],
             &[("lower", self.lower.len()), ("upper", self.upper.len())],
         )
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        // `u.max(lo).min(hi)`, as in `outputs`.
+        let (nl, nh) = (kb.param_len(0), kb.param_len(1));
+        for i in 0..kb.output_width(0) {
+            let post = Post::Clamp {
+                lo: kb.param(0, bcast(nl, i)),
+                hi: kb.param(1, bcast(nh, i)),
+            };
+            let terms = vec![(kb.literal(1.0), kb.input(0, i))];
+            kb.output(
+                0,
+                i,
+                Affine {
+                    init: -0.0,
+                    terms,
+                    post,
+                },
+            );
+        }
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

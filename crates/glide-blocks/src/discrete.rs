@@ -5,7 +5,9 @@ use glide_core::{
     PortDoc, SampleTime, StateMut,
 };
 
-use crate::{expand_width, sample_time, sample_time_doc};
+use glide_core::kernel::KernelBuilder;
+
+use crate::{copy_of, expand_width, sample_time, sample_time_doc};
 
 /// `y[k] = x[k]`, `x[k+1] = u[k]`: delays its input by one sample.
 #[derive(Debug, Clone)]
@@ -38,6 +40,13 @@ impl Block for UnitDelay {
             *x = crate::at(x0, i);
         }
         Ok(())
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        for i in 0..kb.output_width(0) {
+            let x = kb.discrete_state(i);
+            kb.output(0, i, copy_of(kb, x));
+        }
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -113,6 +122,13 @@ pub struct ZeroOrderHold {
 impl Block for ZeroOrderHold {
     fn interface(&self) -> Interface {
         crate::siso(true).sample_time(self.sample_time)
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        for i in 0..kb.output_width(0) {
+            let u = kb.input(0, i);
+            kb.output(0, i, copy_of(kb, u));
+        }
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

@@ -221,6 +221,20 @@ pub(crate) fn siso(feedthrough: bool) -> glide_core::Interface {
     )
 }
 
+/// Index of element `i` in a value of length `len` that is a scalar (broadcast) or one value per element.
+#[inline]
+pub(crate) fn bcast(len: usize, i: usize) -> usize {
+    if len == 1 { 0 } else { i }
+}
+
+/// `y = s` as a kernel expression: `-0.0 + 1·s`, which is `s` bit for bit.
+pub(crate) fn copy_of(
+    k: &glide_core::kernel::KernelBuilder<'_>,
+    s: glide_core::kernel::Src,
+) -> glide_core::kernel::Affine {
+    glide_core::kernel::Affine::sum(vec![(k.literal(1.0), s)])
+}
+
 /// Element `i` of a parameter given as a scalar (broadcast) or one value per element.
 #[inline]
 pub(crate) fn at(v: &[f64], i: usize) -> f64 {

@@ -7,7 +7,9 @@ use glide_core::{
     PortDecl, PortDoc, SampleTime, StateMut, Width,
 };
 
-use crate::{sample_time, sample_time_doc};
+use glide_core::kernel::{Affine, KernelBuilder, Post};
+
+use crate::{copy_of, sample_time, sample_time_doc};
 
 /// `x' = A x + B u, y = C x + D u` (continuous) or `x[k+1] = A x[k] + B u[k], y[k] = C x[k] + D u[k]`
 /// (discrete), matrices row-major.
@@ -251,6 +253,51 @@ impl Block for LtiBlock {
             s.x.copy_from_slice(x0)
         }
         Ok(())
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        // Continuous only (a discrete block's outputs read its discrete state at hits; not worth it).
+        if self.sample_time.is_some() {
+            return;
+        }
+        let s = &self.sys;
+        let (n, m) = (s.n, s.m);
+        let lin = |kb: &mut KernelBuilder<'_>, init: f64, xs: &[f64], us: &[f64]| {
+            let mut terms = Vec::with_capacity(n + m);
+            for (j, &a) in xs.iter().enumerate() {
+                terms.push((kb.literal(a), kb.state(j)));
+            }
+            for (j, &b) in us.iter().enumerate() {
+                terms.push((kb.literal(b), kb.input(0, j)));
+            }
+            Affine {
+                init,
+                terms,
+                post: Post::None,
+            }
+        };
+        // `Lti::output`: the single-input single-output row is `sum(c x) + d u` (starting at −0), the
+        // general rows start at 0.
+        for i in 0..s.p {
+            let init = if s.p == 1 && m == 1 { -0.0 } else { 0.0 };
+            let e = lin(kb, init, &s.c[i * n..(i + 1) * n], &s.d[i * m..(i + 1) * m]);
+            kb.output(0, i, e);
+        }
+        // `Lti::step`: the companion form's shifted states and last row, or the general rows.
+        if s.companion && n > 0 {
+            for i in 0..n - 1 {
+                let x = kb.state(i + 1);
+                kb.derivative(i, copy_of(kb, x));
+            }
+            let mut e = lin(kb, -0.0, &s.a[(n - 1) * n..], &[]);
+            e.terms.push((kb.literal(1.0), kb.input(0, 0)));
+            kb.derivative(n - 1, e);
+        } else {
+            for i in 0..n {
+                let e = lin(kb, 0.0, &s.a[i * n..(i + 1) * n], &s.b[i * m..(i + 1) * m]);
+                kb.derivative(i, e);
+            }
+        }
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

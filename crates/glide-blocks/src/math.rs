@@ -5,7 +5,9 @@ use glide_core::{
     Params, PortDecl, PortDoc, SampleTime, Width,
 };
 
-use crate::{sample_time, sample_time_doc};
+use glide_core::kernel::{Affine, KernelBuilder};
+
+use crate::{bcast, sample_time, sample_time_doc};
 
 /// `y = k u` with `k` a scalar, a vector (element-wise) or a matrix (`rows × cols`, row-major).
 #[derive(Debug, Clone)]
@@ -57,6 +59,20 @@ impl Block for Gain {
                 }
                 Ok(Layout::outputs(vec![self.k.len()]))
             }
+        }
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        // The three cases of `outputs`, term for term.
+        let (nu, nk) = (kb.input_widths()[0], kb.param_len(0));
+        for i in 0..kb.output_width(0) {
+            let terms = match self.matrix {
+                Some((_, c)) => (0..c)
+                    .map(|j| (kb.param(0, i * c + j), kb.input(0, j)))
+                    .collect(),
+                None => vec![(kb.param(0, bcast(nk, i)), kb.input(0, bcast(nu, i)))],
+            };
+            kb.output(0, i, Affine::sum(terms));
         }
     }
 
@@ -169,18 +185,34 @@ impl Block for Sum {
     }
 
     #[inline]
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        // `outputs` starts every element at −0 and adds sign × input in port order.
+        for i in 0..kb.output_width(0) {
+            let terms = self
+                .signs
+                .iter()
+                .enumerate()
+                .map(|(p, &s)| {
+                    let w = kb.input_widths()[p];
+                    (kb.literal(s), kb.input(p, bcast(w, i)))
+                })
+                .collect();
+            kb.output(0, i, Affine::sum(terms));
+        }
+    }
+
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
         let y = y.port(0);
         if let [yi] = y {
-            // Scalar sum: accumulate in a register.
-            let mut acc = 0.0;
+            // Scalar sum: accumulate in a register, from the additive identity −0 (a sum of −0 terms is −0).
+            let mut acc = -0.0;
             for (i, &s) in self.signs.iter().enumerate() {
                 acc += s * cx.input(i)[0];
             }
             *yi = acc;
             return Ok(());
         }
-        y.fill(0.0);
+        y.fill(-0.0);
         for (i, &s) in self.signs.iter().enumerate() {
             let u = cx.input(i);
             if u.len() == 1 {

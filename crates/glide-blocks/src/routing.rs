@@ -5,7 +5,9 @@ use glide_core::{
     PortDecl, PortDoc, SampleTime, Width,
 };
 
-use crate::{expand_width, sample_time, sample_time_doc};
+use glide_core::kernel::KernelBuilder;
+
+use crate::{copy_of, expand_width, sample_time, sample_time_doc};
 
 /// Concatenates its inputs into one vector.
 #[derive(Debug, Clone)]
@@ -27,6 +29,17 @@ impl Block for Mux {
     fn assumed_input_widths(&self, known: &[Option<usize>]) -> Option<Vec<usize>> {
         // Unknown inputs of a mux in a loop are assumed scalar (checked later).
         Some(known.iter().map(|w| w.unwrap_or(1)).collect())
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        let mut k = 0;
+        for i in 0..self.inputs {
+            for e in 0..kb.input_widths()[i] {
+                let u = kb.input(i, e);
+                kb.output(0, k, copy_of(kb, u));
+                k += 1;
+            }
+        }
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -123,6 +136,17 @@ impl Block for Demux {
                     ));
                 }
                 Ok(Layout::outputs(vec![n / self.outputs; self.outputs]))
+            }
+        }
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        let mut k = 0;
+        for p in 0..self.outputs {
+            for e in 0..kb.output_width(p) {
+                let u = kb.input(0, k);
+                kb.output(p, e, copy_of(kb, u));
+                k += 1;
             }
         }
     }
@@ -225,6 +249,13 @@ impl Block for Selector {
             return Err(format!("index {i} is outside the input of width {}", w[0]));
         }
         Ok(Layout::outputs(vec![self.indices.len()]))
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        for (k, &i) in self.indices.iter().enumerate() {
+            let u = kb.input(0, i);
+            kb.output(0, k, copy_of(kb, u));
+        }
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

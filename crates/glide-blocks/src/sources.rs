@@ -5,7 +5,9 @@ use glide_core::{
     Params, PortDecl, PortDoc, SampleTime, StateMut, Width,
 };
 
-use crate::{sample_time, sample_time_doc};
+use glide_core::kernel::{Affine, KernelBuilder, Post};
+
+use crate::{bcast, sample_time, sample_time_doc};
 
 /// A constant vector.
 #[derive(Debug, Clone)]
@@ -124,6 +126,31 @@ impl Block for Step {
     fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
         s.work[0] = f64::from(u8::from(cx.t() >= cx.scalar(0)));
         Ok(())
+    }
+
+    fn kernel(&self, kb: &mut KernelBuilder<'_>) {
+        // Continuous: the switch is the flag the time event sets in work[0]; a discrete step compares
+        // times, which the kernel operations do not.
+        if !self.continuous() {
+            return;
+        }
+        let (nb, na) = (kb.param_len(1), kb.param_len(2));
+        for i in 0..kb.output_width(0) {
+            let post = Post::Select {
+                cond: kb.work(0),
+                on: kb.param(2, bcast(na, i)),
+                off: kb.param(1, bcast(nb, i)),
+            };
+            kb.output(
+                0,
+                i,
+                Affine {
+                    init: 0.0,
+                    terms: vec![],
+                    post,
+                },
+            );
+        }
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

@@ -65,6 +65,10 @@ enum Cmd {
         /// No progress bar and no summary.
         #[arg(long, short)]
         quiet: bool,
+        /// Call every block through its methods instead of the inline kernels of the simple blocks (a
+        /// check: the results are bitwise the same, the run slower).
+        #[arg(long)]
+        no_inline_kernels: bool,
     },
     /// Load and compile a diagram without running it.
     #[command(after_help = AFTER_HELP)]
@@ -1068,6 +1072,7 @@ fn dispatch(cli: Cli) -> u8 {
             set,
             replace,
             quiet,
+            no_inline_kernels,
         } => run(
             &reg,
             &file,
@@ -1077,6 +1082,7 @@ fn dispatch(cli: Cli) -> u8 {
             step,
             (set, replace),
             quiet,
+            no_inline_kernels,
         ),
         Cmd::Check { file, set, replace } => match load(&reg, &file, (set, replace)) {
             Ok(l) => {
@@ -1128,9 +1134,19 @@ fn dispatch(cli: Cli) -> u8 {
 type Edits = (Vec<String>, Vec<String>);
 
 fn load(reg: &Registry, file: &Path, (set, replace): Edits) -> Result<Loaded, u8> {
+    load_with(reg, file, (set, replace), false)
+}
+
+fn load_with(
+    reg: &Registry,
+    file: &Path,
+    (set, replace): Edits,
+    no_inline_kernels: bool,
+) -> Result<Loaded, u8> {
     let opts = LoadOptions {
         overrides: set,
         replace,
+        no_inline_kernels,
     };
     load_file(file, reg, &opts).map_err(|e| {
         eprint!("{}", e.render());
@@ -1198,8 +1214,9 @@ fn run(
     step: Option<f64>,
     set: Edits,
     quiet: bool,
+    no_inline_kernels: bool,
 ) -> u8 {
-    let loaded = match load(reg, file, set) {
+    let loaded = match load_with(reg, file, set, no_inline_kernels) {
         Ok(l) => l,
         Err(c) => return c,
     };

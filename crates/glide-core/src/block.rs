@@ -5,6 +5,7 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 
 use crate::context::Bufs;
+use crate::kernel::KernelBuilder;
 use crate::model::Slot;
 use crate::record::BlockLog;
 use crate::sample::SampleTime;
@@ -469,6 +470,12 @@ pub trait Block: Send + Sync + fmt::Debug {
 
     /// Computes the outputs at `cx.t()`.
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError>;
+
+    /// States the block's outputs and/or state derivatives as affine expressions the engine runs inline,
+    /// once the layout is known (see [`crate::kernel`]). They must give bitwise what [`Block::outputs`] and
+    /// [`Block::derivatives`] give in every context; a part left incomplete (an output element or a
+    /// derivative not stated) is called as usual. Default: none.
+    fn kernel(&self, _k: &mut KernelBuilder<'_>) {}
 
     /// Computes the time derivatives of the continuous states.
     fn derivatives(&self, _cx: &Cx<'_>, _dx: &mut [f64]) -> Result<(), BlockError> {

@@ -8,7 +8,8 @@ use petgraph::graph::{DiGraph, NodeIndex};
 
 use crate::block::{Block, Interface, Layout, Width};
 use crate::error::{CompileError, CompileErrorKind as K, Subject};
-use crate::model::{Copy, Model, Pin, Rate, Slot, next_model_id};
+use crate::kernel::{KernelBuilder, Kernels};
+use crate::model::{Copy, Exec, Model, Pin, Rate, Slot, next_model_id};
 use crate::sample::SampleTime;
 
 /// One end of a connection: `block.port[range]`. The port may be omitted when the block has exactly one port
@@ -94,6 +95,7 @@ pub struct DiagramBuilder {
     blocks: Vec<(String, Box<dyn Block>)>,
     links: Vec<(Endpoint, Endpoint)>,
     logs: Vec<Endpoint>,
+    no_kernels: bool,
 }
 
 struct Resolved {
@@ -131,6 +133,13 @@ impl DiagramBuilder {
     pub fn log(&mut self, signal: Endpoint) -> usize {
         self.logs.push(signal);
         self.logs.len() - 1
+    }
+
+    /// Whether blocks' inline kernels are used (default: yes). Off, every block is called through its
+    /// [`Block`] methods; results are bitwise the same, only slower (a check on the kernels).
+    pub fn inline_kernels(&mut self, on: bool) -> &mut Self {
+        self.no_kernels = !on;
+        self
     }
 
     /// Compiles the diagram, reporting every problem found.
@@ -722,6 +731,8 @@ impl DiagramBuilder {
                 work: nw..nw + cw,
                 zc: nz..nz + cz,
                 gather: g_start..copies.len(),
+                kout: None,
+                kder: None,
                 input_widths,
                 layout,
             });
@@ -786,6 +797,39 @@ impl DiagramBuilder {
             return Err(errs);
         }
 
+        // Inline kernels; their literal coefficients go after the blocks' parameters.
+        let mut kernels = Kernels::default();
+        if !self.no_kernels {
+            let mut lits = Vec::new();
+            for s in &mut slots {
+                let mut kb = KernelBuilder {
+                    pins: &s.pins,
+                    copies: &copies[s.gather.clone()],
+                    input_widths: &s.input_widths,
+                    pouts: &s.pouts,
+                    pars: &s.pars,
+                    x: (s.x.start, s.x.end),
+                    xd: (s.xd.start, s.xd.end),
+                    work: (s.work.start, s.work.end),
+                    outs: vec![None; s.y.len()],
+                    ders: vec![None; s.x.len()],
+                    valid: true,
+                };
+                s.block.kernel(&mut kb);
+                // An index out of range (a bug in the block's kernel) drops the kernel: the block is called.
+                let (valid, outs, ders) = (kb.valid, kb.outs, kb.ders);
+                if !valid {
+                    continue;
+                }
+                if outs.iter().any(Option::is_some) {
+                    s.kout = kernels.push(&outs, s.y.start, &mut lits, np);
+                }
+                if ders.iter().any(Option::is_some) {
+                    s.kder = kernels.push(&ders, s.x.start, &mut lits, np);
+                }
+            }
+            params.extend_from_slice(&lits);
+        }
         let by_order = |f: &dyn Fn(&Slot) -> bool| {
             order
                 .iter()
@@ -799,6 +843,26 @@ impl DiagramBuilder {
                 .filter(|&b| f(&slots[b]))
                 .collect::<Vec<_>>()
         };
+        // A plan copies each batch's operations into one contiguous run (blocks' own ranges follow slot
+        // order, plans follow evaluation order).
+        let plan =
+            |kernels: &mut Kernels, list: &[usize], pick: &dyn Fn(&Slot) -> Option<(u32, u32)>| {
+                let mut v: Vec<Exec> = Vec::new();
+                for &b in list {
+                    let Some((a, e)) = pick(&slots[b]) else {
+                        v.push(Exec::Block(b));
+                        continue;
+                    };
+                    let start = kernels.ops.len() as u32;
+                    kernels.ops.extend_from_within(a as usize..e as usize);
+                    let end = kernels.ops.len() as u32;
+                    match v.last_mut() {
+                        Some(Exec::Kernels(_, last)) if *last == start => *last = end,
+                        _ => v.push(Exec::Kernels(start, end)),
+                    }
+                }
+                v
+            };
         let eval_order = eval.clone();
         let cont_order = by_eval(&|s| s.rate == Rate::Continuous);
         let const_order = by_eval(&|s| s.rate == Rate::Constant);
@@ -816,19 +880,22 @@ impl DiagramBuilder {
                     .collect(),
             )
         });
+        let cont_plan = plan(&mut kernels, &cont_order, &|s| s.kout);
+        let deriv_plan = plan(&mut kernels, &with_x, &|s| s.kder);
         Ok(Model {
             id: next_model_id(),
+            kernels,
+            cont_plan,
+            deriv_plan,
             ticks,
             slots,
             offsets,
             copies,
             order,
             eval_order,
-            cont_order,
             const_order,
             rates,
             update_blocks,
-            with_x,
             with_zc,
             with_te,
             with_work,

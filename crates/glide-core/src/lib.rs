@@ -13,6 +13,7 @@ mod compile;
 mod context;
 mod error;
 pub mod harness;
+pub mod kernel;
 mod model;
 mod params;
 mod record;

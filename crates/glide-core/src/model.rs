@@ -5,6 +5,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use crate::block::{Block, Interface, Layout, ZcDirection};
 use crate::error::SimError;
+use crate::kernel::Kernels;
 use crate::sample::SampleTime;
 
 /// How a block is scheduled after compilation.
@@ -21,6 +22,9 @@ pub(crate) enum Rate {
 #[repr(C)]
 pub(crate) struct Slot {
     pub(crate) block: Box<dyn Block>,
+    /// The block's output and derivative kernels (ranges of `Model::kernels.ops`), if it has them.
+    pub(crate) kout: Option<(u32, u32)>,
+    pub(crate) kder: Option<(u32, u32)>,
     pub(crate) rate: Rate,
     pub(crate) gather: Range<usize>,
     pub(crate) u: Range<usize>,
@@ -43,6 +47,13 @@ pub(crate) struct Slot {
     pub(crate) iface: Interface,
     pub(crate) layout: Layout,
     pub(crate) input_widths: Vec<usize>,
+}
+
+/// One entry of an evaluation plan: a batch of kernel operations, or a block called through its methods.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Exec {
+    Kernels(u32, u32),
+    Block(usize),
 }
 
 /// Where an input port's values are: in place in the signal buffer (`direct`, fed by one contiguous source)
@@ -79,14 +90,17 @@ pub struct Model {
     pub(crate) order: Vec<usize>,
     /// Output evaluation order: `order`, or with a block repeated where port-level dependencies need it.
     pub(crate) eval_order: Vec<usize>,
-    pub(crate) cont_order: Vec<usize>,
+    /// The continuous blocks in output order, with consecutive kernel blocks merged into one batch of operations.
+    pub(crate) cont_plan: Vec<Exec>,
+    /// The blocks with continuous states, in order, likewise.
+    pub(crate) deriv_plan: Vec<Exec>,
+    pub(crate) kernels: Kernels,
     pub(crate) const_order: Vec<usize>,
     pub(crate) rates: Vec<(f64, f64)>,
     /// Hit times in ticks of the fundamental sample time `(base, [(period_ticks, offset_ticks)])`, when the
     /// rates are commensurate: coincident hits of different rates then share one exact time.
     pub(crate) ticks: Option<(f64, Vec<(u64, u64)>)>,
     pub(crate) update_blocks: Vec<usize>,
-    pub(crate) with_x: Vec<usize>,
     pub(crate) with_zc: Vec<usize>,
     pub(crate) with_te: Vec<usize>,
     pub(crate) with_work: Vec<usize>,
@@ -138,6 +152,16 @@ impl Model {
     /// Whether the model has no blocks.
     pub fn is_empty(&self) -> bool {
         self.slots.is_empty()
+    }
+
+    /// Names of the blocks whose outputs or state derivatives run as inline kernels (see
+    /// [`crate::kernel`]), in model order.
+    pub fn inline_kernel_blocks(&self) -> Vec<&str> {
+        self.slots
+            .iter()
+            .filter(|s| s.kout.is_some() || s.kder.is_some())
+            .map(|s| s.name.as_str())
+            .collect()
     }
 
     /// Index of a block by name.

@@ -4,7 +4,8 @@
 use crate::block::{BlockError, Cx, Event, Outputs, StateMut, ZcDirection};
 use crate::context::{Bufs, Context, Events, Scratch, Signals};
 use crate::error::SimError;
-use crate::model::{Model, Rate, Slot};
+use crate::kernel::{self, Reads};
+use crate::model::{Exec, Model, Rate, Slot};
 use crate::record::Recording;
 use crate::solver::{self, Method, SolverOptions};
 
@@ -155,6 +156,10 @@ fn eval_outputs(
 ) -> Result<(), Halt> {
     let s = &m.slots[b];
     let Signals { y, b: bufs } = sig;
+    if let Some((a, e)) = s.kout {
+        run_kernel_outputs(m, a, e, y, bufs, x);
+        return Ok(());
+    }
     gather(m, s, &mut bufs.u, y);
     // Split the signal buffer around the block's outputs: inputs are read in place from the rest.
     let (lo, rest) = y.split_at_mut(s.y.start);
@@ -179,10 +184,29 @@ fn eval_outputs(
         .map_err(|e| block_err(s, t, e))
 }
 
+#[inline(always)]
+fn run_kernel_outputs(m: &Model, a: u32, e: u32, y: &mut [f64], bufs: &Bufs, x: &[f64]) {
+    let r = Reads {
+        x,
+        xd: &bufs.xd,
+        work: &bufs.work,
+        p: &bufs.p,
+    };
+    kernel::run_outputs(
+        &m.kernels.ops[a as usize..e as usize],
+        &m.kernels.terms,
+        y,
+        &r,
+    );
+}
+
 /// Outputs of the continuous blocks (discrete outputs are held).
 fn outputs_cont(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
-    for &b in &m.cont_order {
-        eval_outputs(m, b, sig, t, x, major)?;
+    for e in &m.cont_plan {
+        match *e {
+            Exec::Kernels(a, e) => run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x),
+            Exec::Block(b) => eval_outputs(m, b, sig, t, x, major)?,
+        }
     }
     Ok(())
 }
@@ -209,7 +233,21 @@ fn outputs_major(
 }
 
 fn derivs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), Halt> {
-    for &b in &m.with_x {
+    for e in &m.deriv_plan {
+        let b = match *e {
+            Exec::Kernels(a, e) => {
+                let r = Reads {
+                    x,
+                    xd: &sig.b.xd,
+                    work: &sig.b.work,
+                    p: &sig.b.p,
+                };
+                let ops = &m.kernels.ops[a as usize..e as usize];
+                kernel::run_derivatives(ops, &m.kernels.terms, dx, &sig.y, &r);
+                continue;
+            }
+            Exec::Block(b) => b,
+        };
         let s = &m.slots[b];
         let Signals { y, b: bufs } = sig;
         gather(m, s, &mut bufs.u, y);
@@ -382,8 +420,21 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
 }
 
 fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
-    // One contiguous pass over each buffer; the search for the culprit runs only when something is off.
-    let finite = |v: &[f64]| v.iter().all(|z| z.is_finite());
+    // One branch-free pass over each buffer (`v · 0` is NaN exactly when `v` is NaN or ±∞, and 0
+    // otherwise, so the sum cannot overflow); the search for the culprit runs only when something is off.
+    let finite = |v: &[f64]| {
+        let mut acc = [0.0f64; 4];
+        let mut chunks = v.chunks_exact(4);
+        for c in &mut chunks {
+            for j in 0..4 {
+                acc[j] += c[j] * 0.0;
+            }
+        }
+        for (j, z) in chunks.remainder().iter().enumerate() {
+            acc[j] += z * 0.0;
+        }
+        (acc[0] + acc[1] + acc[2] + acc[3]) == 0.0
+    };
     if finite(x) && finite(&sig.y) && finite(&sig.b.xd) {
         return Ok(());
     }
@@ -464,11 +515,19 @@ struct Major<'a> {
     m: &'a Model,
     p: &'a Plan,
     grid_i: usize,
+    /// `grid_time(grid_i)`, kept so the step loop does not convert and multiply at every check.
+    grid_t: f64,
 }
 
 impl Major<'_> {
     fn grid_time(&self, i: usize) -> f64 {
         self.p.start + i as f64 * self.p.interval
+    }
+
+    /// Moves to the next grid point.
+    fn next_grid(&mut self) {
+        self.grid_i += 1;
+        self.grid_t = self.grid_time(self.grid_i);
     }
 
     fn next_hit(&self, ev: &Events, r: usize) -> f64 {
@@ -573,10 +632,10 @@ impl Major<'_> {
         check_finite(m, t, x, sig)?;
         // Log the grid point that falls on this time.
         if self.grid_i < self.p.rows {
-            let g = self.grid_time(self.grid_i);
+            let g = self.grid_t;
             if (g - t).abs() <= snap.max(1e-9 * self.p.interval) {
                 log_row(m, rec, g, &sig.y, self.p.rows);
-                self.grid_i += 1;
+                self.next_grid();
             }
         }
         // Discrete updates of the blocks that hit.
@@ -695,6 +754,7 @@ fn run(
         m,
         p: &p,
         grid_i: 0,
+        grid_t: p.start,
     };
     major.run(t, true, x, sig, ev, scr, rec, stats)?;
     if !obs.on_step(t) {
@@ -722,7 +782,7 @@ fn run(
             target = target.min(te);
         }
         if !variable && major.grid_i < p.rows {
-            target = target.min(major.grid_time(major.grid_i));
+            target = target.min(major.grid_t);
         }
         // k1 = f(t, x); the outputs at (t, x) are valid after the major step.
         derivs(m, sig, t, x, &mut w.k[0])?;
@@ -869,17 +929,15 @@ fn run(
         // A step that ends within rounding of a grid point ends exactly on it, so the logged time is the time
         // the outputs are computed at.
         let on_grid = major.grid_i < p.rows && theta_e >= 1.0;
-        let t_e = if on_grid
-            && (major.grid_time(major.grid_i) - t_e).abs()
-                <= 8.0 * f64::EPSILON * t_e.abs().max(1.0)
-        {
-            major.grid_time(major.grid_i)
-        } else {
-            t_e
-        };
+        let t_e =
+            if on_grid && (major.grid_t - t_e).abs() <= 8.0 * f64::EPSILON * t_e.abs().max(1.0) {
+                major.grid_t
+            } else {
+                t_e
+            };
         // Grid points strictly inside the (possibly truncated) step come from the dense output.
         while major.grid_i < p.rows {
-            let g = major.grid_time(major.grid_i);
+            let g = major.grid_t;
             if g >= t_e - 8.0 * f64::EPSILON * t_e.abs().max(1.0) - 1e-9 * p.interval {
                 break;
             }
@@ -887,7 +945,7 @@ fn run(
             solver::interpolate(p.method, th, h_step, x, &w.x1, &w.k, &mut w.xi);
             outputs_cont(m, sig, g, &w.xi, false)?;
             log_row(m, rec, g, &sig.y, p.rows);
-            major.grid_i += 1;
+            major.next_grid();
         }
         if theta_e < 1.0 {
             solver::interpolate(p.method, theta_e, h_step, x, &w.x1, &w.k, &mut w.xi);

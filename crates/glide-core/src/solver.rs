@@ -271,6 +271,49 @@ impl Work {
     }
 }
 
+/// `out = x0 + h Σⱼ coef[j] k[j]`, the sum taken in stage order from the first product. The one- to
+/// four-stage combinations (Euler, the classical RK4's stages and weights) run without an inner loop.
+#[inline(always)]
+fn combine(out: &mut [f64], x0: &[f64], h: f64, coef: &[f64], k: &[Vec<f64>]) {
+    let n = out.len();
+    match *coef {
+        [] => out.copy_from_slice(x0),
+        [b0] => {
+            let k0 = &k[0][..n];
+            for i in 0..n {
+                out[i] = x0[i] + h * (b0 * k0[i]);
+            }
+        }
+        [b0, b1] => {
+            let (k0, k1) = (&k[0][..n], &k[1][..n]);
+            for i in 0..n {
+                out[i] = x0[i] + h * (b0 * k0[i] + b1 * k1[i]);
+            }
+        }
+        [b0, b1, b2] => {
+            let (k0, k1, k2) = (&k[0][..n], &k[1][..n], &k[2][..n]);
+            for i in 0..n {
+                out[i] = x0[i] + h * (b0 * k0[i] + b1 * k1[i] + b2 * k2[i]);
+            }
+        }
+        [b0, b1, b2, b3] => {
+            let (k0, k1, k2, k3) = (&k[0][..n], &k[1][..n], &k[2][..n], &k[3][..n]);
+            for i in 0..n {
+                out[i] = x0[i] + h * (b0 * k0[i] + b1 * k1[i] + b2 * k2[i] + b3 * k3[i]);
+            }
+        }
+        _ => {
+            for i in 0..n {
+                let mut acc = coef[0] * k[0][i];
+                for (j, cj) in coef.iter().enumerate().skip(1) {
+                    acc += cj * k[j][i];
+                }
+                out[i] = x0[i] + h * acc;
+            }
+        }
+    }
+}
+
 /// One step of `tab` from `(t, x0)` with step `h`, given `k[0] = f(t, x0)`. Writes `w.x1` and returns the
 /// scaled error norm (0 for fixed-step methods) and the index of the worst state.
 pub(crate) fn rk_step<E, F>(
@@ -288,26 +331,12 @@ where
     let (rel_tol, abs_tol) = tol;
     let n = x0.len();
     for s in 1..tab.stages {
-        let a = tab.a[s];
-        for i in 0..n {
-            let mut acc = 0.0;
-            for (j, aj) in a.iter().enumerate() {
-                acc += aj * w.k[j][i];
-            }
-            w.xs[i] = x0[i] + h * acc;
-        }
         let (done, rest) = w.k.split_at_mut(s);
-        let _ = done;
+        combine(&mut w.xs[..n], &x0[..n], h, tab.a[s], done);
         f(t + tab.c[s] * h, &w.xs, &mut rest[0])?;
         // FSAL methods: the last stage is evaluated at the new solution.
     }
-    for i in 0..n {
-        let mut acc = 0.0;
-        for (j, bj) in tab.b.iter().enumerate() {
-            acc += bj * w.k[j][i];
-        }
-        w.x1[i] = x0[i] + h * acc;
-    }
+    combine(&mut w.x1[..n], &x0[..n], h, tab.b, &w.k);
     let Some(e) = tab.e else { return Ok((0.0, 0)) };
     let mut worst = 0.0;
     let mut arg = 0;

@@ -87,6 +87,9 @@ pub struct LoadOptions {
     /// `block=Type(param: value, ...)` replacements: the named block is built from this text instead of
     /// the file's (same name, so its connections stay), with the same validation and error positions.
     pub replace: Vec<String>,
+    /// Call every block through its methods instead of running the blocks' inline kernels (a check on
+    /// the kernels: results are bitwise the same, only slower).
+    pub no_inline_kernels: bool,
 }
 
 /// One `block=Type(...)` replacement.
@@ -317,6 +320,7 @@ fn load_source(
     }
     // Build blocks.
     let mut builder = DiagramBuilder::new();
+    builder.inline_kernels(!opts.no_inline_kernels);
     let mut built = Vec::new();
     let entries = std::mem::take(&mut ctx.blocks);
     for (fb, params, keys) in &entries {
