@@ -202,6 +202,16 @@ fn run_kernel_outputs(m: &Model, a: u32, e: u32, y: &mut [f64], bufs: &Bufs, x: 
 
 /// Outputs of the continuous blocks (discrete outputs are held).
 fn outputs_cont(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
+    // All inline: one batch, in a small frame.
+    if let [Exec::Kernels(a, e)] = *m.cont_plan {
+        run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x);
+        return Ok(());
+    }
+    outputs_plan(m, sig, t, x, major)
+}
+
+#[inline(never)]
+fn outputs_plan(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
     for e in &m.cont_plan {
         match *e {
             Exec::Kernels(a, e) => run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x),
@@ -232,18 +242,39 @@ fn outputs_major(
     Ok(())
 }
 
+#[inline(always)]
+fn run_kernel_derivatives(m: &Model, a: u32, e: u32, sig: &Signals, x: &[f64], dx: &mut [f64]) {
+    let r = Reads {
+        x,
+        xd: &sig.b.xd,
+        work: &sig.b.work,
+        p: &sig.b.p,
+    };
+    let ops = &m.kernels.ops[a as usize..e as usize];
+    kernel::run_derivatives(ops, &m.kernels.terms, dx, &sig.y, &r);
+}
+
 fn derivs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), Halt> {
+    // All inline: one batch, in a small frame.
+    if let [Exec::Kernels(a, e)] = *m.deriv_plan {
+        run_kernel_derivatives(m, a, e, sig, x, dx);
+        return Ok(());
+    }
+    derivs_plan(m, sig, t, x, dx)
+}
+
+#[inline(never)]
+fn derivs_plan(
+    m: &Model,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    dx: &mut [f64],
+) -> Result<(), Halt> {
     for e in &m.deriv_plan {
         let b = match *e {
             Exec::Kernels(a, e) => {
-                let r = Reads {
-                    x,
-                    xd: &sig.b.xd,
-                    work: &sig.b.work,
-                    p: &sig.b.p,
-                };
-                let ops = &m.kernels.ops[a as usize..e as usize];
-                kernel::run_derivatives(ops, &m.kernels.terms, dx, &sig.y, &r);
+                run_kernel_derivatives(m, a, e, sig, x, dx);
                 continue;
             }
             Exec::Block(b) => b,
@@ -534,27 +565,22 @@ impl Major<'_> {
         self.m.hit_time(r, ev.next_k[r])
     }
 
-    /// Everything that happens at a major time `t` with states `x`: sample hits, time and state events,
-    /// logging, discrete updates, major-step hooks.
+    /// The event iteration at a major time: handle the time events due and the zero crossings found,
+    /// re-evaluate the outputs, and repeat while the handling itself makes functions cross.
     #[allow(clippy::too_many_arguments)]
-    fn run(
+    #[inline(never)]
+    fn events(
         &mut self,
         t: f64,
         first: bool,
+        snap: f64,
         x: &mut [f64],
         sig: &mut Signals,
         ev: &mut Events,
         scr: &mut Scratch,
-        rec: &mut Recording,
         stats: &mut RunStats,
     ) -> Result<(), Halt> {
         let m = self.m;
-        let snap = 8.0 * f64::EPSILON * t.abs().max(1.0);
-        for r in 0..m.rates.len() {
-            ev.hits[r] = self.next_hit(ev, r) <= t + snap;
-            stats.sample_hits += u64::from(ev.hits[r]);
-        }
-        outputs_major(m, sig, t, x, &ev.hits)?;
         let has_zc = m.n_zc > 0;
         // Event iteration: handle the time events due now and the zero crossings found, re-evaluate, and
         // repeat while the handling itself makes functions cross (a reset signal switched by another
@@ -620,6 +646,34 @@ impl Major<'_> {
                 }
             }
             outputs_major(m, sig, t, x, &ev.hits)?;
+        }
+        Ok(())
+    }
+
+    /// Everything that happens at a major time `t` with states `x`: sample hits, time and state events,
+    /// logging, discrete updates, major-step hooks.
+    #[allow(clippy::too_many_arguments)]
+    fn run(
+        &mut self,
+        t: f64,
+        first: bool,
+        x: &mut [f64],
+        sig: &mut Signals,
+        ev: &mut Events,
+        scr: &mut Scratch,
+        rec: &mut Recording,
+        stats: &mut RunStats,
+    ) -> Result<(), Halt> {
+        let m = self.m;
+        let snap = 8.0 * f64::EPSILON * t.abs().max(1.0);
+        for r in 0..m.rates.len() {
+            ev.hits[r] = self.next_hit(ev, r) <= t + snap;
+            stats.sample_hits += u64::from(ev.hits[r]);
+        }
+        outputs_major(m, sig, t, x, &ev.hits)?;
+        // Event iteration, when a function may have crossed or a time event is due.
+        if m.n_zc > 0 || ev.te.iter().any(|&te| te <= t + snap) {
+            self.events(t, first, snap, x, sig, ev, scr, stats)?;
         }
         // New baseline: the last nonzero sign of every function (crossings handled above set theirs).
         for i in 0..m.n_zc {
