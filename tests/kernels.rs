@@ -111,6 +111,23 @@ const CASES: &[(&str, &str, &[&str])] = &[
         &["zoh", "del", "k"],
     ),
     (
+        "chains: each block reads the one before (operands passed in a register)",
+        r#"blocks: {
+            "w": Sine(amplitude: 1.5, frequency: 3.0),
+            "v": Sine(amplitude: -0.5, frequency: 8.0),
+            "g1": Gain(k: -2.0),
+            "g2": Gain(k: 0.5),
+            "s1": Sum(signs: "+-"),
+            "s2": Sum(signs: "-+"),
+            "sel": Selector(indices: [0]),
+            "g3": Gain(k: 3.0),
+        },
+        connections: [("w", "g1"), ("g1", "g2"), ("g2", "s1.in1"), ("v", ["s1.in2", "s2.in1"]), ("s1", "s2.in2"),
+                      ("s2", "sel"), ("sel", "g3")],
+        log: ["g1.y", "g2.y", "s1.y", "s2.y", "sel.y", "g3.y"],"#,
+        &["g1", "g2", "s1", "s2", "sel", "g3"],
+    ),
+    (
         "a closed loop mixing inline and called blocks (PID and saturation, rk4)",
         r#"blocks: {
             "r": Step(time: 0.2, after: 1.0),

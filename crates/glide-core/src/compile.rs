@@ -8,7 +8,7 @@ use petgraph::graph::{DiGraph, NodeIndex};
 
 use crate::block::{Block, Interface, Layout, Width};
 use crate::error::{CompileError, CompileErrorKind as K, Subject};
-use crate::kernel::{KernelBuilder, Kernels};
+use crate::kernel::{self, KernelBuilder, Kernels};
 use crate::model::{Copy, Exec, Model, Pin, Rate, Slot, next_model_id};
 use crate::sample::SampleTime;
 
@@ -881,6 +881,11 @@ impl DiagramBuilder {
             )
         });
         let cont_plan = plan(&mut kernels, &cont_order, &|s| s.kout);
+        for e in &cont_plan {
+            if let Exec::Kernels(a, e) = *e {
+                kernel::chain(&mut kernels.ops[a as usize..e as usize]);
+            }
+        }
         let deriv_plan = plan(&mut kernels, &with_x, &|s| s.kder);
         Ok(Model {
             id: next_model_id(),

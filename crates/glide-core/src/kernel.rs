@@ -122,6 +122,13 @@ pub(crate) enum Code {
     Scale(u32, u32),
     /// `-0.0 + p[c₁]·y[s₁] + p[c₂]·y[s₂]`.
     Sum2(u32, u32, u32, u32),
+    /// `CopySignal` of the value the previous operation of a batch just stored (kept in a register).
+    CopyPrev,
+    /// `Scale` of the previous operation's value.
+    ScalePrev(u32),
+    /// `Sum2` with one term on the previous operation's value: `p[c]·prev + p[c₂]·y[s₂]` (the two
+    /// products in either order give the same sum).
+    Sum2Prev(u32, u32, u32),
     /// Anything else.
     General(General),
 }
@@ -403,9 +410,14 @@ fn read(s: u32, y: &[f64], r: &Reads<'_>) -> f64 {
 }
 
 #[inline(always)]
-fn eval(code: &Code, terms: &[KTerm], y: &[f64], r: &Reads<'_>) -> f64 {
+fn eval(code: &Code, terms: &[KTerm], y: &[f64], r: &Reads<'_>, prev: f64) -> f64 {
     let p = r.p;
     let g = match code {
+        Code::CopyPrev => return prev,
+        Code::ScalePrev(c) => return p[*c as usize] * prev,
+        Code::Sum2Prev(c1, c2, s2) => {
+            return p[*c1 as usize] * prev + p[*c2 as usize] * y[*s2 as usize];
+        }
         Code::CopySignal(s) => return y[*s as usize],
         Code::CopyState(s) => return r.x[*s as usize],
         Code::Scale(c, s) => return p[*c as usize] * y[*s as usize],
@@ -445,12 +457,30 @@ fn eval(code: &Code, terms: &[KTerm], y: &[f64], r: &Reads<'_>) -> f64 {
     }
 }
 
+/// Rewrites a batch of output operations (in evaluation order) so that an operand the previous operation
+/// just stored is taken from a register instead of reloaded from the signal buffer: a shorter critical
+/// path through chains of simple blocks. The values are the same.
+pub(crate) fn chain(ops: &mut [KOp]) {
+    for i in 1..ops.len() {
+        let prev = ops[i - 1].dst;
+        ops[i].code = match ops[i].code {
+            Code::CopySignal(s) if s == prev => Code::CopyPrev,
+            Code::Scale(c, s) if s == prev => Code::ScalePrev(c),
+            Code::Sum2(c1, s1, c2, s2) if s1 == prev => Code::Sum2Prev(c1, c2, s2),
+            Code::Sum2(c1, s1, c2, s2) if s2 == prev => Code::Sum2Prev(c2, c1, s1),
+            code => code,
+        };
+    }
+}
+
 /// Runs output operations: each writes one element of the signal buffer `y`, which later ones may read.
 #[inline]
 pub(crate) fn run_outputs(ops: &[KOp], terms: &[KTerm], y: &mut [f64], r: &Reads<'_>) {
+    let mut prev = 0.0;
     for op in ops {
-        let v = eval(&op.code, terms, y, r);
+        let v = eval(&op.code, terms, y, r, prev);
         y[op.dst as usize] = v;
+        prev = v;
     }
 }
 
@@ -464,7 +494,8 @@ pub(crate) fn run_derivatives(
     r: &Reads<'_>,
 ) {
     for op in ops {
-        dx[op.dst as usize] = eval(&op.code, terms, y, r);
+        // Derivative batches are not chained: `prev` is never read.
+        dx[op.dst as usize] = eval(&op.code, terms, y, r, 0.0);
     }
 }
 
@@ -650,6 +681,44 @@ mod tests {
         assert!(matches!(codes[3], (13, Code::Sum2(100, 3, 101, 3))));
         // +0.0 as the start is not the identity: the general form keeps it.
         assert!(matches!(codes[4], (14, Code::General(g)) if !g.lead && g.init == 0.0));
+        // Chained in this order, the operands stored by the op before come from a register.
+        let mut batch = k.ops.clone();
+        chain(&mut batch);
+        let prev: Vec<_> = batch.iter().map(|o| o.code).collect();
+        assert!(
+            matches!(prev[0], Code::CopySignal(3)),
+            "the first op has no predecessor"
+        );
+        assert!(
+            matches!(prev[1], Code::CopyState(1)),
+            "a state is not a stored signal"
+        );
+        assert!(
+            matches!(prev[2], Code::Scale(100, 3)),
+            "reads y[3], not y[11]"
+        );
+        let mut seq = vec![
+            KOp {
+                dst: 3,
+                code: Code::CopyState(0),
+            },
+            KOp {
+                dst: 4,
+                code: Code::Scale(100, 3),
+            },
+            KOp {
+                dst: 5,
+                code: Code::Sum2(100, 3, 101, 4),
+            },
+            KOp {
+                dst: 6,
+                code: Code::CopySignal(5),
+            },
+        ];
+        chain(&mut seq);
+        assert!(matches!(seq[1].code, Code::ScalePrev(100)));
+        assert!(matches!(seq[2].code, Code::Sum2Prev(101, 100, 3)));
+        assert!(matches!(seq[3].code, Code::CopyPrev));
         // A missing expression: nothing is kept.
         assert_eq!(k.push(&[None], 0, &mut lits, 100), None);
         assert_eq!(k.ops.len(), 5);

@@ -210,7 +210,7 @@ fn outputs_cont(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) ->
     outputs_plan(m, sig, t, x, major)
 }
 
-#[inline(never)]
+#[inline(always)]
 fn outputs_plan(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
     for e in &m.cont_plan {
         match *e {
@@ -263,7 +263,7 @@ fn derivs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], dx: &mut [f64]) -> Re
     derivs_plan(m, sig, t, x, dx)
 }
 
-#[inline(never)]
+#[inline(always)]
 fn derivs_plan(
     m: &Model,
     sig: &mut Signals,
@@ -1003,9 +1003,11 @@ fn run(
         }
         if theta_e < 1.0 {
             solver::interpolate(p.method, theta_e, h_step, x, &w.x1, &w.k, &mut w.xi);
-            copy_small(x, &w.xi);
+            std::mem::swap(x, &mut w.xi);
         } else {
-            copy_small(x, &w.x1);
+            // The new state becomes the state: a buffer swap, not a copy (no store-to-load round trip
+            // on the step's critical path).
+            std::mem::swap(x, &mut w.x1);
         }
         t = t_e;
         *ctx_t = t;
