@@ -474,7 +474,7 @@ pub(crate) fn chain(ops: &mut [KOp]) {
 }
 
 /// Runs output operations: each writes one element of the signal buffer `y`, which later ones may read.
-#[inline]
+#[inline(always)]
 pub(crate) fn run_outputs(ops: &[KOp], terms: &[KTerm], y: &mut [f64], r: &Reads<'_>) {
     let mut prev = 0.0;
     for op in ops {
@@ -485,7 +485,7 @@ pub(crate) fn run_outputs(ops: &[KOp], terms: &[KTerm], y: &mut [f64], r: &Reads
 }
 
 /// Runs derivative operations into `dx` (indexed by absolute state).
-#[inline]
+#[inline(always)]
 pub(crate) fn run_derivatives(
     ops: &[KOp],
     terms: &[KTerm],
