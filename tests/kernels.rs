@@ -246,3 +246,17 @@ fn every_shipped_diagram_writes_the_same_csvs_with_and_without_inline_kernels() 
     assert!(n >= 10, "only {n} diagrams");
     let _ = std::fs::remove_dir_all(&tmp);
 }
+
+#[test]
+fn check_reports_how_many_blocks_run_inline() {
+    // pi_first_order.ron: the Step, three Sums, four Gains and two Integrators are inline; the Scope is not.
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
+        .current_dir(root)
+        .args(["check", "diagrams/pi_first_order.ron"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("ok: 11 blocks (10 inline),"), "{text}");
+}

@@ -1087,9 +1087,10 @@ fn dispatch(cli: Cli) -> u8 {
         Cmd::Check { file, set, replace } => match load(&reg, &file, (set, replace)) {
             Ok(l) => {
                 println!(
-                    "{}: ok: {} blocks, {} connections, {} continuous and {} discrete states, {} rates; solver {}",
+                    "{}: ok: {} blocks ({} inline), {} connections, {} continuous and {} discrete states, {} rates; solver {}",
                     file.display(),
                     l.model.len(),
+                    l.model.inline_kernel_blocks().len(),
                     l.links.len(),
                     l.model.n_continuous_states(),
                     l.model.n_discrete_states(),
