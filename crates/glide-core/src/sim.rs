@@ -450,25 +450,26 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
     }
 }
 
+/// Whether every value is finite. An early-exit scalar loop on purpose: the signals were stored one by one
+/// just before, and wide (vectorised) loads of them would miss store-to-load forwarding and stall.
+#[inline(always)]
+fn all_finite(v: &[f64]) -> bool {
+    v.iter().all(|z| z.is_finite())
+}
+
+/// NaN and ±∞ in the states, outputs and discrete states; the search for the culprit (and its message) is
+/// kept out of line.
+#[inline(always)]
 fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
-    // One branch-free pass over each buffer (`v · 0` is NaN exactly when `v` is NaN or ±∞, and 0
-    // otherwise, so the sum cannot overflow); the search for the culprit runs only when something is off.
-    let finite = |v: &[f64]| {
-        let mut acc = [0.0f64; 4];
-        let mut chunks = v.chunks_exact(4);
-        for c in &mut chunks {
-            for j in 0..4 {
-                acc[j] += c[j] * 0.0;
-            }
-        }
-        for (j, z) in chunks.remainder().iter().enumerate() {
-            acc[j] += z * 0.0;
-        }
-        (acc[0] + acc[1] + acc[2] + acc[3]) == 0.0
-    };
-    if finite(x) && finite(&sig.y) && finite(&sig.b.xd) {
+    if all_finite(x) && all_finite(&sig.y) && all_finite(&sig.b.xd) {
         return Ok(());
     }
+    nonfinite(m, t, x, sig)
+}
+
+#[cold]
+#[inline(never)]
+fn nonfinite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
     if let Some(i) = x.iter().position(|v| !v.is_finite()) {
         let (block, signal) = m.state_name(i);
         return Err(SimError::NonFinite {
@@ -546,6 +547,9 @@ struct Major<'a> {
     m: &'a Model,
     p: &'a Plan,
     grid_i: usize,
+    /// The model has no discrete rates, zero crossings or major-step hooks: a major time without a due
+    /// time event only computes outputs, checks them and logs.
+    lean: bool,
     /// `grid_time(grid_i)`, kept so the step loop does not convert and multiply at every check.
     grid_t: f64,
 }
@@ -553,6 +557,18 @@ struct Major<'a> {
 impl Major<'_> {
     fn grid_time(&self, i: usize) -> f64 {
         self.p.start + i as f64 * self.p.interval
+    }
+
+    /// Logs the grid point that falls on time `t`, if one does.
+    #[inline(always)]
+    fn log_grid(&mut self, t: f64, snap: f64, y: &[f64], rec: &mut Recording) {
+        if self.grid_i < self.p.rows {
+            let g = self.grid_t;
+            if (g - t).abs() <= snap.max(1e-9 * self.p.interval) {
+                log_row(self.m, rec, g, y, self.p.rows);
+                self.next_grid();
+            }
+        }
     }
 
     /// Moves to the next grid point.
@@ -666,6 +682,14 @@ impl Major<'_> {
     ) -> Result<(), Halt> {
         let m = self.m;
         let snap = 8.0 * f64::EPSILON * t.abs().max(1.0);
+        if self.lean && !first && ev.te.iter().all(|&te| te > t + snap) {
+            // Nothing but continuous outputs to do here (no rates, crossings, hooks or due time events):
+            // what the general path below does in that case, without its empty passes.
+            outputs_cont(m, sig, t, x, true)?;
+            check_finite(m, t, x, sig)?;
+            self.log_grid(t, snap, &sig.y, rec);
+            return Ok(());
+        }
         for r in 0..m.rates.len() {
             ev.hits[r] = self.next_hit(ev, r) <= t + snap;
             stats.sample_hits += u64::from(ev.hits[r]);
@@ -684,14 +708,7 @@ impl Major<'_> {
             ev.z_base[i] = ev.z[i];
         }
         check_finite(m, t, x, sig)?;
-        // Log the grid point that falls on this time.
-        if self.grid_i < self.p.rows {
-            let g = self.grid_t;
-            if (g - t).abs() <= snap.max(1e-9 * self.p.interval) {
-                log_row(m, rec, g, &sig.y, self.p.rows);
-                self.next_grid();
-            }
-        }
+        self.log_grid(t, snap, &sig.y, rec);
         // Discrete updates of the blocks that hit.
         for &b in &m.update_blocks {
             let s = &m.slots[b];
@@ -808,6 +825,10 @@ fn run(
         m,
         p: &p,
         grid_i: 0,
+        lean: m.rates.is_empty()
+            && m.n_zc == 0
+            && m.with_work.is_empty()
+            && m.update_blocks.is_empty(),
         grid_t: p.start,
     };
     major.run(t, true, x, sig, ev, scr, rec, stats)?;
