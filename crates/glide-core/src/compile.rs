@@ -8,7 +8,7 @@ use petgraph::graph::{DiGraph, NodeIndex};
 
 use crate::block::{Block, Interface, Layout, Width};
 use crate::error::{CompileError, CompileErrorKind as K, Subject};
-use crate::kernel::{self, KernelBuilder, Kernels};
+use crate::kernel::{self, KernelBuilder, Kernels, Literals};
 use crate::model::{Copy, Exec, Model, Pin, Rate, Slot, next_model_id};
 use crate::sample::SampleTime;
 
@@ -800,7 +800,7 @@ impl DiagramBuilder {
         // Inline kernels; their literal coefficients go after the blocks' parameters.
         let mut kernels = Kernels::default();
         if !self.no_kernels {
-            let mut lits = Vec::new();
+            let mut lits = Literals::default();
             for s in &mut slots {
                 let mut kb = KernelBuilder {
                     pins: &s.pins,
@@ -828,7 +828,7 @@ impl DiagramBuilder {
                     s.kder = kernels.push(&ders, s.x.start, &mut lits, np);
                 }
             }
-            params.extend_from_slice(&lits);
+            params.extend_from_slice(&lits.values);
         }
         let by_order = |f: &dyn Fn(&Slot) -> bool| {
             order

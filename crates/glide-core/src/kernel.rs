@@ -24,6 +24,7 @@
 
 use std::collections::HashMap;
 
+use crate::context::Bufs;
 use crate::model::{Copy, Pin};
 
 const KIND_SHIFT: u32 = 30;
@@ -287,34 +288,39 @@ impl<'a> KernelBuilder<'a> {
     }
 }
 
-/// The compiled kernels of a model: operations, their terms, and the literal coefficients (appended to
-/// the parameter buffer at `lit_base`).
+/// The compiled kernels of a model: operations and their terms.
 #[derive(Debug, Default)]
 pub(crate) struct Kernels {
     pub ops: Vec<KOp>,
     pub terms: Vec<KTerm>,
-    /// Literal values and their place in `lits`.
-    lit_index: HashMap<u64, usize>,
+}
+
+/// The literal coefficients gathered while compiling, each value once (appended to the parameter
+/// buffer afterwards; only compilation needs the index).
+#[derive(Debug, Default)]
+pub(crate) struct Literals {
+    pub values: Vec<f64>,
+    index: HashMap<u64, usize>,
 }
 
 impl Kernels {
     /// Compiles `exprs` (destination offset `base` + position) into operations; literals go to `lits`,
-    /// whose first element will sit at parameter index `lit_base`. Returns the operations' range.
+    /// whose first value will sit at parameter index `lit_base`. Returns the operations' range.
     pub fn push(
         &mut self,
         exprs: &[Option<Affine>],
         base: usize,
-        lits: &mut Vec<f64>,
+        lits: &mut Literals,
         lit_base: usize,
     ) -> Option<(u32, u32)> {
-        let index = &mut self.lit_index;
+        let Literals { values, index } = lits;
         let mut coef = |c: Coef| -> Option<u32> {
             match c.0 {
                 Lit::Param(i) => Some(i),
                 Lit::Value(bits) => {
                     let k = *index.entry(bits).or_insert_with(|| {
-                        lits.push(f64::from_bits(bits));
-                        lits.len() - 1
+                        values.push(f64::from_bits(bits));
+                        values.len() - 1
                     });
                     u32::try_from(lit_base + k)
                         .ok()
@@ -396,6 +402,19 @@ pub(crate) struct Reads<'a> {
     pub xd: &'a [f64],
     pub work: &'a [f64],
     pub p: &'a [f64],
+}
+
+impl<'a> Reads<'a> {
+    /// The states `x` and the context's discrete states, work and parameters.
+    #[inline(always)]
+    pub fn of(x: &'a [f64], b: &'a Bufs) -> Self {
+        Reads {
+            x,
+            xd: &b.xd,
+            work: &b.work,
+            p: &b.p,
+        }
+    }
 }
 
 #[inline(always)]
@@ -655,7 +674,7 @@ mod tests {
     #[test]
     fn literals_are_shared_and_shapes_classified() {
         let mut k = Kernels::default();
-        let mut lits = Vec::new();
+        let mut lits = Literals::default();
         let one = Coef(Lit::Value(1.0f64.to_bits()));
         let two = Coef(Lit::Value(2.0f64.to_bits()));
         let y3 = Src::new(Y, 3).unwrap();
@@ -673,7 +692,7 @@ mod tests {
         ];
         assert_eq!(k.push(&exprs, 10, &mut lits, 100), Some((0, 5)));
         // Copies need no coefficient; 2 comes first, then 1, each once.
-        assert_eq!(lits, [2.0, 1.0]);
+        assert_eq!(lits.values, [2.0, 1.0]);
         let codes: Vec<_> = k.ops.iter().map(|o| (o.dst, o.code)).collect();
         assert!(matches!(codes[0], (10, Code::CopySignal(3))));
         assert!(matches!(codes[1], (11, Code::CopyState(1))));

@@ -186,12 +186,7 @@ fn eval_outputs(
 
 #[inline(always)]
 fn run_kernel_outputs(m: &Model, a: u32, e: u32, y: &mut [f64], bufs: &Bufs, x: &[f64]) {
-    let r = Reads {
-        x,
-        xd: &bufs.xd,
-        work: &bufs.work,
-        p: &bufs.p,
-    };
+    let r = Reads::of(x, bufs);
     kernel::run_outputs(
         &m.kernels.ops[a as usize..e as usize],
         &m.kernels.terms,
@@ -244,12 +239,7 @@ fn outputs_major(
 
 #[inline(always)]
 fn run_kernel_derivatives(m: &Model, a: u32, e: u32, sig: &Signals, x: &[f64], dx: &mut [f64]) {
-    let r = Reads {
-        x,
-        xd: &sig.b.xd,
-        work: &sig.b.work,
-        p: &sig.b.p,
-    };
+    let r = Reads::of(x, &sig.b);
     let ops = &m.kernels.ops[a as usize..e as usize];
     kernel::run_derivatives(ops, &m.kernels.terms, dx, &sig.y, &r);
 }
