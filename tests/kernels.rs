@@ -249,14 +249,149 @@ fn every_shipped_diagram_writes_the_same_csvs_with_and_without_inline_kernels() 
 
 #[test]
 fn check_reports_how_many_blocks_run_inline() {
-    // pi_first_order.ron: the Step, three Sums, four Gains and two Integrators are inline; the Scope is not.
+    // pi_first_order.ron: the Step, three Sums, four Gains and two Integrators are inline, and the Scope
+    // computes nothing (the engine logs its inputs): under its fixed-step rk4 a step calls no block.
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
-        .current_dir(root)
-        .args(["check", "diagrams/pi_first_order.ron"])
-        .output()
-        .unwrap();
-    assert!(out.status.success());
-    let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("ok: 11 blocks (10 inline),"), "{text}");
+    let check = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
+            .current_dir(root)
+            .arg("check")
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        String::from_utf8_lossy(&out.stdout).into_owned()
+    };
+    let text = check(&["diagrams/pi_first_order.ron"]);
+    assert!(text.contains("ok: 11 blocks (11 inline),"), "{text}");
+    assert!(
+        text.trim_end().ends_with("solver rk4 (inline step loop)"),
+        "{text}"
+    );
+    // The PID of the library diagram is called, so its steps take the general loop.
+    let text = check(&["diagrams/pid_saturation.ron"]);
+    assert!(!text.contains("inline step loop"), "{text}");
+}
+
+/// Diagrams of inline blocks only, under fixed-step solvers: the engine's inline step loop
+/// (`Model::inline_step_loop`) must give bitwise what the general loop gives when every block is called.
+/// Steps, grid intervals and stop times are chosen so that steps are shortened to land on grid points, on the
+/// continuous Steps' time events and on a stop time that is not a multiple of the step.
+const LOOP_CASES: &[(&str, &str)] = &[
+    (
+        "the PI loop of the engine benchmark: Step, Sums, Gains, Integrators",
+        r#"blocks: {
+            "ref": Step(time: 0.31, after: 1.0),
+            "err": Sum(signs: "+-"),
+            "kp": Gain(k: 2.0),
+            "ki": Gain(k: 1.0),
+            "int": Integrator(initial: 0.0),
+            "u": Sum(signs: "++"),
+            "pin": Gain(k: 0.5),
+            "psum": Sum(signs: "+-"),
+            "ptau": Gain(k: 0.5),
+            "plant": Integrator(initial: 0.0),
+            "scope": Scope(inputs: 2),
+        },
+        connections: [("ref", "err.in1"), ("plant", ["err.in2", "psum.in2", "scope.in1"]), ("err", ["kp", "ki"]),
+                      ("ki", "int"), ("kp", "u.in1"), ("int", "u.in2"), ("u", ["pin", "scope.in2"]),
+                      ("pin", "psum.in1"), ("psum", "ptau"), ("ptau", "plant")],
+        log: ["plant.y", "u.y", "int.y"],"#,
+    ),
+    (
+        "LTI blocks, saturation and routing behind two steps and a constant",
+        r#"blocks: {
+            "s1": Step(time: 0.123, before: [0.0, 1.0], after: [2.0, -1.0]),
+            "s2": Step(time: 0.5, after: -3.0),
+            "c": Constant(value: 0.25),
+            "m": Mux(inputs: 3),
+            "sel": Selector(indices: [3, 0, 1]),
+            "d": Demux(outputs: 3),
+            "tf": TransferFunction(num: [2.0, 1.0], den: [1.0, 3.0, 2.0], initial: [0.1, -0.2]),
+            "lag": FirstOrderLag(tau: 0.05),
+            "ss": StateSpace(A: [[0.0, 1.0], [-4.0, -0.4]], B: [[0.0], [1.0]], C: [[1.0, 0.0], [0.3, -1.0]],
+                             D: [[0.0], [0.2]]),
+            "sat": Saturation(lower: -0.4, upper: [0.3, 0.5]),
+            "i": Integrator(initial: [1.0, -1.0]),
+            "k": Gain(k: [[1.0, -2.0], [0.5, 0.0]]),
+        },
+        connections: [("s1", "m.in1"), ("s2", "m.in2"), ("c", "m.in3"), ("m", "sel"), ("sel", "d"),
+                      ("d.out1", "tf"), ("d.out2", "lag"), ("d.out3", "ss"), ("ss", "sat"), ("sat", "i"),
+                      ("i", "k")],
+        log: ["tf.y", "lag.y", "ss.y", "sat.y", "i.y", "k.y"],"#,
+    ),
+];
+
+/// Loads `text` with or without inline kernels; the model and its run options.
+fn load(text: &str, inline: bool) -> glide::diagram::Loaded {
+    let reg = glide::cli::registry();
+    let opts = LoadOptions {
+        no_inline_kernels: !inline,
+        ..Default::default()
+    };
+    load_str("case.ron", text, Path::new("."), &reg, &opts)
+        .unwrap_or_else(|e| panic!("{}", e.render()))
+}
+
+#[test]
+fn the_inline_step_loop_gives_bitwise_the_general_loop_s_results() {
+    for (case, body) in LOOP_CASES {
+        for (method, step, interval, stop) in [
+            ("rk4", 0.004, 0.01, 0.6),
+            ("euler", 0.001, 0.001, 0.6),
+            ("rk4", 0.01, 0.025, 0.337),
+            ("euler", 0.003, 0.007, 0.5),
+        ] {
+            let text = format!(
+                "Diagram(name: \"case\", stop_time: {stop}, solver: (method: \"{method}\", step: {step}), \
+                 output: (interval: {interval}), {body})"
+            );
+            assert!(
+                load(&text, true).model.inline_step_loop(),
+                "{case}: not on the inline loop"
+            );
+            assert!(
+                !load(&text, false).model.inline_step_loop(),
+                "{case}: kernels off, yet inline"
+            );
+            let (names, fast, _) = run(&text, true);
+            let (names0, slow, _) = run(&text, false);
+            assert_eq!(names, names0, "{case}");
+            let rows = (stop / interval) as usize;
+            assert!(
+                fast.len() >= rows * (names.len() + 1),
+                "{case} ({method}): logged rows"
+            );
+            let first = fast.iter().zip(&slow).position(|(a, b)| a != b);
+            assert!(
+                fast.len() == slow.len() && first.is_none(),
+                "{case} ({method}, h = {step}): the inline loop differs from the general loop at value {first:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn the_inline_step_loop_stops_at_a_non_finite_state_like_the_general_loop() {
+    // ẋ = 50 x from 1e300 overflows near t = ln(1.8e8)/50 ≈ 0.38 s: both loops must stop at the same step with
+    // the same error (naming the block and the state), and keep the same rows logged before it.
+    let text = r#"Diagram(name: "blowup", stop_time: 1.0, solver: (method: "rk4", step: 0.01),
+        output: (interval: 0.01),
+        blocks: { "x": Integrator(initial: 1e300), "k": Gain(k: 50.0) },
+        connections: [("x", "k"), ("k", "x")], log: ["x.y"])"#;
+    let mut seen = Vec::new();
+    for inline in [true, false] {
+        let l = load(text, inline);
+        assert_eq!(l.model.inline_step_loop(), inline);
+        let mut ctx = Context::new(&l.model);
+        let out = simulate(&l.model, &mut ctx, &l.options, &mut ());
+        let err = out.error.expect("the run must fail").to_string();
+        assert!(err.contains("x") && err.contains("state"), "{err}");
+        let rec = ctx.recording();
+        let rows: Vec<u64> = (0..rec.len()).map(|i| rec.row(i)[0].to_bits()).collect();
+        seen.push((err, rows, out.stats.t_end.to_bits()));
+    }
+    assert_eq!(seen[0], seen[1]);
+    let rows = seen[0].1.len();
+    assert!((30..45).contains(&rows), "{rows} rows before the overflow");
 }

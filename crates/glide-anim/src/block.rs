@@ -6,6 +6,7 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use glide_core::kernel::KernelBuilder;
 use glide_core::{
     Block, BlockDoc, BlockError, BlockLog, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
     Params, PortDecl, PortDoc, Registry, RegistryError, Width,
@@ -190,6 +191,11 @@ impl Block for Animation {
 
     fn outputs(&self, _cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
         Ok(())
+    }
+
+    fn kernel(&self, k: &mut KernelBuilder<'_>) {
+        // Nothing to compute: the engine logs the inputs.
+        k.computes_nothing();
     }
 
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {

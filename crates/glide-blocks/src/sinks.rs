@@ -5,6 +5,7 @@ use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
+use glide_core::kernel::KernelBuilder;
 use glide_core::{
     Block, BlockDoc, BlockError, BlockLog, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
     Params, PortDecl, PortDoc, Width,
@@ -212,6 +213,11 @@ impl Block for Scope {
         Ok(())
     }
 
+    fn kernel(&self, k: &mut KernelBuilder<'_>) {
+        // Nothing to compute: the engine logs the inputs.
+        k.computes_nothing();
+    }
+
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {
         let name = self
             .file
@@ -336,6 +342,11 @@ impl Block for Terminator {
     fn outputs(&self, _cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
         Ok(())
     }
+
+    fn kernel(&self, k: &mut KernelBuilder<'_>) {
+        // Nothing to compute: the engine logs the inputs.
+        k.computes_nothing();
+    }
 }
 
 pub(crate) fn terminator_doc() -> BlockDoc {
@@ -373,6 +384,11 @@ impl Block for Display {
 
     fn outputs(&self, _cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
         Ok(())
+    }
+
+    fn kernel(&self, k: &mut KernelBuilder<'_>) {
+        // Nothing to compute: the engine logs the inputs.
+        k.computes_nothing();
     }
 
     fn save(&self, log: &BlockLog<'_>, _dir: &Path) -> Result<Vec<PathBuf>, String> {
@@ -551,6 +567,11 @@ impl Block for XyGraph {
         Ok(())
     }
 
+    fn kernel(&self, k: &mut KernelBuilder<'_>) {
+        // Nothing to compute: the engine logs the inputs.
+        k.computes_nothing();
+    }
+
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {
         let path = dir.join(format!("{}.csv", stem(log)));
         write_csv(&path, log).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
@@ -626,6 +647,11 @@ impl Block for Plot3d {
 
     fn outputs(&self, _cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
         Ok(())
+    }
+
+    fn kernel(&self, k: &mut KernelBuilder<'_>) {
+        // Nothing to compute: the engine logs the inputs.
+        k.computes_nothing();
     }
 
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {
@@ -705,6 +731,11 @@ impl Block for ToFile {
 
     fn outputs(&self, _cx: &Cx<'_>, _y: &mut Outputs<'_>) -> Result<(), BlockError> {
         Ok(())
+    }
+
+    fn kernel(&self, k: &mut KernelBuilder<'_>) {
+        // Nothing to compute: the engine logs the inputs.
+        k.computes_nothing();
     }
 
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {

@@ -1086,8 +1086,10 @@ fn dispatch(cli: Cli) -> u8 {
         ),
         Cmd::Check { file, set, replace } => match load(&reg, &file, (set, replace)) {
             Ok(l) => {
+                // Whether a step calls no block at all (every block inline, fixed step, nothing at major steps).
+                let fast = l.model.inline_step_loop() && !l.options.solver.method.is_variable();
                 println!(
-                    "{}: ok: {} blocks ({} inline), {} connections, {} continuous and {} discrete states, {} rates; solver {}",
+                    "{}: ok: {} blocks ({} inline), {} connections, {} continuous and {} discrete states, {} rates; solver {}{}",
                     file.display(),
                     l.model.len(),
                     l.model.inline_kernel_blocks().len(),
@@ -1095,7 +1097,8 @@ fn dispatch(cli: Cli) -> u8 {
                     l.model.n_continuous_states(),
                     l.model.n_discrete_states(),
                     l.model.rates().len(),
-                    l.options.solver.method
+                    l.options.solver.method,
+                    if fast { " (inline step loop)" } else { "" }
                 );
                 EXIT_OK
             }

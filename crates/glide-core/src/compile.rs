@@ -814,11 +814,18 @@ impl DiagramBuilder {
                     outs: vec![None; s.y.len()],
                     ders: vec![None; s.x.len()],
                     valid: true,
+                    nothing: false,
                 };
                 s.block.kernel(&mut kb);
                 // An index out of range (a bug in the block's kernel) drops the kernel: the block is called.
-                let (valid, outs, ders) = (kb.valid, kb.outs, kb.ders);
+                let (valid, nothing, outs, ders) = (kb.valid, kb.nothing, kb.outs, kb.ders);
                 if !valid {
+                    continue;
+                }
+                if nothing {
+                    // An empty batch: nothing to call.
+                    let n = kernels.ops.len() as u32;
+                    s.kout = Some((n, n));
                     continue;
                 }
                 if outs.iter().any(Option::is_some) {

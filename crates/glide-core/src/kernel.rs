@@ -178,6 +178,7 @@ pub struct KernelBuilder<'a> {
     pub(crate) outs: Vec<Option<Affine>>,
     pub(crate) ders: Vec<Option<Affine>>,
     pub(crate) valid: bool,
+    pub(crate) nothing: bool,
 }
 
 impl<'a> KernelBuilder<'a> {
@@ -279,6 +280,18 @@ impl<'a> KernelBuilder<'a> {
         match self.ders.get_mut(i) {
             Some(d) => *d = Some(e),
             None => self.valid = false,
+        }
+    }
+
+    /// Declares that the block's `outputs` and `derivatives` compute nothing: a sink whose inputs the engine
+    /// logs, or a terminator. The engine then never calls them, and a diagram of inline blocks and such sinks
+    /// runs on the inline step loop ([`crate::Model::inline_step_loop`]). Only a block with no outputs and no
+    /// continuous states can declare it; for any other block the declaration drops the kernel.
+    pub fn computes_nothing(&mut self) {
+        if self.outs.is_empty() && self.ders.is_empty() {
+            self.nothing = true;
+        } else {
+            self.valid = false;
         }
     }
 

@@ -164,6 +164,35 @@ impl Model {
             .collect()
     }
 
+    /// Whether the model has no discrete rates, zero crossings or major-step hooks: a major time without a
+    /// due time event then only computes the continuous outputs, checks them and logs.
+    pub(crate) fn is_lean(&self) -> bool {
+        self.rates.is_empty()
+            && self.n_zc == 0
+            && self.with_work.is_empty()
+            && self.update_blocks.is_empty()
+    }
+
+    /// The operation ranges of the continuous outputs and of the derivatives when each pass is one inline
+    /// batch (or empty).
+    pub(crate) fn inline_passes(&self) -> Option<((u32, u32), (u32, u32))> {
+        fn batch(plan: &[Exec]) -> Option<(u32, u32)> {
+            match *plan {
+                [] => Some((0, 0)),
+                [Exec::Kernels(a, e)] => Some((a, e)),
+                _ => None,
+            }
+        }
+        Some((batch(&self.cont_plan)?, batch(&self.deriv_plan)?))
+    }
+
+    /// Whether fixed-step runs of this model take the engine's inline step loop: the model is lean (no
+    /// discrete rates, zero crossings or major-step hooks) and every continuous output and derivative runs
+    /// as an inline kernel, so a step calls no block. Its results are bitwise those of the general loop.
+    pub fn inline_step_loop(&self) -> bool {
+        self.is_lean() && self.inline_passes().is_some()
+    }
+
     /// Index of a block by name.
     pub fn block_index(&self, name: &str) -> Option<usize> {
         self.slots.iter().position(|s| s.name == name)

@@ -457,6 +457,13 @@ fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimEr
     nonfinite(m, t, x, sig)
 }
 
+/// `Σ (v − v)`: zero when every value is finite (`∞ − ∞` and NaN are NaN). A branch-free pass.
+#[inline(always)]
+#[allow(clippy::eq_op)]
+fn finite_sum(v: &[f64]) -> f64 {
+    v.iter().fold(0.0, |a, &z| a + (z - z))
+}
+
 #[cold]
 #[inline(never)]
 fn nonfinite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
@@ -815,10 +822,7 @@ fn run(
         m,
         p: &p,
         grid_i: 0,
-        lean: m.rates.is_empty()
-            && m.n_zc == 0
-            && m.with_work.is_empty()
-            && m.update_blocks.is_empty(),
+        lean: m.is_lean(),
         grid_t: p.start,
     };
     major.run(t, true, x, sig, ev, scr, rec, stats)?;
@@ -828,6 +832,32 @@ fn run(
 
     let tab = p.method.tableau();
     let variable = p.method.is_variable();
+    if !variable
+        && major.lean
+        && let Some((out, der)) = m.inline_passes()
+    {
+        let mut rhs_evals = 0u64;
+        let r = run_inline_fixed(
+            m,
+            &p,
+            (out, der),
+            t,
+            ctx_t,
+            x,
+            sig,
+            w,
+            ev,
+            scr,
+            rec,
+            stats,
+            obs,
+            &mut major,
+            &mut rhs_evals,
+        );
+        stats.rhs_evals = rhs_evals;
+        stats.step = p.h_fixed;
+        return r;
+    }
     let nx = x.len();
     let mut h = if variable {
         o.solver.initial_step.unwrap_or(0.0)
@@ -1031,6 +1061,105 @@ fn run(
     stats.rhs_evals = rhs_evals;
     if !variable {
         stats.step = p.h_fixed;
+    }
+    Ok(())
+}
+
+/// The step loop of [`run`] for a fixed-step method and a lean model whose continuous outputs and
+/// derivatives are each one inline batch: the same steps, in the same order and arithmetic (the results are
+/// bitwise those of the general loop), without the general loop's variable-step, zero-crossing and
+/// block-call paths. A major time with a time event due goes through [`Major::run`] as in the general loop.
+#[allow(clippy::too_many_arguments)]
+#[inline(never)]
+fn run_inline_fixed(
+    m: &Model,
+    p: &Plan,
+    (out, der): ((u32, u32), (u32, u32)),
+    mut t: f64,
+    ctx_t: &mut f64,
+    x: &mut Vec<f64>,
+    sig: &mut Signals,
+    w: &mut solver::Work,
+    ev: &mut Events,
+    scr: &mut Scratch,
+    rec: &mut Recording,
+    stats: &mut RunStats,
+    obs: &mut dyn Observer,
+    major: &mut Major<'_>,
+    rhs_evals: &mut u64,
+) -> Result<(), Halt> {
+    let tab = p.method.tableau();
+    let h = p.h_fixed;
+    let out_ops = &m.kernels.ops[out.0 as usize..out.1 as usize];
+    let der_ops = &m.kernels.ops[der.0 as usize..der.1 as usize];
+    let terms = &m.kernels.terms[..];
+    while t < p.stop {
+        let mut target = p.stop;
+        for &te in &ev.te {
+            target = target.min(te);
+        }
+        if major.grid_i < p.rows {
+            target = target.min(major.grid_t);
+        }
+        {
+            let r = Reads::of(x, &sig.b);
+            kernel::run_derivatives(der_ops, terms, &mut w.k[0], &sig.y, &r);
+        }
+        let land = t + h >= target - 1e-9 * h;
+        let (h_step, t1) = if land {
+            (target - t, target)
+        } else {
+            (h, t + h)
+        };
+        let mut f = |_tt: f64, xx: &[f64], dx: &mut [f64]| -> Result<(), Halt> {
+            let r = Reads::of(xx, &sig.b);
+            kernel::run_outputs(out_ops, terms, &mut sig.y, &r);
+            let r = Reads::of(xx, &sig.b);
+            kernel::run_derivatives(der_ops, terms, dx, &sig.y, &r);
+            Ok(())
+        };
+        solver::rk_step(tab, &mut f, t, h_step, x, w, (p.rtol, p.atol))?;
+        *rhs_evals += tab.stages as u64;
+        stats.steps += 1;
+        stats.step = h_step;
+        let on_grid = major.grid_i < p.rows;
+        let t_e = if on_grid && (major.grid_t - t1).abs() <= 8.0 * f64::EPSILON * t1.abs().max(1.0)
+        {
+            major.grid_t
+        } else {
+            t1
+        };
+        // Grid points strictly inside the step, from the dense output (as in the general loop).
+        while major.grid_i < p.rows {
+            let g = major.grid_t;
+            if g >= t_e - 8.0 * f64::EPSILON * t_e.abs().max(1.0) - 1e-9 * p.interval {
+                break;
+            }
+            let th = ((g - t) / h_step).clamp(0.0, 1.0);
+            solver::interpolate(p.method, th, h_step, x, &w.x1, &w.k, &mut w.xi);
+            let r = Reads::of(&w.xi, &sig.b);
+            kernel::run_outputs(out_ops, terms, &mut sig.y, &r);
+            log_row(m, rec, g, &sig.y, p.rows);
+            major.next_grid();
+        }
+        std::mem::swap(x, &mut w.x1);
+        t = t_e;
+        *ctx_t = t;
+        let snap = 8.0 * f64::EPSILON * t.abs().max(1.0);
+        if ev.te.iter().all(|&te| te > t + snap) {
+            // The lean major step of `Major::run`.
+            let r = Reads::of(x, &sig.b);
+            kernel::run_outputs(out_ops, terms, &mut sig.y, &r);
+            if finite_sum(x) + finite_sum(&sig.y) != 0.0 || !all_finite(&sig.b.xd) {
+                nonfinite(m, t, x, sig)?;
+            }
+            major.log_grid(t, snap, &sig.y, rec);
+        } else {
+            major.run(t, false, x, sig, ev, scr, rec, stats)?;
+        }
+        if !obs.on_step(t) {
+            return Err(Halt::Stop("cancelled".into()));
+        }
     }
     Ok(())
 }
