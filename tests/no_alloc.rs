@@ -45,8 +45,7 @@ fn allocs() -> u64 {
 fn simulating_allocates_nothing_per_step() {
     let reg = glide::cli::registry();
     // Fixed and variable steps (pi_first_order.ron on the inline step loop), sample hits at two rates, time
-    // events, zero crossings with state resets, a
-    // closed-loop mechanism (its loop-closure solve and dynamics).
+    // events, zero crossings with state resets, a closed-loop mechanism (its loop-closure solve and dynamics).
     for name in [
         "pi_first_order.ron",
         "multirate.ron",
