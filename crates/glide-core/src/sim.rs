@@ -457,11 +457,17 @@ fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimEr
     nonfinite(m, t, x, sig)
 }
 
-/// `Σ (v − v)`: zero when every value is finite (`∞ − ∞` and NaN are NaN). A branch-free pass.
+/// Whether every value is finite, for the inline step loop. A short buffer takes one branch-free pass,
+/// `Σ (v − v) == 0` (`∞ − ∞` and NaN are NaN); a long one the early-exit loop, since the sum's chain of
+/// dependent additions would cost its latency per element.
 #[inline(always)]
 #[allow(clippy::eq_op)]
-fn finite_sum(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |a, &z| a + (z - z))
+fn short_all_finite(v: &[f64]) -> bool {
+    if v.len() <= 16 {
+        v.iter().fold(0.0, |a, &z| a + (z - z)) == 0.0
+    } else {
+        all_finite(v)
+    }
 }
 
 #[cold]
@@ -1150,7 +1156,7 @@ fn run_inline_fixed(
             // The lean major step of `Major::run`.
             let r = Reads::of(x, &sig.b);
             kernel::run_outputs(out_ops, terms, &mut sig.y, &r);
-            if finite_sum(x) + finite_sum(&sig.y) != 0.0 || !all_finite(&sig.b.xd) {
+            if !(short_all_finite(x) && short_all_finite(&sig.y) && all_finite(&sig.b.xd)) {
                 nonfinite(m, t, x, sig)?;
             }
             major.log_grid(t, snap, &sig.y, rec);
