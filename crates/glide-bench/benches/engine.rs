@@ -1,4 +1,5 @@
-//! Engine benchmarks (divan): per-block overhead on a Gain chain and the PI loop of the engine-core issue.
+//! Engine benchmarks (divan): per-block overhead on a Gain chain, the PI loop of the engine-core issue, the
+//! 100 mixed blocks, and loading a long diagram.
 //!
 //! Run with `cargo bench -p glide-bench`. Results and how to read them: docs/PERFORMANCE.md.
 
@@ -46,5 +47,44 @@ fn mixed_100_blocks_10s_at_1ms(bencher: Bencher, method: &str) {
     bencher.bench_local(|| {
         let out = simulate(&model, &mut ctx, black_box(&opts), &mut ());
         assert!(out.is_ok());
+    });
+}
+
+/// A RON diagram of an integrator and a loop of N gains (what a generated or imported model looks like).
+fn gain_chain_ron(n: usize) -> String {
+    let mut s = String::from(
+        "Diagram(name: \"chain\", stop_time: 0.1, solver: (method: \"rk4\", step: 0.001),\n blocks: {\n  \"x\": Integrator(initial: 1.0),\n",
+    );
+    for i in 0..n {
+        s += &format!(
+            "  \"g{i}\": Gain(k: {}),\n",
+            if i == 0 { -1.0 } else { 1.0 }
+        );
+    }
+    s += " },\n connections: [(\"x\", \"g0\"), ";
+    for i in 1..n {
+        s += &format!("(\"g{}\", \"g{i}\"), ", i - 1);
+    }
+    s += &format!("(\"g{}\", \"x\")],\n log: [\"x.y\"])\n", n - 1);
+    s
+}
+
+/// Loading (parse, flatten, compile) that diagram from RON text: linear in N.
+#[divan::bench(args = [1000, 10000])]
+fn load_gain_chain_ron(bencher: Bencher, n: usize) {
+    let text = gain_chain_ron(n);
+    let mut reg = glide_core::Registry::new();
+    glide_blocks::register(&mut reg).expect("register");
+    let opts = glide_diagram::LoadOptions::default();
+    bencher.bench_local(|| {
+        let l = glide_diagram::load_str(
+            "chain.ron",
+            black_box(&text),
+            std::path::Path::new("."),
+            &reg,
+            &opts,
+        )
+        .expect("loads");
+        assert_eq!(l.model.len(), n + 1);
     });
 }

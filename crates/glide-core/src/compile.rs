@@ -148,9 +148,11 @@ impl DiagramBuilder {
         let n = self.blocks.len();
         let ifaces: Vec<Interface> = self.blocks.iter().map(|(_, b)| b.interface()).collect();
 
-        // Names.
+        // Names, each to its first block (a hash map: linear in the number of blocks and links).
+        let mut by_name: std::collections::HashMap<&str, usize> =
+            std::collections::HashMap::with_capacity(n);
         for i in 0..n {
-            if let Some(j) = (0..i).find(|&j| self.blocks[j].0 == self.blocks[i].0) {
+            if let Some(&j) = by_name.get(self.blocks[i].0.as_str()) {
                 let mut e = CompileError::new(
                     K::DuplicateName,
                     Subject::Block(i),
@@ -158,6 +160,8 @@ impl DiagramBuilder {
                 );
                 e.related.push(Subject::Block(j));
                 errs.push(e);
+            } else {
+                by_name.insert(self.blocks[i].0.as_str(), i);
             }
             if let Err(m) = ifaces[i].sample_time.validate() {
                 errs.push(CompileError::new(
@@ -167,7 +171,7 @@ impl DiagramBuilder {
                 ));
             }
         }
-        let find = |name: &str| self.blocks.iter().position(|(b, _)| b == name);
+        let find = |name: &str| by_name.get(name).copied();
 
         // Resolve endpoints.
         let mut res = Vec::new();
@@ -257,10 +261,14 @@ impl DiagramBuilder {
         let mut layouts: Vec<Option<Layout>> = (0..n).map(|_| None).collect();
         let mut failed = vec![false; n];
         let mut assumed: Vec<Option<Vec<usize>>> = vec![None; n];
+        // Blocks in dataflow order (sources first; a feedback loop is entered at its lowest index), and each
+        // block's inputs then its configuration in one visit: a chain resolves in one pass, not one pass
+        // per block.
+        let order = dataflow_order(n, res.iter().map(|r| (r.src, r.dst)));
         loop {
             let mut progress = false;
-            // Input widths from known source widths.
-            for b in 0..n {
+            for &b in &order {
+                // Input widths from known source widths.
                 for p in 0..ifaces[b].inputs.len() {
                     if in_w[b][p].is_some() {
                         continue;
@@ -374,9 +382,7 @@ impl DiagramBuilder {
                     in_w[b][p] = Some(width);
                     progress = true;
                 }
-            }
-            // Configure blocks whose inputs are known.
-            for b in 0..n {
+                // Configure the block once its inputs are known.
                 if layouts[b].is_some() || failed[b] || in_w[b].iter().any(Option::is_none) {
                     continue;
                 }
@@ -1268,6 +1274,48 @@ fn port_order(res: &[Resolved], ifaces: &[Interface], n: usize) -> Option<Vec<us
     Some(eval)
 }
 
+/// A visiting order of `n` blocks along the edges `(src, dst)`: every block after its sources where the graph
+/// allows (Kahn's algorithm, lowest index first), and a block of a cycle when only cycles remain.
+fn dataflow_order(n: usize, edges: impl Iterator<Item = (usize, usize)>) -> Vec<usize> {
+    let mut succ: Vec<Vec<usize>> = vec![Vec::new(); n];
+    let mut indeg = vec![0usize; n];
+    for (a, b) in edges {
+        if a != b {
+            succ[a].push(b);
+            indeg[b] += 1;
+        }
+    }
+    let mut done = vec![false; n];
+    let mut order = Vec::with_capacity(n);
+    let mut ready: std::collections::BinaryHeap<std::cmp::Reverse<usize>> = (0..n)
+        .filter(|&b| indeg[b] == 0)
+        .map(std::cmp::Reverse)
+        .collect();
+    let mut next_unvisited = 0;
+    while order.len() < n {
+        let b = match ready.pop() {
+            Some(std::cmp::Reverse(b)) if !done[b] => b,
+            Some(_) => continue,
+            None => {
+                // Only cycles left: enter one at its lowest unvisited block.
+                while done[next_unvisited] {
+                    next_unvisited += 1;
+                }
+                next_unvisited
+            }
+        };
+        done[b] = true;
+        order.push(b);
+        for &c in &succ[b] {
+            indeg[c] = indeg[c].saturating_sub(1);
+            if indeg[c] == 0 && !done[c] {
+                ready.push(std::cmp::Reverse(c));
+            }
+        }
+    }
+    order
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1314,5 +1362,24 @@ mod tests {
         assert_eq!(base_tick(&[(0.01, 0.0), (0.025, 0.0)]), Some(0.005));
         assert_eq!(base_tick(&[(0.1, 0.0)]), Some(0.1));
         assert_eq!(base_tick(&[(1.0, 0.0), (std::f64::consts::PI, 0.0)]), None);
+    }
+
+    #[test]
+    fn dataflow_order_puts_sources_first_and_enters_cycles_at_their_lowest_block() {
+        // A chain given backwards (3 → 2 → 1 → 0) is visited source first.
+        assert_eq!(
+            dataflow_order(4, [(3, 2), (2, 1), (1, 0)].into_iter()),
+            vec![3, 2, 1, 0]
+        );
+        // Independent blocks by index; a self-loop is no dependency.
+        assert_eq!(dataflow_order(3, [(1, 1)].into_iter()), vec![0, 1, 2]);
+        // A loop 1 → 2 → 1 fed by 0, and 3 fed by the loop: 0, then the loop entered at 1, then 3.
+        let order = dataflow_order(4, [(0, 1), (1, 2), (2, 1), (2, 3)].into_iter());
+        assert_eq!(order, vec![0, 1, 2, 3]);
+        // Only a cycle (the gain-chain benchmark's shape): entered at its lowest block, each block once.
+        assert_eq!(
+            dataflow_order(3, [(2, 0), (0, 1), (1, 2)].into_iter()),
+            vec![0, 1, 2]
+        );
     }
 }

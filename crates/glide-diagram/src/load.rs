@@ -901,7 +901,8 @@ fn valid_name(s: &str) -> bool {
 fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
     let file = sc.file;
     let mut subs: BTreeMap<String, SubInfo> = BTreeMap::new();
-    let mut local: Vec<String> = Vec::new();
+    // Block names of this file so far (a set: a long diagram's names are checked in linear time).
+    let mut local: std::collections::HashSet<String> = std::collections::HashSet::new();
     match top.field("blocks") {
         None => ctx.diags.push(Diagnostic::new(
             file,
@@ -926,7 +927,7 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                     ));
                     continue;
                 }
-                if local.contains(&name) {
+                if !local.insert(name.clone()) {
                     ctx.diags.push(Diagnostic::new(
                         file,
                         k.span,
@@ -934,7 +935,6 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                     ));
                     continue;
                 }
-                local.push(name.clone());
                 let full = format!("{}{name}", sc.prefix);
                 let replaced;
                 let (bnode, file) = match ctx.replacements.iter_mut().find(|r| r.block == full) {
