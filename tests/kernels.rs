@@ -128,11 +128,11 @@ const CASES: &[(&str, &str, &[&str])] = &[
         &["g1", "g2", "s1", "s2", "sel", "g3"],
     ),
     (
-        "a closed loop mixing inline and called blocks (PID and saturation, rk4)",
+        "a closed loop mixing inline and called blocks (a clamping PID is called)",
         r#"blocks: {
             "r": Step(time: 0.2, after: 1.0),
             "e": Sum(signs: "+-"),
-            "pid": PID(p: 4.0, i: 2.0, d: 0.2, n: 50.0),
+            "pid": PID(p: 4.0, i: 2.0, d: 0.2, n: 50.0, lower: -1.5, upper: 1.5, anti_windup: "clamping"),
             "sat": Saturation(lower: -2.0, upper: 2.0),
             "plant": TransferFunction(num: [1.0], den: [1.0, 1.4, 1.0]),
             "m": Gain(k: 1.0),
@@ -140,6 +140,21 @@ const CASES: &[(&str, &str, &[&str])] = &[
         connections: [("r", "e.in1"), ("m", "e.in2"), ("e", "pid"), ("pid", "sat"), ("sat", "plant"), ("plant", "m")],
         log: ["plant.y", "sat.y", "pid.u"],"#,
         &["r", "e", "sat", "plant", "m"],
+    ),
+    (
+        "continuous PIDs: parallel form inline (vector, saturating output), ideal form and reset called",
+        r#"blocks: {
+            "w": Sine(amplitude: [3.0, -1.0], frequency: [4.0, 9.0], phase: [0.3, 0.0]),
+            "s": Sine(amplitude: 1.0, frequency: 2.0),
+            "p1": PID(p: 2.0, i: 5.0, d: 0.3, n: 40.0, lower: -1.0, upper: 2.5, initial_integrator: 0.1,
+                      initial_filter: -0.2),
+            "p2": PID(p: -1.5, i: 0.0, d: 0.0, n: 10.0),
+            "p3": PID(form: "ideal", p: 2.0, i: 5.0, d: 0.3, n: 40.0),
+            "p4": PID(p: 2.0, i: 5.0, d: 0.3, n: 40.0, reset: "rising"),
+        },
+        connections: [("w", ["p1", "p3"]), ("s", ["p2", "p4.e", "p4.reset"])],
+        log: ["p1.u", "p2.u", "p3.u", "p4.u"],"#,
+        &["p1", "p2"],
     ),
 ];
 
@@ -297,6 +312,21 @@ const LOOP_CASES: &[(&str, &str)] = &[
                       ("ki", "int"), ("kp", "u.in1"), ("int", "u.in2"), ("u", ["pin", "scope.in2"]),
                       ("pin", "psum.in1"), ("psum", "ptau"), ("ptau", "plant")],
         log: ["plant.y", "u.y", "int.y"],"#,
+    ),
+    (
+        "a loop of the 100-mixed-block benchmark: Step, Sum, PID, Saturation, TransferFunction, Gain",
+        r#"blocks: {
+            "r": Step(time: 0.05, after: 1.0),
+            "e": Sum(signs: "+-"),
+            "pid": PID(p: 4.0, i: 2.0, d: 0.2, n: 50.0),
+            "sat": Saturation(lower: -5.0, upper: 5.0),
+            "plant": TransferFunction(num: [1.2], den: [1.0, 1.4, 1.0]),
+            "m": Gain(k: 1.0),
+            "scope": Scope(inputs: 1),
+        },
+        connections: [("r", "e.in1"), ("m", "e.in2"), ("e", "pid"), ("pid", ["sat", "scope"]), ("sat", "plant"),
+                      ("plant", "m")],
+        log: ["plant.y", "pid.u"],"#,
     ),
     (
         "LTI blocks, saturation and routing behind two steps and a constant",

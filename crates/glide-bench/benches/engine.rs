@@ -41,6 +41,8 @@ fn pi_loop_10s_at_1ms(bencher: Bencher, method: &str) {
 #[divan::bench(args = ["euler", "rk4"])]
 fn mixed_100_blocks_10s_at_1ms(bencher: Bencher, method: &str) {
     let model = mixed_100();
+    // Every block inline (the PIDs too) and nothing at major steps: fixed steps take the inline step loop.
+    assert!(model.inline_step_loop());
     let mut ctx = Context::new(&model);
     let m: Method = method.parse().expect("method");
     let opts = fixed(m, 1e-3, 10.0, 1e-3);

@@ -7,6 +7,8 @@ use glide_core::{
     Params, PortDecl, PortDoc, SampleTime, StateMut, Width, ZcDirection,
 };
 
+use glide_core::kernel::{Affine, KernelBuilder, Post};
+
 use crate::continuous::Reset;
 use crate::discrete::IntegrationMethod;
 
@@ -105,6 +107,14 @@ impl Pid {
         let v0 = ki * e;
         let u0 = a + ci * v0;
         let sat = |u: f64| u.max(lo).min(hi);
+        if self.anti_windup == AntiWindup::None {
+            // Saturated or not, the same expression (what the inline kernel states).
+            return Terms {
+                u: sat(u0),
+                v: v0,
+                d,
+            };
+        }
         if u0 >= lo && u0 <= hi {
             return Terms { u: u0, v: v0, d };
         }
@@ -259,6 +269,39 @@ impl Block for Pid {
             dx[w + i] = t.d;
         }
         Ok(())
+    }
+
+    fn kernel(&self, k: &mut KernelBuilder<'_>) {
+        // The continuous parallel-form controller without anti-windup or reset, as `terms` computes it with
+        // ci = cf = 0: d = N (Kd e − xf) (the division by 1 + N·0 is exact), u = sat(Kp e + xi + d + 0·Ki e),
+        // ẋi = Ki e, ẋf = d. The ideal form's gains are products of parameters, which no coefficient states.
+        if self.discrete.is_some()
+            || self.form != Form::Parallel
+            || self.anti_windup != AntiWindup::None
+            || self.reset != Reset::None
+        {
+            return;
+        }
+        let w = k.output_width(0);
+        let (kp, ki, kd, n) = (
+            k.param(P_P, 0),
+            k.param(P_I, 0),
+            k.param(P_D, 0),
+            k.param(P_N, 0),
+        );
+        let (lo, hi) = (k.param(P_LO, 0), k.param(P_HI, 0));
+        let (one, minus_one, zero) = (k.literal(1.0), k.literal(-1.0), k.literal(0.0));
+        for i in 0..w {
+            let (e, xi, xf) = (k.input(0, i), k.state(i), k.state(w + i));
+            let diff = k.scratch(Affine::sum(vec![(kd, e), (minus_one, xf)]));
+            let d = k.scratch(Affine::sum(vec![(n, diff)]));
+            let v = k.scratch(Affine::sum(vec![(ki, e)]));
+            let mut u = Affine::sum(vec![(kp, e), (one, xi), (one, d), (zero, v)]);
+            u.post = Post::Clamp { lo, hi };
+            k.output(0, i, u);
+            k.derivative(i, Affine::sum(vec![(one, v)]));
+            k.derivative(w + i, Affine::sum(vec![(one, d)]));
+        }
     }
 
     fn update(&self, cx: &Cx<'_>, xd: &mut [f64]) -> Result<(), BlockError> {

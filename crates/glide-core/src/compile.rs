@@ -8,7 +8,7 @@ use petgraph::graph::{DiGraph, NodeIndex};
 
 use crate::block::{Block, Interface, Layout, Width};
 use crate::error::{CompileError, CompileErrorKind as K, Subject};
-use crate::kernel::{self, KernelBuilder, Kernels, Literals};
+use crate::kernel::{self, Affine, KernelBuilder, Kernels, Literals};
 use crate::model::{Copy, Exec, Model, Pin, Rate, Slot, next_model_id};
 use crate::sample::SampleTime;
 
@@ -805,6 +805,8 @@ impl DiagramBuilder {
 
         // Inline kernels; their literal coefficients go after the blocks' parameters.
         let mut kernels = Kernels::default();
+        // Hidden signal slots for the kernels' intermediate values, after the blocks' outputs.
+        let mut n_scratch = 0;
         if !self.no_kernels {
             let mut lits = Literals::default();
             for s in &mut slots {
@@ -821,10 +823,13 @@ impl DiagramBuilder {
                     ders: vec![None; s.x.len()],
                     valid: true,
                     nothing: false,
+                    scratch_base: ny + n_scratch,
+                    scratch: Vec::new(),
                 };
                 s.block.kernel(&mut kb);
                 // An index out of range (a bug in the block's kernel) drops the kernel: the block is called.
                 let (valid, nothing, outs, ders) = (kb.valid, kb.nothing, kb.outs, kb.ders);
+                let scratch: Vec<Option<Affine>> = kb.scratch.into_iter().map(Some).collect();
                 if !valid {
                     continue;
                 }
@@ -832,6 +837,29 @@ impl DiagramBuilder {
                     // An empty batch: nothing to call.
                     let n = kernels.ops.len() as u32;
                     s.kout = Some((n, n));
+                    continue;
+                }
+                if !scratch.is_empty() {
+                    // Intermediate values, then every output, in one range; the derivatives may read the
+                    // intermediate values only because the outputs kernel runs (it always does, first).
+                    if outs.iter().any(Option::is_none) {
+                        continue;
+                    }
+                    let (op0, term0) = (kernels.ops.len(), kernels.terms.len());
+                    let base = ny + n_scratch;
+                    let Some((a, _)) = kernels.push(&scratch, base, &mut lits, np) else {
+                        continue;
+                    };
+                    let Some((_, e)) = kernels.push(&outs, s.y.start, &mut lits, np) else {
+                        kernels.ops.truncate(op0);
+                        kernels.terms.truncate(term0);
+                        continue;
+                    };
+                    s.kout = Some((a, e));
+                    n_scratch += scratch.len();
+                    if ders.iter().any(Option::is_some) {
+                        s.kder = kernels.push(&ders, s.x.start, &mut lits, np);
+                    }
                     continue;
                 }
                 if outs.iter().any(Option::is_some) {
@@ -919,7 +947,7 @@ impl DiagramBuilder {
             with_work,
             n_x: nx,
             n_xd: nxd,
-            n_y: ny,
+            n_y: ny + n_scratch,
             n_u: nu,
             n_work: nw,
             n_zc: nz,

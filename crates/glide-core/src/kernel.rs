@@ -179,6 +179,9 @@ pub struct KernelBuilder<'a> {
     pub(crate) ders: Vec<Option<Affine>>,
     pub(crate) valid: bool,
     pub(crate) nothing: bool,
+    /// Signal index of the block's first intermediate value (hidden slots after the model's signals).
+    pub(crate) scratch_base: usize,
+    pub(crate) scratch: Vec<Affine>,
 }
 
 impl<'a> KernelBuilder<'a> {
@@ -281,6 +284,17 @@ impl<'a> KernelBuilder<'a> {
             Some(d) => *d = Some(e),
             None => self.valid = false,
         }
+    }
+
+    /// Declares an intermediate value and returns it as a source. `e` is computed in the outputs pass, before
+    /// the block's outputs, into a hidden signal slot. The block's outputs, and its derivatives (which the
+    /// engine always computes after the outputs at the same time and state), can then read it. It is for
+    /// formulas that nest a product around a sum, such as `n (k e − x)`, which one sum of products cannot
+    /// state with the same rounding. A block with intermediate values must state all its outputs.
+    pub fn scratch(&mut self, e: Affine) -> Src {
+        let i = self.scratch_base + self.scratch.len();
+        self.scratch.push(e);
+        Src::new(Y, i).or_else(|| self.fail()).unwrap_or(Src(0))
     }
 
     /// Declares that the block's `outputs` and `derivatives` compute nothing: a sink whose inputs the engine
