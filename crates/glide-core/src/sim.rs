@@ -574,6 +574,48 @@ impl Major<'_> {
         }
     }
 
+    /// The time a step ending at `t1` ends at: the next grid point if `t1` is within rounding of it, so the
+    /// logged time is the time the outputs are computed at.
+    #[inline(always)]
+    fn snap(&self, t1: f64) -> f64 {
+        if self.grid_i < self.p.rows
+            && (self.grid_t - t1).abs() <= 8.0 * f64::EPSILON * t1.abs().max(1.0)
+        {
+            self.grid_t
+        } else {
+            t1
+        }
+    }
+
+    /// Logs the grid points strictly inside the step of length `h` from `(t, x)` that ends at `t_e`, from the
+    /// dense output (whose stages are in `w`).
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn log_inside(
+        &mut self,
+        t: f64,
+        h: f64,
+        t_e: f64,
+        x: &[f64],
+        w: &mut solver::Work,
+        sig: &mut Signals,
+        rec: &mut Recording,
+    ) -> Result<(), Halt> {
+        let p = self.p;
+        while self.grid_i < p.rows {
+            let g = self.grid_t;
+            if g >= t_e - 8.0 * f64::EPSILON * t_e.abs().max(1.0) - 1e-9 * p.interval {
+                break;
+            }
+            let th = ((g - t) / h).clamp(0.0, 1.0);
+            solver::interpolate(p.method, th, h, x, &w.x1, &w.k, &mut w.xi);
+            outputs_cont(self.m, sig, g, &w.xi, false)?;
+            log_row(self.m, rec, g, &sig.y, p.rows);
+            self.next_grid();
+        }
+        Ok(())
+    }
+
     /// Moves to the next grid point.
     fn next_grid(&mut self) {
         self.grid_i += 1;
@@ -1027,27 +1069,9 @@ fn run(
         } else {
             t1
         };
-        // A step that ends within rounding of a grid point ends exactly on it, so the logged time is the time
-        // the outputs are computed at.
-        let on_grid = major.grid_i < p.rows && theta_e >= 1.0;
-        let t_e =
-            if on_grid && (major.grid_t - t_e).abs() <= 8.0 * f64::EPSILON * t_e.abs().max(1.0) {
-                major.grid_t
-            } else {
-                t_e
-            };
-        // Grid points strictly inside the (possibly truncated) step come from the dense output.
-        while major.grid_i < p.rows {
-            let g = major.grid_t;
-            if g >= t_e - 8.0 * f64::EPSILON * t_e.abs().max(1.0) - 1e-9 * p.interval {
-                break;
-            }
-            let th = ((g - t) / h_step).clamp(0.0, 1.0);
-            solver::interpolate(p.method, th, h_step, x, &w.x1, &w.k, &mut w.xi);
-            outputs_cont(m, sig, g, &w.xi, false)?;
-            log_row(m, rec, g, &sig.y, p.rows);
-            major.next_grid();
-        }
+        // A step that ends within rounding of a grid point ends exactly on it (not one cut at a crossing).
+        let t_e = if theta_e >= 1.0 { major.snap(t_e) } else { t_e };
+        major.log_inside(t, h_step, t_e, x, w, sig, rec)?;
         if theta_e < 1.0 {
             solver::interpolate(p.method, theta_e, h_step, x, &w.x1, &w.k, &mut w.xi);
             std::mem::swap(x, &mut w.xi);
@@ -1128,26 +1152,8 @@ fn run_inline_fixed(
         *rhs_evals += tab.stages as u64;
         stats.steps += 1;
         stats.step = h_step;
-        let on_grid = major.grid_i < p.rows;
-        let t_e = if on_grid && (major.grid_t - t1).abs() <= 8.0 * f64::EPSILON * t1.abs().max(1.0)
-        {
-            major.grid_t
-        } else {
-            t1
-        };
-        // Grid points strictly inside the step, from the dense output (as in the general loop).
-        while major.grid_i < p.rows {
-            let g = major.grid_t;
-            if g >= t_e - 8.0 * f64::EPSILON * t_e.abs().max(1.0) - 1e-9 * p.interval {
-                break;
-            }
-            let th = ((g - t) / h_step).clamp(0.0, 1.0);
-            solver::interpolate(p.method, th, h_step, x, &w.x1, &w.k, &mut w.xi);
-            let r = Reads::of(&w.xi, &sig.b);
-            kernel::run_outputs(out_ops, terms, &mut sig.y, &r);
-            log_row(m, rec, g, &sig.y, p.rows);
-            major.next_grid();
-        }
+        let t_e = major.snap(t1);
+        major.log_inside(t, h_step, t_e, x, w, sig, rec)?;
         std::mem::swap(x, &mut w.x1);
         t = t_e;
         *ctx_t = t;
