@@ -114,6 +114,8 @@ pub(crate) struct KOp {
 /// An operation's shape. The common ones carry their operands inline and run without a loop or a
 /// per-term dispatch on the source kind; each is bitwise the general form of the same expression.
 #[derive(Clone, Copy, Debug)]
+// An explicit tag (no niche in `General`): the dispatch is one load and an indirect jump.
+#[repr(u32)]
 pub(crate) enum Code {
     /// `-0.0 + 1·y[s]`, which is `y[s]`.
     CopySignal(u32),
