@@ -440,11 +440,18 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
     }
 }
 
-/// Whether every value is finite. An early-exit scalar loop on purpose: the signals were stored one by one
-/// just before, and wide (vectorised) loads of them would miss store-to-load forwarding and stall.
+/// Whether every value is finite. A short buffer (≤ 16 values) takes one branch-free pass,
+/// `Σ (v − v) == 0` (`∞ − ∞` and NaN are NaN); a long one an early-exit scalar loop, since the sum's chain
+/// of dependent additions would cost its latency per element. Both read one value at a time: the values
+/// were stored one by one just before, and wide (vectorised) loads would miss store-to-load forwarding.
 #[inline(always)]
+#[allow(clippy::eq_op)]
 fn all_finite(v: &[f64]) -> bool {
-    v.iter().all(|z| z.is_finite())
+    if v.len() <= 16 {
+        v.iter().fold(0.0, |a, &z| a + (z - z)) == 0.0
+    } else {
+        v.iter().all(|z| z.is_finite())
+    }
 }
 
 /// NaN and ±∞ in the states, outputs and discrete states; the search for the culprit (and its message) is
@@ -455,19 +462,6 @@ fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimEr
         return Ok(());
     }
     nonfinite(m, t, x, sig)
-}
-
-/// Whether every value is finite, for the inline step loop. A short buffer takes one branch-free pass,
-/// `Σ (v − v) == 0` (`∞ − ∞` and NaN are NaN); a long one the early-exit loop, since the sum's chain of
-/// dependent additions would cost its latency per element.
-#[inline(always)]
-#[allow(clippy::eq_op)]
-fn short_all_finite(v: &[f64]) -> bool {
-    if v.len() <= 16 {
-        v.iter().fold(0.0, |a, &z| a + (z - z)) == 0.0
-    } else {
-        all_finite(v)
-    }
 }
 
 #[cold]
@@ -884,7 +878,6 @@ fn run(
         && major.lean
         && let Some((out, der)) = m.inline_passes()
     {
-        let mut rhs_evals = 0u64;
         let r = run_inline_fixed(
             m,
             &p,
@@ -900,9 +893,7 @@ fn run(
             stats,
             obs,
             &mut major,
-            &mut rhs_evals,
         );
-        stats.rhs_evals = rhs_evals;
         stats.step = p.h_fixed;
         return r;
     }
@@ -1116,7 +1107,6 @@ fn run_inline_fixed(
     stats: &mut RunStats,
     obs: &mut dyn Observer,
     major: &mut Major<'_>,
-    rhs_evals: &mut u64,
 ) -> Result<(), Halt> {
     let tab = p.method.tableau();
     let h = p.h_fixed;
@@ -1149,7 +1139,7 @@ fn run_inline_fixed(
             Ok(())
         };
         solver::rk_step(tab, &mut f, t, h_step, x, w, (p.rtol, p.atol))?;
-        *rhs_evals += tab.stages as u64;
+        stats.rhs_evals += tab.stages as u64;
         stats.steps += 1;
         stats.step = h_step;
         let t_e = major.snap(t1);
@@ -1162,9 +1152,7 @@ fn run_inline_fixed(
             // The lean major step of `Major::run`.
             let r = Reads::of(x, &sig.b);
             kernel::run_outputs(out_ops, terms, &mut sig.y, &r);
-            if !(short_all_finite(x) && short_all_finite(&sig.y) && all_finite(&sig.b.xd)) {
-                nonfinite(m, t, x, sig)?;
-            }
+            check_finite(m, t, x, sig)?;
             major.log_grid(t, snap, &sig.y, rec);
         } else {
             major.run(t, false, x, sig, ev, scr, rec, stats)?;
