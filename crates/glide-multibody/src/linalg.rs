@@ -6,6 +6,23 @@
 /// swapped into row `i`; the diagonal holds the reciprocals `1/u_ii` (the solves multiply instead of
 /// dividing). Returns `false` if a pivot is exactly zero or not finite.
 pub fn lu(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
+    // Up to 8 × 8, the order is a constant: the loops unroll and a row is a fixed-size array.
+    match n {
+        1 => return lu_fixed::<1>(a, piv),
+        2 => return lu_fixed::<2>(a, piv),
+        3 => return lu_fixed::<3>(a, piv),
+        4 => return lu_fixed::<4>(a, piv),
+        5 => return lu_fixed::<5>(a, piv),
+        6 => return lu_fixed::<6>(a, piv),
+        7 => return lu_fixed::<7>(a, piv),
+        8 => return lu_fixed::<8>(a, piv),
+        _ => {}
+    }
+    lu_general(a, n, piv)
+}
+
+/// [`lu`] for any order.
+fn lu_general(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
     let a = &mut a[..n * n];
     for k in 0..n {
         let mut p = k;
@@ -35,6 +52,41 @@ pub fn lu(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
             if f != 0.0 {
                 for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
                     *x -= f * y;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// [`lu`] for an order `N` known at compile time: the same operations in the same order.
+fn lu_fixed<const N: usize>(a: &mut [f64], piv: &mut [usize]) -> bool {
+    let a = &mut a[..N * N].as_chunks_mut::<N>().0[..N];
+    let piv = &mut piv[..N];
+    for k in 0..N {
+        let mut p = k;
+        let mut best = a[k][k].abs();
+        for (i, row) in a.iter().enumerate().skip(k + 1) {
+            let v = row[k].abs();
+            if v > best {
+                best = v;
+                p = i;
+            }
+        }
+        piv[k] = p;
+        if best == 0.0 || !best.is_finite() {
+            return false;
+        }
+        a.swap(k, p);
+        let d = 1.0 / a[k][k];
+        a[k][k] = d;
+        let pivot_row = a[k];
+        for row in a[k + 1..].iter_mut() {
+            let f = row[k] * d;
+            row[k] = f;
+            if f != 0.0 {
+                for j in k + 1..N {
+                    row[j] -= f * pivot_row[j];
                 }
             }
         }
@@ -119,6 +171,23 @@ pub fn lu_solve_multi(a: &[f64], n: usize, piv: &[usize], b: &mut [f64], m: usiz
 
 /// [`lu_solve_multi`] for `M` right-hand sides, `b[i]` holding row `i` of all of them.
 fn lu_solve_rows<const M: usize>(a: &[f64], n: usize, piv: &[usize], b: &mut [[f64; M]]) {
+    // Up to 8 × 8, the order is a constant too.
+    match n {
+        1 => return lu_solve_fixed::<1, M>(a, piv, b),
+        2 => return lu_solve_fixed::<2, M>(a, piv, b),
+        3 => return lu_solve_fixed::<3, M>(a, piv, b),
+        4 => return lu_solve_fixed::<4, M>(a, piv, b),
+        5 => return lu_solve_fixed::<5, M>(a, piv, b),
+        6 => return lu_solve_fixed::<6, M>(a, piv, b),
+        7 => return lu_solve_fixed::<7, M>(a, piv, b),
+        8 => return lu_solve_fixed::<8, M>(a, piv, b),
+        _ => {}
+    }
+    lu_solve_rows_general(a, n, piv, b)
+}
+
+/// [`lu_solve_rows`] for any order.
+fn lu_solve_rows_general<const M: usize>(a: &[f64], n: usize, piv: &[usize], b: &mut [[f64; M]]) {
     let a = &a[..n * n];
     let b = &mut b[..n];
     for (k, &p) in piv[..n].iter().enumerate() {
@@ -147,6 +216,40 @@ fn lu_solve_rows<const M: usize>(a: &[f64], n: usize, piv: &[usize], b: &mut [[f
         for x in bi.iter_mut() {
             *x *= row[i];
         }
+    }
+}
+
+/// [`lu_solve_rows`] for an order `N` known at compile time: the same operations in the same order.
+fn lu_solve_fixed<const N: usize, const M: usize>(a: &[f64], piv: &[usize], b: &mut [[f64; M]]) {
+    let a = &a[..N * N].as_chunks::<N>().0[..N];
+    let b = &mut b[..N];
+    for (k, &p) in piv[..N].iter().enumerate() {
+        if p != k {
+            b.swap(k, p);
+        }
+    }
+    for i in 1..N {
+        let mut bi = b[i];
+        for j in 0..i {
+            let f = a[i][j];
+            for c in 0..M {
+                bi[c] -= f * b[j][c];
+            }
+        }
+        b[i] = bi;
+    }
+    for i in (0..N).rev() {
+        let mut bi = b[i];
+        for j in i + 1..N {
+            let f = a[i][j];
+            for c in 0..M {
+                bi[c] -= f * b[j][c];
+            }
+        }
+        for x in bi.iter_mut() {
+            *x *= a[i][i];
+        }
+        b[i] = bi;
     }
 }
 
@@ -232,6 +335,51 @@ mod tests {
         for (x, e) in b.iter().chain(&bt).zip([1.0, 2.0, 3.0, 1.0, 2.0, 3.0]) {
             assert!((x - e).abs() < 1e-14, "{x} vs {e}");
         }
+    }
+
+    #[test]
+    fn fixed_order_lu_gives_bitwise_the_general_one() {
+        // Matrices with zeros (skipped updates), row swaps and a mix of signs, orders 1 to 8: the unrolled
+        // factorisation must make the same operations as the loop one.
+        for n in 1..=8 {
+            let a0: Vec<f64> = (0..n * n)
+                .map(|i| {
+                    let (r, c) = (i / n, i % n);
+                    if (r + 2 * c) % 5 == 0 && r != c {
+                        0.0
+                    } else {
+                        ((r * 7 + c * 3) % 11) as f64 * 0.37 - 1.9 + 1.0 / (1.0 + (r + c) as f64)
+                    }
+                })
+                .collect();
+            let (mut a, mut b) = (a0.clone(), a0.clone());
+            let (mut pa, mut pb) = ([0; 8], [0; 8]);
+            assert_eq!(lu(&mut a, n, &mut pa), lu_general(&mut b, n, &mut pb));
+            assert_eq!(pa, pb, "order {n}");
+            for (x, y) in a.iter().zip(&b) {
+                assert_eq!(x.to_bits(), y.to_bits(), "order {n}");
+            }
+        }
+        // The unrolled solves (two right-hand sides) against the loop ones on the same factors.
+        for n in 1..=8 {
+            let mut a: Vec<f64> = (0..n * n)
+                .map(|i| ((i * 5 % 13) as f64) - 6.0 + if i % (n + 1) == 0 { 9.0 } else { 0.0 })
+                .collect();
+            let mut piv = [0; 8];
+            assert!(lu(&mut a, n, &mut piv), "order {n}");
+            let b0: Vec<[f64; 2]> = (0..n)
+                .map(|i| [i as f64 - 1.5, 0.25 * i as f64 + 1.0])
+                .collect();
+            let (mut x, mut y) = (b0.clone(), b0);
+            lu_solve_rows(&a, n, &piv, &mut x);
+            lu_solve_rows_general(&a, n, &piv, &mut y);
+            for (p, q) in x.iter().flatten().zip(y.iter().flatten()) {
+                assert_eq!(p.to_bits(), q.to_bits(), "order {n}");
+            }
+        }
+        // A singular one is refused by both.
+        let mut z = [1.0, 2.0, 2.0, 4.0];
+        assert!(!lu(&mut z, 2, &mut [0; 2]));
     }
 
     #[test]
