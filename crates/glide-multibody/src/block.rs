@@ -255,8 +255,9 @@ struct Slot {
     key: Vec<f64>,
     next: Vec<f64>,
     valid: bool,
-    /// Kinetic and potential energy at the state of `key`, once computed.
-    energy: Option<(f64, f64)>,
+    /// Kinetic and potential energy and the loop-closure residual at the state of `key`, once computed
+    /// (the major step's outputs and `major_step` share them).
+    diag: Option<(f64, f64, f64)>,
 }
 
 impl Slot {
@@ -273,7 +274,7 @@ impl Slot {
             return true;
         }
         self.valid = false;
-        self.energy = None;
+        self.diag = None;
         false
     }
 
@@ -282,6 +283,12 @@ impl Slot {
         std::mem::swap(&mut self.key, &mut self.next);
         self.valid = true;
     }
+}
+
+/// Kinetic energy, potential energy and the largest loop-closure residual at the state in `d`.
+fn diagnostics(m: &Mechanism, d: &mut Data) -> (f64, f64, f64) {
+    let (t, v) = m.energy(d);
+    (t, v, m.residual(d))
 }
 
 /// Runs `f` on this thread's buffers for block `id` (made on first use).
@@ -302,7 +309,7 @@ fn with_slot<R>(id: u64, mech: &Mechanism, f: impl FnOnce(&mut Slot) -> R) -> R 
                     key: vec![0.0; len],
                     next: vec![0.0; len],
                     valid: false,
-                    energy: None,
+                    diag: None,
                 });
                 v.len() - 1
             }
@@ -592,9 +599,9 @@ impl Block for MechanismBlock {
             // assertions; the solver's stages do not need them).
             // The conditioning is the one of the last major step (it costs a dozen small solves).
             if cx.is_major() {
-                let (t, v) = *slot.energy.get_or_insert_with(|| m.energy(d));
+                let (t, v, res) = *slot.diag.get_or_insert_with(|| diagnostics(m, d));
                 y.port(2).copy_from_slice(&[t, v, t + v]);
-                y.port(3)[0] = m.residual(d);
+                y.port(3)[0] = res;
                 y.port(4)[0] = cx.work()[W_DIAG + 4];
             } else {
                 let w = &cx.work()[W_DIAG..W_DIAG + 5];
@@ -703,14 +710,13 @@ impl Block for MechanismBlock {
                 work[W_MINCOND] = c;
                 work[W_TMINCOND] = cx.t();
             }
-            let res = m.residual(d);
+            let (t, v, res) = *slot.diag.get_or_insert_with(|| diagnostics(m, d));
             if !res.is_finite() || res > 1e-6 * m.char_len.max(1.0) {
                 return Err(BlockError::new(format!(
                     "the loops opened by {res:.3e} (m or rad): the mechanism went through a singular configuration"
                 )));
             }
             work[W_MAXRES] = work[W_MAXRES].max(res);
-            let (t, v) = *slot.energy.get_or_insert_with(|| m.energy(d));
             work[W_DIAG..W_DIAG + 5].copy_from_slice(&[t, v, t + v, res, c]);
             Ok(())
         })

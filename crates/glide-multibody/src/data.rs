@@ -94,6 +94,9 @@ pub struct Data {
     /// Per body, the spatial acceleration the known part of q̈ adds to the velocity-product one.
     pub(crate) dal: Vec<V3>,
     pub(crate) da0: Vec<V3>,
+    /// Whether `al`, `a0` hold the velocity-product (q̈ = 0) accelerations of the current velocities
+    /// ([`Mechanism::velocities`] computes them; accelerations with q̈ replace them).
+    pub(crate) acc0: bool,
     /// Newton iterations of the last position solve.
     pub iterations: usize,
     /// Whether the last position solve met the tight tolerance (a new solve started at its result would
@@ -159,6 +162,7 @@ impl Data {
             jv: vec![V3::zeros(); nb * nd],
             dal: vec![V3::zeros(); nb],
             da0: vec![V3::zeros(); nb],
+            acc0: false,
             iterations: 0,
             tight: false,
         }
@@ -203,6 +207,7 @@ struct PointKin {
 impl Mechanism {
     /// Body poses and joint axes from `d.q`.
     pub fn fk(&self, d: &mut Data) {
+        d.acc0 = false;
         for &j in &self.tree {
             let jt = &self.joints[j];
             let (p, c) = (jt.parent, jt.child);
@@ -266,20 +271,28 @@ impl Mechanism {
         }
     }
 
-    /// Body velocities from `d.qd` (after [`Mechanism::fk`]).
+    /// Body velocities from `d.qd` (after [`Mechanism::fk`]), and in the same pass the velocity-product
+    /// accelerations (those of [`Mechanism::accelerations`] with `q̈ = 0`, the same numbers).
     pub fn velocities(&self, d: &mut Data) {
         for &j in &self.tree {
             let jt = &self.joints[j];
             let (p, c) = (jt.parent, jt.child);
             let (mut w, mut v) = (d.w[p], d.v0[p]);
+            let (mut al, mut a) = (d.al[p], d.a0[p]);
             if let Some(k) = jt.coord {
                 let (sw, sv) = self.motion_axis(d, k);
-                w += sw * d.qd[k];
-                v += sv * d.qd[k];
+                let qd = d.qd[k];
+                w += sw * qd;
+                v += sv * qd;
+                al += w.cross(&sw) * qd;
+                a += (w.cross(&sv) + v.cross(&sw)) * qd;
             }
             d.w[c] = w;
             d.v0[c] = v;
+            d.al[c] = al;
+            d.a0[c] = a;
         }
+        d.acc0 = true;
     }
 
     /// Body spatial accelerations: with `qdd = false` the velocity-product part only (q̈ = 0), else with
@@ -304,6 +317,7 @@ impl Mechanism {
             d.al[c] = al;
             d.a0[c] = a;
         }
+        d.acc0 = !with_qdd;
     }
 
     /// World positions of a row's parent and child frame origins.
@@ -424,13 +438,42 @@ impl Mechanism {
             cols(d, r0.parent, &rp, &mut pc);
             let cut = r0.cut;
             while i < self.sel_rows.len() && self.rows[self.sel_rows[i]].cut == cut {
-                let m = self.row_map_at(d, &self.rows[self.sel_rows[i]], rp, rc);
+                let row = &self.rows[self.sel_rows[i]];
                 let o = &mut out[i * n..(i + 1) * n];
-                for &(k, l, a) in &cc {
-                    o[k] += m.lc.dot(&l) + m.ac.dot(&a);
-                }
-                for &(k, l, a) in &pc {
-                    o[k] += m.lp.dot(&l) + m.ap.dot(&a);
+                // The row kinds whose rate vectors are a unit vector or purely angular take only the
+                // columns' nonzero part: the same numbers as the general dot products below (their other
+                // terms are exact zeros).
+                match row.kind {
+                    RowKind::Point(c) => {
+                        for &(k, l, _) in &cc {
+                            o[k] += l[c];
+                        }
+                        for &(k, l, _) in &pc {
+                            o[k] -= l[c];
+                        }
+                    }
+                    RowKind::Dot { .. } | RowKind::Angle { .. } => {
+                        let m = self.row_map_at(d, row, rp, rc);
+                        for &(k, _, a) in &cc {
+                            if self.revolute[k] {
+                                o[k] += m.ac.dot(&a);
+                            }
+                        }
+                        for &(k, _, a) in &pc {
+                            if self.revolute[k] {
+                                o[k] -= m.ac.dot(&a);
+                            }
+                        }
+                    }
+                    RowKind::Perp { .. } => {
+                        let m = self.row_map_at(d, row, rp, rc);
+                        for &(k, l, a) in &cc {
+                            o[k] += m.lc.dot(&l) + m.ac.dot(&a);
+                        }
+                        for &(k, l, a) in &pc {
+                            o[k] += m.lp.dot(&l) + m.ap.dot(&a);
+                        }
+                    }
                 }
                 i += 1;
             }
@@ -801,7 +844,9 @@ impl Mechanism {
     /// accelerations.
     pub(crate) fn accel_offset(&self, d: &mut Data) {
         let r = self.sel_rows.len();
-        self.accelerations(d, false);
+        if !d.acc0 {
+            self.accelerations(d, false);
+        }
         d.gv.fill(0.0);
         if r == 0 {
             return;
@@ -922,6 +967,54 @@ mod tests {
             (got - expected).abs() < 1e-12 * expected,
             "{got} vs {expected}"
         );
+    }
+
+    #[test]
+    fn the_batched_selected_jacobian_equals_the_row_by_row_one() {
+        // Point, dot and point-on-plane rows (the slider-crank closed at its prismatic joint), on open
+        // states off the assembly: every entry equal to the row-by-row Jacobian's (`==`, so the sign of a
+        // zero may differ).
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../diagrams/mechanisms");
+        let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
+        let crank = read("slider_crank.mech.ron").replace(
+            "axis: (1, 0, 0), initial: 0.39)",
+            "axis: (1, 0, 0), initial: 0.39, cut: true)",
+        );
+        let mut kinds = [false; 3];
+        for (text, name) in [
+            (read("isoglide3.mech.ron"), "isoglide3.mech.ron"),
+            (read("four_bar.mech.ron"), "four_bar.mech.ron"),
+            (crank, "slider_crank_cut.mech.ron"),
+        ] {
+            let m = crate::parse(&text, name).unwrap();
+            let mut d = Data::new(&m);
+            for (k, q) in d.q.iter_mut().enumerate() {
+                *q += 0.05 * (k as f64 + 1.0).sin();
+            }
+            m.fk(&mut d);
+            let n = m.n_coords();
+            let mut js = vec![0.0; m.sel_rows.len() * n];
+            m.selected_jacobian(&mut d, &mut js);
+            let mut row = vec![0.0; n];
+            for (i, &r) in m.sel_rows.iter().enumerate() {
+                let kind = &m.rows[r].kind;
+                kinds[match kind {
+                    RowKind::Point(_) => 0,
+                    RowKind::Dot { .. } => 1,
+                    _ => 2,
+                }] = true;
+                m.row_jac(&d, &m.rows[r], &mut row);
+                assert!(row.iter().any(|&x| x != 0.0), "{name}: row {r}");
+                for k in 0..n {
+                    assert!(
+                        js[i * n + k] == row[k],
+                        "{name}: row {r} ({kind:?}), coordinate {k}"
+                    );
+                }
+            }
+        }
+        assert_eq!(kinds, [true; 3], "every row kind is covered");
     }
 
     #[test]
