@@ -572,6 +572,18 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         .iter()
         .map(|p: &Vec<usize>| p.iter().any(|&k| revolute[k]))
         .collect();
+    let diagonal_inertia = bodies
+        .iter()
+        .map(|b: &crate::model::Body| {
+            let i = &b.inertia;
+            i[(0, 1)] == 0.0
+                && i[(0, 2)] == 0.0
+                && i[(1, 0)] == 0.0
+                && i[(1, 2)] == 0.0
+                && i[(2, 0)] == 0.0
+                && i[(2, 1)] == 0.0
+        })
+        .collect();
     let mut mech = Mechanism {
         name: spec.name.clone(),
         gravity: v3(spec.gravity),
@@ -591,6 +603,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         dep: Vec::new(),
         dep_slot: vec![usize::MAX; n],
         rotates,
+        diagonal_inertia,
         ind: (0..n).collect(),
         n_free: n,
         actuated,

@@ -11,10 +11,26 @@ use crate::spec::{Actuation, JointKind};
 /// A wrench: moment about the world origin and force, world coordinates.
 type Wrench = (V3, V3);
 
-/// `R I Rᵀ` for a symmetric `I`: the six distinct entries only.
+/// `R I Rᵀ` for a symmetric `I`: the six distinct entries only. With `diagonal`, `I` is diagonal and `R I`
+/// scales the columns of `R`: the same numbers as the full product, whose other terms are exact zeros.
 #[inline]
-fn rotated_inertia(r: &M3, i: &M3) -> M3 {
-    let a = r * i;
+fn rotated_inertia(r: &M3, i: &M3, diagonal: bool) -> M3 {
+    let a = if diagonal {
+        let (x, y, z) = (i[(0, 0)], i[(1, 1)], i[(2, 2)]);
+        M3::new(
+            r[(0, 0)] * x,
+            r[(0, 1)] * y,
+            r[(0, 2)] * z,
+            r[(1, 0)] * x,
+            r[(1, 1)] * y,
+            r[(1, 2)] * z,
+            r[(2, 0)] * x,
+            r[(2, 1)] * y,
+            r[(2, 2)] * z,
+        )
+    } else {
+        r * i
+    };
     let e =
         |p: usize, q: usize| a[(p, 0)] * r[(q, 0)] + a[(p, 1)] * r[(q, 1)] + a[(p, 2)] * r[(q, 2)];
     let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
@@ -31,7 +47,7 @@ impl Mechanism {
             let r = d.rot[b];
             d.cw[b] = d.pos[b] + r * body.com;
             if self.rotates[b] || !d.iw_ready {
-                d.iw[b] = rotated_inertia(&r, &body.inertia);
+                d.iw[b] = rotated_inertia(&r, &body.inertia, self.diagonal_inertia[b]);
             }
         }
         d.iw_ready = true;
@@ -809,6 +825,7 @@ impl Mechanism {
 
 #[cfg(test)]
 mod tests {
+    use crate::model::{M3, V3};
     use crate::{Data, Mechanism};
 
     fn mechanism(file: &str, edit: &[(&str, &str)]) -> Mechanism {
@@ -825,6 +842,23 @@ mod tests {
 
     /// The mechanisms of `diagrams/mechanisms`, some with armature, springs, dampers and limit stops added
     /// (on tree and cut joints), so every term of the equations is exercised.
+    #[test]
+    fn the_diagonal_inertia_rotation_equals_the_full_product() {
+        // A rotation about a skew axis and a diagonal inertia: the column-scaling path against the full
+        // matrix product (`==`, the sign of a zero aside), and the Isoglide3's bodies take that path.
+        let r = crate::data::rotation_sc(&V3::new(0.48, -0.6, 0.64), 0.3f64.sin(), 0.3f64.cos());
+        let i = M3::from_diagonal(&V3::new(0.021, 0.0025, 0.0193));
+        let (a, b) = (
+            super::rotated_inertia(&r, &i, true),
+            super::rotated_inertia(&r, &i, false),
+        );
+        assert!(a.iter().zip(b.iter()).all(|(x, y)| x == y), "{a} vs {b}");
+        assert!(a[(0, 1)] != 0.0);
+        let m = mechanism("isoglide3.mech.ron", &[]);
+        let n = m.diagonal_inertia.iter().skip(1).filter(|&&x| x).count();
+        assert_eq!(n, m.bodies.len() - 1, "every Isoglide3 body has a diagonal inertia");
+    }
+
     fn cases() -> Vec<Mechanism> {
         vec![
             mechanism("pendulum.mech.ron", &[]),

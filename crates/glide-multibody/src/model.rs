@@ -153,6 +153,9 @@ pub struct Mechanism {
     /// Whether each body's path from the ground has a revolute coordinate (else its orientation, and its
     /// world inertia, never change, and its angular velocity and acceleration are zero).
     pub(crate) rotates: Vec<bool>,
+    /// Whether each body's inertia is diagonal in its own axes (its world inertia is then a sum of three
+    /// outer products).
+    pub(crate) diagonal_inertia: Vec<bool>,
     /// Independent coordinates: free ones first, then prescribed.
     pub(crate) ind: Vec<usize>,
     /// Number of free independent coordinates (the state of the block is `ind[..n_free]` and their rates).
