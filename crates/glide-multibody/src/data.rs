@@ -132,7 +132,14 @@ impl Data {
             jsel: vec![0.0; r * n],
             lu: vec![0.0; r * r],
             piv: vec![0; r],
-            nmat: vec![0.0; n * nd],
+            nmat: {
+                // N's rows of the independent coordinates are unit rows; the dependent ones are solved.
+                let mut nm = vec![0.0; n * nd];
+                for (c, &k) in m.ind.iter().enumerate() {
+                    nm[k * nd + c] = 1.0;
+                }
+                nm
+            },
             gv: vec![0.0; n],
             mass: vec![0.0; n * n],
             bias: vec![0.0; n],
@@ -485,8 +492,21 @@ impl Mechanism {
     /// A row's rate `J q̇`, from the body velocities (after [`Mechanism::velocities`]); the same number as the
     /// Jacobian row times `q̇`, without forming the row.
     pub(crate) fn row_rate(&self, d: &Data, r: &Row) -> f64 {
-        let m = self.row_map(d, r);
         let (p, c) = (r.parent, r.child);
+        // Rows with purely angular rate vectors need no frame points (the same numbers as the general
+        // sum below, whose linear terms are exact zeros).
+        match r.kind {
+            RowKind::Angle { e, .. } => {
+                let ew = d.rot[p] * e;
+                return ew.dot(&d.w[c]) + (-ew).dot(&d.w[p]);
+            }
+            RowKind::Dot { u, w } => {
+                let nrm = (d.rot[c] * w).cross(&(d.rot[p] * u));
+                return nrm.dot(&d.w[c]) + (-nrm).dot(&d.w[p]);
+            }
+            _ => {}
+        }
+        let m = self.row_map(d, r);
         m.lc.dot(&d.point_velocity(c, &m.rc))
             + m.ac.dot(&d.w[c])
             + m.lp.dot(&d.point_velocity(p, &m.rp))
@@ -809,19 +829,16 @@ impl Mechanism {
     /// `N` from the solved dependent rows `N_V` in `d.t1` (row `i` at `i * stride + offset`), then every
     /// coordinate's rate and the body velocities.
     fn finish_velocity_map(&self, d: &mut Data, ud: &[f64], offset: usize, stride: usize) {
-        let n = self.n_coords();
         let ni = self.ind.len();
-        d.nmat[..n * ni].fill(0.0);
+        // The independent coordinates' rows of N are unit rows, set when `Data` is made.
         for (c, &k) in self.ind.iter().enumerate() {
-            d.nmat[k * ni + c] = 1.0;
+            d.qd[k] = ud[c];
         }
         for (i, &kd) in self.dep.iter().enumerate() {
             let src = i * stride + offset;
-            d.nmat[kd * ni..(kd + 1) * ni].copy_from_slice(&d.t1[src..src + ni]);
-        }
-        for k in 0..n {
-            let row = &d.nmat[k * ni..(k + 1) * ni];
-            d.qd[k] = row.iter().zip(ud).map(|(a, b)| a * b).sum();
+            let row = &d.t1[src..src + ni];
+            d.nmat[kd * ni..(kd + 1) * ni].copy_from_slice(row);
+            d.qd[kd] = row.iter().zip(ud).map(|(a, b)| a * b).sum();
         }
         self.velocities(d);
     }

@@ -856,7 +856,11 @@ mod tests {
         assert!(a[(0, 1)] != 0.0);
         let m = mechanism("isoglide3.mech.ron", &[]);
         let n = m.diagonal_inertia.iter().skip(1).filter(|&&x| x).count();
-        assert_eq!(n, m.bodies.len() - 1, "every Isoglide3 body has a diagonal inertia");
+        assert_eq!(
+            n,
+            m.bodies.len() - 1,
+            "every Isoglide3 body has a diagonal inertia"
+        );
     }
 
     fn cases() -> Vec<Mechanism> {
