@@ -340,6 +340,12 @@ impl Mechanism {
     #[inline(always)]
     pub(crate) fn row_phi(&self, d: &Data, r: &Row) -> f64 {
         let (rp, rc) = self.row_points(d, r);
+        self.row_phi_at(d, r, rp, rc)
+    }
+
+    /// [`Mechanism::row_phi`] with the row's frame points already known.
+    #[inline(always)]
+    fn row_phi_at(&self, d: &Data, r: &Row, rp: V3, rc: V3) -> f64 {
         match r.kind {
             RowKind::Point(i) => rc[i] - rp[i],
             RowKind::Dot { u, w } => (d.rot[r.parent] * u).dot(&(d.rot[r.child] * w)),
@@ -711,10 +717,17 @@ impl Mechanism {
         let m = ni + 1;
         // One solve for the correction and the velocity map: J_V [Δ | N_V] = [−Φ | −J_U], row-major in t1.
         let mut err: f64 = 0.0;
-        for (i, &row) in self.sel_rows.iter().enumerate() {
-            let p = self.row_phi(d, &self.rows[row]);
-            d.t1[i * m] = -p;
-            err = err.max(p.abs());
+        // Rows of one cut joint share their frame points.
+        let mut i = 0;
+        while i < r {
+            let r0 = &self.rows[self.sel_rows[i]];
+            let (rp, rc) = self.row_points(d, r0);
+            while i < r && self.rows[self.sel_rows[i]].cut == r0.cut {
+                let p = self.row_phi_at(d, &self.rows[self.sel_rows[i]], rp, rc);
+                d.t1[i * m] = -p;
+                err = err.max(p.abs());
+                i += 1;
+            }
         }
         if !err.is_finite() {
             d.sc_valid = false;
@@ -793,8 +806,12 @@ impl Mechanism {
             let (w, v) = (d.ch[b], d.fs[b]);
             let pb = d.pos[b];
             if self.rotates[b] {
+                // R + [w]× R, column by column (the same numbers as the matrix product, without its
+                // products by the zero diagonal).
                 let r = d.rot[b];
-                d.rot[b] = r + w.cross_matrix() * r;
+                let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+                d.rot[b] =
+                    M3::from_columns(&[c0 + w.cross(&c0), c1 + w.cross(&c1), c2 + w.cross(&c2)]);
             }
             d.pos[b] = pb + v + w.cross(&pb);
         }
