@@ -339,8 +339,16 @@ impl Mechanism {
     /// The value of a row.
     #[inline(always)]
     pub(crate) fn row_phi(&self, d: &Data, r: &Row) -> f64 {
-        let (rp, rc) = self.row_points(d, r);
-        self.row_phi_at(d, r, rp, rc)
+        match r.kind {
+            // Angular rows do not use the frame points.
+            RowKind::Dot { .. } | RowKind::Angle { .. } => {
+                self.row_phi_at(d, r, V3::zeros(), V3::zeros())
+            }
+            _ => {
+                let (rp, rc) = self.row_points(d, r);
+                self.row_phi_at(d, r, rp, rc)
+            }
+        }
     }
 
     /// [`Mechanism::row_phi`] with the row's frame points already known.
@@ -584,10 +592,18 @@ impl Mechanism {
 
     /// Largest constraint residual over all rows (after [`Mechanism::fk`]).
     pub fn residual(&self, d: &Data) -> f64 {
-        self.rows
-            .iter()
-            .map(|r| self.row_phi(d, r).abs())
-            .fold(0.0, f64::max)
+        // Rows of one cut joint are consecutive and share their frame points.
+        let mut res: f64 = 0.0;
+        let mut i = 0;
+        while i < self.rows.len() {
+            let r0 = &self.rows[i];
+            let (rp, rc) = self.row_points(d, r0);
+            while i < self.rows.len() && self.rows[i].cut == r0.cut {
+                res = res.max(self.row_phi_at(d, &self.rows[i], rp, rc).abs());
+                i += 1;
+            }
+        }
+        res
     }
 
     /// Selected rows' Jacobian into `d.jsel` and the LU factors of its dependent columns into `d.lu`.
