@@ -159,12 +159,12 @@ fn fk_only(b: Bencher) {
 /// A 7×7 LU factorisation with partial pivoting (the loop-closure Jacobian's size).
 #[divan::bench]
 fn lu_7x7(b: Bencher) {
-    let a0: Vec<f64> = (0..49)
-        .map(|i| ((i * 37 % 11) as f64) - 5.0 + if i % 8 == 0 { 20.0 } else { 0.0 })
-        .collect();
+    let a0: [f64; 49] =
+        std::array::from_fn(|i| ((i * 37 % 11) as f64) - 5.0 + if i % 8 == 0 { 20.0 } else { 0.0 });
     let mut piv = [0usize; 7];
+    // A stack copy per iteration (no allocation timed with the factorisation).
     b.bench_local(|| {
-        let mut a = a0.clone();
+        let mut a = a0;
         glide_multibody::linalg::lu(black_box(&mut a), 7, &mut piv);
         a
     });
