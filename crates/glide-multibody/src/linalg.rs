@@ -21,23 +21,30 @@ pub fn lu(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
     lu_general(a, n, piv)
 }
 
+/// Partial pivoting: the row of the largest magnitude in column `k`, whose entries from row `k` down `col`
+/// yields (the first of equal ones), or `None` if that magnitude is zero or not finite.
+#[inline(always)]
+fn pivot_row(k: usize, mut col: impl Iterator<Item = f64>) -> Option<usize> {
+    let mut best = col.next()?.abs();
+    let mut p = k;
+    for (i, v) in (k + 1..).zip(col) {
+        let v = v.abs();
+        if v > best {
+            best = v;
+            p = i;
+        }
+    }
+    (best != 0.0 && best.is_finite()).then_some(p)
+}
+
 /// [`lu`] for any order.
 fn lu_general(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
     let a = &mut a[..n * n];
     for k in 0..n {
-        let mut p = k;
-        let mut best = a[k * n + k].abs();
-        for i in k + 1..n {
-            let v = a[i * n + k].abs();
-            if v > best {
-                best = v;
-                p = i;
-            }
-        }
-        piv[k] = p;
-        if best == 0.0 || !best.is_finite() {
+        let Some(p) = pivot_row(k, (k..n).map(|i| a[i * n + k])) else {
             return false;
-        }
+        };
+        piv[k] = p;
         if p != k {
             let (top, bot) = a.split_at_mut(p * n);
             top[k * n..k * n + n].swap_with_slice(&mut bot[..n]);
@@ -64,19 +71,10 @@ fn lu_fixed<const N: usize>(a: &mut [f64], piv: &mut [usize]) -> bool {
     let a = &mut a[..N * N].as_chunks_mut::<N>().0[..N];
     let piv = &mut piv[..N];
     for k in 0..N {
-        let mut p = k;
-        let mut best = a[k][k].abs();
-        for (i, row) in a.iter().enumerate().skip(k + 1) {
-            let v = row[k].abs();
-            if v > best {
-                best = v;
-                p = i;
-            }
-        }
-        piv[k] = p;
-        if best == 0.0 || !best.is_finite() {
+        let Some(p) = pivot_row(k, a[k..].iter().map(|row| row[k])) else {
             return false;
-        }
+        };
+        piv[k] = p;
         a.swap(k, p);
         let d = 1.0 / a[k][k];
         a[k][k] = d;
