@@ -600,6 +600,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         cut_coord,
         char_len,
         sel_rows: Vec::new(),
+        sel_runs: Vec::new(),
         dep: Vec::new(),
         dep_slot: vec![usize::MAX; n],
         rotates,
@@ -887,6 +888,14 @@ fn partition(
         .collect();
     let n_free = ind.len();
     ind.extend((0..n).filter(|&k| !dep.contains(&k) && class(k) == 2));
+    m.sel_runs = Vec::new();
+    let mut start = 0;
+    for i in 1..=sel.len() {
+        if i == sel.len() || m.rows[sel[i]].cut != m.rows[sel[start]].cut {
+            m.sel_runs.push(start..i);
+            start = i;
+        }
+    }
     m.sel_rows = sel;
     m.dep_slot = vec![usize::MAX; n];
     for (i, &k) in dep.iter().enumerate() {

@@ -437,9 +437,9 @@ impl Mechanism {
     fn selected_jacobian(&self, d: &mut Data, out: &mut [f64]) {
         let n = self.n_coords();
         out[..self.sel_rows.len() * n].fill(0.0);
-        let mut i = 0;
-        while i < self.sel_rows.len() {
-            let r0 = &self.rows[self.sel_rows[i]];
+        let sel = |i: usize| &self.rows[self.sel_rows[i]];
+        for run in self.sel_runs.iter().cloned() {
+            let r0 = sel(run.start);
             let (rp, rc) = self.row_points(d, r0);
             // Linear velocity (at the frame point) and angular velocity columns of each path coordinate.
             let cols = |d: &Data, b: usize, pt: &V3, buf: &mut Vec<(usize, V3, V3)>| {
@@ -457,9 +457,8 @@ impl Mechanism {
             let (mut cc, mut pc) = (std::mem::take(&mut d.colc), std::mem::take(&mut d.colp));
             cols(d, r0.child, &rc, &mut cc);
             cols(d, r0.parent, &rp, &mut pc);
-            let cut = r0.cut;
-            while i < self.sel_rows.len() && self.rows[self.sel_rows[i]].cut == cut {
-                let row = &self.rows[self.sel_rows[i]];
+            for i in run {
+                let row = sel(i);
                 let o = &mut out[i * n..(i + 1) * n];
                 // The row kinds whose rate vectors are a unit vector or purely angular take only the
                 // columns' nonzero part: the same numbers as the general dot products below (their other
@@ -496,7 +495,6 @@ impl Mechanism {
                         }
                     }
                 }
-                i += 1;
             }
             d.colc = cc;
             d.colp = pc;
@@ -592,15 +590,12 @@ impl Mechanism {
 
     /// Largest constraint residual over all rows (after [`Mechanism::fk`]).
     pub fn residual(&self, d: &Data) -> f64 {
-        // Rows of one cut joint are consecutive and share their frame points.
+        // The rows of one cut joint share their frame points.
         let mut res: f64 = 0.0;
-        let mut i = 0;
-        while i < self.rows.len() {
-            let r0 = &self.rows[i];
-            let (rp, rc) = self.row_points(d, r0);
-            while i < self.rows.len() && self.rows[i].cut == r0.cut {
-                res = res.max(self.row_phi_at(d, &self.rows[i], rp, rc).abs());
-                i += 1;
+        for &(a, b) in self.cut_rows.iter().filter(|(a, b)| a < b) {
+            let (rp, rc) = self.row_points(d, &self.rows[a]);
+            for r in &self.rows[a..b] {
+                res = res.max(self.row_phi_at(d, r, rp, rc).abs());
             }
         }
         res
@@ -733,16 +728,13 @@ impl Mechanism {
         let m = ni + 1;
         // One solve for the correction and the velocity map: J_V [Δ | N_V] = [−Φ | −J_U], row-major in t1.
         let mut err: f64 = 0.0;
-        // Rows of one cut joint share their frame points.
-        let mut i = 0;
-        while i < r {
-            let r0 = &self.rows[self.sel_rows[i]];
-            let (rp, rc) = self.row_points(d, r0);
-            while i < r && self.rows[self.sel_rows[i]].cut == r0.cut {
-                let p = self.row_phi_at(d, &self.rows[self.sel_rows[i]], rp, rc);
+        let sel = |i: usize| &self.rows[self.sel_rows[i]];
+        for run in self.sel_runs.iter().cloned() {
+            let (rp, rc) = self.row_points(d, sel(run.start));
+            for i in run {
+                let p = self.row_phi_at(d, sel(i), rp, rc);
                 d.t1[i * m] = -p;
                 err = err.max(p.abs());
-                i += 1;
             }
         }
         if !err.is_finite() {
@@ -901,14 +893,12 @@ impl Mechanism {
         if r == 0 {
             return;
         }
-        // Rows of one cut joint share their two frame points: their velocities and accelerations once.
-        let mut i = 0;
-        while i < r {
-            let r0 = &self.rows[self.sel_rows[i]];
-            let kin = self.point_kinematics(d, r0);
-            while i < r && self.rows[self.sel_rows[i]].cut == r0.cut {
-                d.t1[i] = -self.gamma_at(d, &self.rows[self.sel_rows[i]], &kin);
-                i += 1;
+        // The frame points' velocities and accelerations once per cut joint.
+        let sel = |i: usize| &self.rows[self.sel_rows[i]];
+        for run in self.sel_runs.iter().cloned() {
+            let kin = self.point_kinematics(d, sel(run.start));
+            for i in run {
+                d.t1[i] = -self.gamma_at(d, sel(i), &kin);
             }
         }
         linalg::lu_solve(&d.lu[..r * r], r, &d.piv[..r], &mut d.t1[..r]);

@@ -146,6 +146,9 @@ pub struct Mechanism {
     pub(crate) char_len: f64,
     /// Independent constraint rows (the rank-revealing selection).
     pub(crate) sel_rows: Vec<usize>,
+    /// Runs of consecutive selected rows of one cut joint, as index ranges into `sel_rows`: the rows of a
+    /// run share their two frame points, computed once per run.
+    pub(crate) sel_runs: Vec<std::ops::Range<usize>>,
     /// Dependent coordinates (one per selected row).
     pub(crate) dep: Vec<usize>,
     /// Each coordinate's index in `dep`, or `usize::MAX` if independent.
