@@ -840,8 +840,6 @@ mod tests {
         crate::parse(&text, file).unwrap()
     }
 
-    /// The mechanisms of `diagrams/mechanisms`, some with armature, springs, dampers and limit stops added
-    /// (on tree and cut joints), so every term of the equations is exercised.
     #[test]
     fn the_diagonal_inertia_rotation_equals_the_full_product() {
         // A rotation about a skew axis and a diagonal inertia: the column-scaling path against the full
@@ -863,6 +861,8 @@ mod tests {
         );
     }
 
+    /// The mechanisms of `diagrams/mechanisms`, some with armature, springs, dampers and limit stops added
+    /// (on tree and cut joints), so every term of the equations is exercised.
     fn cases() -> Vec<Mechanism> {
         vec![
             mechanism("pendulum.mech.ron", &[]),
