@@ -595,7 +595,7 @@ impl Mechanism {
         for &(a, b) in self.cut_rows.iter().filter(|(a, b)| a < b) {
             let (rp, rc) = self.row_points(d, &self.rows[a]);
             for r in &self.rows[a..b] {
-                res = res.max(self.row_phi_at(d, r, rp, rc).abs());
+                res = max_abs(res, self.row_phi_at(d, r, rp, rc));
             }
         }
         res
@@ -656,7 +656,7 @@ impl Mechanism {
             for (i, &row) in self.sel_rows.iter().enumerate() {
                 let v = self.row_phi(d, &self.rows[row]);
                 d.t1[i] = -v;
-                err = err.max(v.abs());
+                err = max_abs(err, v);
             }
             if !err.is_finite() {
                 break;
@@ -734,7 +734,7 @@ impl Mechanism {
             for i in run {
                 let p = self.row_phi_at(d, sel(i), rp, rc);
                 d.t1[i * m] = -p;
-                err = err.max(p.abs());
+                err = max_abs(err, p);
             }
         }
         if !err.is_finite() {
@@ -955,6 +955,17 @@ impl Mechanism {
     }
 }
 
+/// The larger of `acc` and `|x|`, and NaN if either is one (`f64::max` returns the other argument, so a NaN
+/// residual would read as a small one).
+#[inline(always)]
+fn max_abs(acc: f64, x: f64) -> f64 {
+    if acc.is_nan() || x.is_nan() {
+        f64::NAN
+    } else {
+        acc.max(x.abs())
+    }
+}
+
 /// Rotation about the unit axis `a` by the angle with sine `s` and cosine `c` (Rodrigues).
 #[inline]
 pub(crate) fn rotation_sc(a: &V3, s: f64, c: f64) -> M3 {
@@ -1007,6 +1018,29 @@ mod tests {
             (got - expected).abs() < 1e-12 * expected,
             "{got} vs {expected}"
         );
+    }
+
+    #[test]
+    fn a_non_finite_coordinate_is_reported_as_such_not_as_a_singular_configuration() {
+        // A NaN dependent coordinate: the residual is NaN (not the other rows' largest), and the state
+        // update says the coordinates are not finite instead of blaming the Jacobian.
+        let m = crate::load(
+            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../diagrams/mechanisms/isoglide3.mech.ron"),
+        )
+        .unwrap();
+        let mut d = Data::new(&m);
+        let u: Vec<f64> = m.independent().iter().map(|&k| m.q0()[k]).collect();
+        let mut v: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
+        let ud = vec![0.0; u.len()];
+        m.set_state(&mut d, &u, &ud, &v).unwrap();
+        assert!(m.residual(&d) < 1e-9);
+        v[2] = f64::NAN;
+        let e = m.set_state(&mut d, &u, &ud, &v).unwrap_err().to_string();
+        assert!(e.contains("not finite"), "{e}");
+        d.q[m.dependent()[2]] = f64::NAN;
+        m.fk(&mut d);
+        assert!(m.residual(&d).is_nan());
     }
 
     #[test]
