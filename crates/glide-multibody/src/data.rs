@@ -988,14 +988,22 @@ pub(crate) fn rotation_sc(a: &V3, s: f64, c: f64) -> M3 {
 mod tests {
     use super::*;
 
+    /// The text of a shipped mechanism file in `diagrams/mechanisms`.
+    fn mech_text(file: &str) -> String {
+        let dir =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../diagrams/mechanisms");
+        std::fs::read_to_string(dir.join(file)).unwrap()
+    }
+
+    /// A shipped mechanism file, built.
+    fn mech(file: &str) -> Mechanism {
+        crate::parse(&mech_text(file), file).unwrap()
+    }
+
     #[test]
     fn conditioning_is_the_reciprocal_one_norm_condition_number_of_the_scaled_dependent_block() {
         // Independent: build D J_V from the full Jacobian and invert it with nalgebra.
-        let m = crate::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../diagrams/mechanisms/isoglide3.mech.ron"),
-        )
-        .unwrap();
+        let m = mech("isoglide3.mech.ron");
         let mut d = Data::new(&m);
         let g: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
         m.solve_state(&mut d, &[0.6, 0.3, 0.4], &[0.0; 3], &g)
@@ -1024,11 +1032,7 @@ mod tests {
     fn a_non_finite_coordinate_is_reported_as_such_not_as_a_singular_configuration() {
         // A NaN dependent coordinate: the residual is NaN (not the other rows' largest), and the state
         // update says the coordinates are not finite instead of blaming the Jacobian.
-        let m = crate::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../diagrams/mechanisms/isoglide3.mech.ron"),
-        )
-        .unwrap();
+        let m = mech("isoglide3.mech.ron");
         let mut d = Data::new(&m);
         let u: Vec<f64> = m.independent().iter().map(|&k| m.q0()[k]).collect();
         let mut v: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
@@ -1048,17 +1052,14 @@ mod tests {
         // Point, dot and point-on-plane rows (the slider-crank closed at its prismatic joint), on open
         // states off the assembly: every entry equal to the row-by-row Jacobian's (`==`, so the sign of a
         // zero may differ).
-        let dir =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../diagrams/mechanisms");
-        let read = |f: &str| std::fs::read_to_string(dir.join(f)).unwrap();
-        let crank = read("slider_crank.mech.ron").replace(
+        let crank = mech_text("slider_crank.mech.ron").replace(
             "axis: (1, 0, 0), initial: 0.39)",
             "axis: (1, 0, 0), initial: 0.39, cut: true)",
         );
         let mut kinds = [false; 3];
         for (text, name) in [
-            (read("isoglide3.mech.ron"), "isoglide3.mech.ron"),
-            (read("four_bar.mech.ron"), "four_bar.mech.ron"),
+            (mech_text("isoglide3.mech.ron"), "isoglide3.mech.ron"),
+            (mech_text("four_bar.mech.ron"), "four_bar.mech.ron"),
             (crank, "slider_crank_cut.mech.ron"),
         ] {
             let m = crate::parse(&text, name).unwrap();
@@ -1094,12 +1095,7 @@ mod tests {
     #[test]
     fn batched_velocity_product_terms_equal_the_row_by_row_ones() {
         // The slider-crank with its prismatic joint as the loop-closing one (point-on-plane and dot rows).
-        let text = std::fs::read_to_string(
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../diagrams/mechanisms/slider_crank.mech.ron"),
-        )
-        .unwrap()
-        .replace(
+        let text = mech_text("slider_crank.mech.ron").replace(
             "axis: (1, 0, 0), initial: 0.39)",
             "axis: (1, 0, 0), initial: 0.39, cut: true)",
         );
@@ -1137,11 +1133,7 @@ mod tests {
     #[test]
     fn row_rates_from_body_velocities_equal_jacobian_rows_times_rates() {
         // Two independent computations of J q̇: the Jacobian row (path columns) and the body velocities.
-        let m = crate::load(
-            &std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../../diagrams/mechanisms/slider_crank.mech.ron"),
-        )
-        .unwrap();
+        let m = mech("slider_crank.mech.ron");
         let mut d = Data::new(&m);
         let g: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
         m.solve_state(&mut d, &[0.7], &[3.0], &g).unwrap();
