@@ -357,6 +357,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
             ab: V3::zeros(),
             e: M3::identity(),
             e_id: true,
+            ab_axis: None,
         });
     }
     // Spanning tree: actuated and driven joints first, joints marked `cut` last, else file order.
@@ -442,6 +443,11 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         j.ab = j.pf.r * j.axis;
         j.e = j.pf.r * j.cf.r.transpose();
         j.e_id = (j.e - M3::identity()).abs().max() == 0.0;
+        j.ab_axis = (0..3).find_map(|i| {
+            let sgn = j.ab[i];
+            let others_zero = (0..3).all(|c| c == i || j.ab[c] == 0.0);
+            (others_zero && sgn.abs() == 1.0).then_some((i, sgn))
+        });
     }
     // Coordinates and paths.
     let mut coord_joint = Vec::new();

@@ -221,9 +221,14 @@ impl Mechanism {
             let rp = d.rot[p];
             // Joint frame origin on the parent, world.
             let mut op = d.pos[p] + rp * jt.pf.p;
-            let rrel = match (jt.kind, jt.coord) {
+            // The joint's world axis: a column of the parent's rotation when the axis is a body axis.
+            let axis = |rp: &M3| match jt.ab_axis {
+                Some((i, sg)) => rp.column(i) * sg,
+                None => rp * jt.ab,
+            };
+            let rc = match (jt.kind, jt.coord) {
                 (JointKind::Revolute, Some(k)) => {
-                    d.z[k] = rp * jt.ab;
+                    d.z[k] = axis(&rp);
                     d.o[k] = op;
                     let q = d.q[k];
                     let (sq, cq) = if d.sc_valid {
@@ -243,19 +248,29 @@ impl Mechanism {
                         q.sin_cos()
                     };
                     d.sc[k] = (sq, cq, q);
-                    let r = rotation_sc(&jt.ab, sq, cq);
-                    if jt.e_id { r } else { r * jt.e }
+                    match jt.ab_axis {
+                        Some((i, sg)) if jt.e_id => rotated_about_column(&rp, i, sg * sq, cq),
+                        _ => {
+                            let r = rotation_sc(&jt.ab, sq, cq);
+                            rp * if jt.e_id { r } else { r * jt.e }
+                        }
+                    }
                 }
                 (JointKind::Prismatic, Some(k)) => {
-                    let z = rp * jt.ab;
+                    let z = axis(&rp);
                     d.z[k] = z;
                     d.o[k] = op;
                     op += z * d.q[k];
-                    jt.e
+                    if jt.e_id { rp } else { rp * jt.e }
                 }
-                _ => jt.e,
+                _ => {
+                    if jt.e_id {
+                        rp
+                    } else {
+                        rp * jt.e
+                    }
+                }
             };
-            let rc = rp * rrel;
             d.pos[c] = if jt.cf.p == V3::zeros() {
                 op
             } else {
@@ -966,6 +981,19 @@ fn max_abs(acc: f64, x: f64) -> f64 {
     }
 }
 
+/// `r · R_i(θ)`, `R_i` the rotation about body axis `i` by the angle with sine `s` and cosine `c`: axis
+/// column `i` stays, the other two turn in their plane (12 products in place of Rodrigues and a matrix
+/// product).
+#[inline(always)]
+fn rotated_about_column(r: &M3, i: usize, s: f64, c: f64) -> M3 {
+    let (j, k) = ((i + 1) % 3, (i + 2) % 3);
+    let (cj, ck) = (r.column(j).into_owned(), r.column(k).into_owned());
+    let mut out = *r;
+    out.set_column(j, &(cj * c + ck * s));
+    out.set_column(k, &(ck * c - cj * s));
+    out
+}
+
 /// Rotation about the unit axis `a` by the angle with sine `s` and cosine `c` (Rodrigues).
 #[inline]
 pub(crate) fn rotation_sc(a: &V3, s: f64, c: f64) -> M3 {
@@ -1045,6 +1073,52 @@ mod tests {
         d.q[m.dependent()[2]] = f64::NAN;
         m.fk(&mut d);
         assert!(m.residual(&d).is_nan());
+    }
+
+    #[test]
+    fn the_aligned_axis_kinematics_equals_rodrigues_and_the_matrix_product() {
+        // Every Isoglide3 and four-bar joint turns or slides about a body axis. With that shortcut switched
+        // off, the forward kinematics takes the general path (Rodrigues' formula and a matrix product);
+        // both give the same poses and axes to rounding, at states off the assembly with angles in every
+        // quadrant.
+        for file in [
+            "isoglide3.mech.ron",
+            "four_bar.mech.ron",
+            "double_pendulum.mech.ron",
+        ] {
+            let fast = mech(file);
+            assert!(
+                fast.joints.iter().any(|j| j.ab_axis.is_some()),
+                "{file}: some joint is aligned"
+            );
+            let mut general = fast.clone();
+            for j in &mut general.joints {
+                j.ab_axis = None;
+            }
+            let (mut a, mut b) = (Data::new(&fast), Data::new(&general));
+            for s in [0.3, 1.9, -2.8, 4.4] {
+                for (k, q) in a.q.iter_mut().enumerate() {
+                    *q += s * (k as f64 + 1.0).sin();
+                }
+                b.q.copy_from_slice(&a.q);
+                fast.fk(&mut a);
+                general.fk(&mut b);
+                let close = |x: &V3, y: &V3| (x - y).amax() <= 4.0 * f64::EPSILON;
+                for i in 0..fast.bodies.len() {
+                    assert!(
+                        (a.rot[i] - b.rot[i]).amax() <= 4.0 * f64::EPSILON,
+                        "{file}: body {i}"
+                    );
+                    assert!(close(&a.pos[i], &b.pos[i]), "{file}: body {i}");
+                }
+                for k in 0..fast.n_coords() {
+                    assert!(
+                        close(&a.z[k], &b.z[k]) && close(&a.o[k], &b.o[k]),
+                        "{file}: {k}"
+                    );
+                }
+            }
+        }
     }
 
     #[test]

@@ -86,6 +86,10 @@ pub struct Joint {
     pub(crate) e: M3,
     /// Whether `e` is the identity (the common case; saves a matrix product per joint).
     pub(crate) e_id: bool,
+    /// `(i, ±1)` when `ab` is exactly `±` the parent body's axis `i` (the common case of mechanism files
+    /// written in aligned frames): the forward kinematics then takes the axis and the rotation from the
+    /// parent's columns instead of matrix products.
+    pub(crate) ab_axis: Option<(usize, f64)>,
 }
 
 /// Kinds of constraint (and cut-joint coordinate) rows between a parent and a child frame.
