@@ -242,10 +242,10 @@ impl Mechanism {
                             let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
                             (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
                         } else {
-                            q.sin_cos()
+                            crate::trig::sin_cos(q)
                         }
                     } else {
-                        q.sin_cos()
+                        crate::trig::sin_cos(q)
                     };
                     d.sc[k] = (sq, cq, q);
                     match jt.ab_axis {
