@@ -986,12 +986,16 @@ fn max_abs(acc: f64, x: f64) -> f64 {
 /// product).
 #[inline(always)]
 fn rotated_about_column(r: &M3, i: usize, s: f64, c: f64) -> M3 {
-    let (j, k) = ((i + 1) % 3, (i + 2) % 3);
-    let (cj, ck) = (r.column(j).into_owned(), r.column(k).into_owned());
-    let mut out = *r;
-    out.set_column(j, &(cj * c + ck * s));
-    out.set_column(k, &(ck * c - cj * s));
-    out
+    let (c0, c1, c2) = (
+        r.column(0).into_owned(),
+        r.column(1).into_owned(),
+        r.column(2).into_owned(),
+    );
+    match i {
+        0 => M3::from_columns(&[c0, c1 * c + c2 * s, c2 * c - c1 * s]),
+        1 => M3::from_columns(&[c0 * c - c2 * s, c1, c2 * c + c0 * s]),
+        _ => M3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2]),
+    }
 }
 
 /// Rotation about the unit axis `a` by the angle with sine `s` and cosine `c` (Rodrigues).
