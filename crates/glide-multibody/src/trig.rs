@@ -43,10 +43,12 @@ pub(crate) fn sin_cos(x: f64) -> (f64, f64) {
     let k = (x * FRAC_2_PI + ROUND) - ROUND;
     let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_2T;
     let z = r * r;
-    let ps = S[0] + z * (S[1] + z * (S[2] + z * (S[3] + z * (S[4] + z * S[5]))));
+    // Estrin's scheme: pairs evaluated side by side, for a shorter dependency chain than Horner's.
+    let (z2, z4) = (z * z, (z * z) * (z * z));
+    let ps = (S[0] + z * S[1]) + z2 * (S[2] + z * S[3]) + z4 * (S[4] + z * S[5]);
     let s = r + (z * r) * ps;
-    let pc = C[0] + z * (C[1] + z * (C[2] + z * (C[3] + z * (C[4] + z * C[5]))));
-    let c = 1.0 - (0.5 * z - (z * z) * pc);
+    let pc = (C[0] + z * C[1]) + z2 * (C[2] + z * C[3]) + z4 * (C[4] + z * C[5]);
+    let c = 1.0 - (0.5 * z - z2 * pc);
     // The quadrant: x = k π/2 + r.
     match (k as i64) & 3 {
         0 => (s, c),
