@@ -83,8 +83,12 @@ impl MotorScrew {
     /// The screw's efficiency exponent: `η^s` multiplies the force, with `s → 1` when the motor drives the
     /// load, `s → −1` when the load drives the motor, smoothly through zero speed.
     fn eff(&self, torque: f64, w: f64) -> f64 {
-        let s = (w / self.coulomb_speed).tanh() * torque.signum();
-        self.efficiency.powf(s)
+        self.eff_power((w / self.coulomb_speed).tanh() * torque.signum())
+    }
+
+    /// `η^s`, as `e^(s ln η)` (within an ulp or two of `powf`, at a quarter of its cost).
+    fn eff_power(&self, s: f64) -> f64 {
+        (s * self.efficiency.ln()).exp()
     }
 
     /// Slider force for net screw torque `torque` (motor torque minus friction) at motor speed `w`.
@@ -92,11 +96,19 @@ impl MotorScrew {
         self.ratio() * torque * self.eff(torque, w)
     }
 
+    /// Slider force for armature current `i` at motor speed `w`: [`Self::force`] of the motor torque
+    /// `kt i` minus [`Self::friction`], with their common `tanh(w / coulomb_speed)` computed once.
+    pub fn force_at_current(&self, i: f64, w: f64) -> f64 {
+        let th = (w / self.coulomb_speed).tanh();
+        let torque = self.kt * i - (self.viscous * w + self.coulomb * th);
+        self.ratio() * torque * self.eff_power(th * torque.signum())
+    }
+
     /// The net screw torque that gives slider force `f` at motor speed `w` (inverse of [`Self::force`]).
     pub fn torque_for(&self, f: f64, w: f64) -> f64 {
         // sign(torque) = sign(f), so the efficiency factor is known before the torque.
         let s = (w / self.coulomb_speed).tanh() * f.signum();
-        f / (self.ratio() * self.efficiency.powf(s))
+        f / (self.ratio() * self.eff_power(s))
     }
 
     fn check(&self) -> Result<(), String> {
@@ -315,8 +327,7 @@ impl Block for DcMotorScrew {
         let n = cx.input(0).len();
         for k in 0..n {
             let e = self.electrical(cx, k, n);
-            let torque = self.motor.kt * e.i - self.motor.friction(e.w);
-            y.port(0)[k] = self.motor.force(torque, e.w);
+            y.port(0)[k] = self.motor.force_at_current(e.i, e.w);
             y.port(1)[k] = e.i;
             y.port(2)[k] = e.v;
             y.port(3)[k] = e.w;

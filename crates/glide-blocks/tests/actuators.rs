@@ -184,3 +184,26 @@ fn ideal_actuator_saturates_and_the_servo_lags_exponentially() {
         );
     }
 }
+
+#[test]
+fn the_screw_force_from_current_is_the_documented_efficiency_model() {
+    // The model in the module docs, written out with `powf`: torque τ = kt i − (b ω + τc tanh(ω/ωc)),
+    // force = (2π/lead) τ η^s with s = tanh(ω/ωc) sign(τ). The block's form (one tanh, η^s as e^(s ln η))
+    // gives the same forces to a few ulps, driving and back-driven, at rest and at speed.
+    let m = glide_blocks::actuators::MotorScrew::default();
+    for i in [-12.0, -3.0, -0.05, 0.0, 0.05, 3.0, 12.0] {
+        for w in [-800.0, -5.0, -0.3, 0.0, 0.3, 5.0, 800.0] {
+            let th = (w / m.coulomb_speed).tanh();
+            let tau = m.kt * i - (m.viscous * w + m.coulomb * th);
+            let expected = RATIO * tau * m.efficiency.powf(th * tau.signum());
+            let got = m.force_at_current(i, w);
+            assert!(
+                (got - expected).abs() <= 8.0 * f64::EPSILON * expected.abs(),
+                "i = {i}, ω = {w}: {got} against {expected}"
+            );
+            // And it is the two-step form the inverse model is written against.
+            let two_step = m.force(m.kt * i - m.friction(w), w);
+            assert!((got - two_step).abs() <= 8.0 * f64::EPSILON * expected.abs());
+        }
+    }
+}
