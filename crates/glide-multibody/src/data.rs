@@ -218,7 +218,9 @@ impl Mechanism {
         for &j in &self.tree {
             let jt = &self.joints[j];
             let (p, c) = (jt.parent, jt.child);
-            let rp = d.rot[p];
+            // By reference: a by-value copy of the matrix went through the stack, and reloading it with
+            // loads straddling its stores stalled store-to-load forwarding on every joint.
+            let rp = &d.rot[p];
             // Joint frame origin on the parent, world.
             let mut op = d.pos[p] + rp * jt.pf.p;
             // The joint's world axis: a column of the parent's rotation when the axis is a body axis.
@@ -228,7 +230,7 @@ impl Mechanism {
             };
             let rc = match (jt.kind, jt.coord) {
                 (JointKind::Revolute, Some(k)) => {
-                    d.z[k] = axis(&rp);
+                    d.z[k] = axis(rp);
                     d.o[k] = op;
                     let q = d.q[k];
                     let (sq, cq) = if d.sc_valid {
@@ -249,7 +251,7 @@ impl Mechanism {
                     };
                     d.sc[k] = (sq, cq, q);
                     match jt.ab_axis {
-                        Some((i, sg)) if jt.e_id => rotated_about_column(&rp, i, sg * sq, cq),
+                        Some((i, sg)) if jt.e_id => rotated_about_column(rp, i, sg * sq, cq),
                         _ => {
                             let r = rotation_sc(&jt.ab, sq, cq);
                             rp * if jt.e_id { r } else { r * jt.e }
@@ -257,15 +259,15 @@ impl Mechanism {
                     }
                 }
                 (JointKind::Prismatic, Some(k)) => {
-                    let z = axis(&rp);
+                    let z = axis(rp);
                     d.z[k] = z;
                     d.o[k] = op;
                     op += z * d.q[k];
-                    if jt.e_id { rp } else { rp * jt.e }
+                    if jt.e_id { *rp } else { rp * jt.e }
                 }
                 _ => {
                     if jt.e_id {
-                        rp
+                        *rp
                     } else {
                         rp * jt.e
                     }
