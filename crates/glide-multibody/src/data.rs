@@ -833,7 +833,7 @@ impl Mechanism {
             if self.rotates[b] {
                 // R + [w]× R, column by column (the same numbers as the matrix product, without its
                 // products by the zero diagonal).
-                let r = d.rot[b];
+                let r = &d.rot[b];
                 let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
                 d.rot[b] =
                     M3::from_columns(&[c0 + w.cross(&c0), c1 + w.cross(&c1), c2 + w.cross(&c2)]);

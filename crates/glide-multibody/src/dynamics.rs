@@ -44,10 +44,10 @@ impl Mechanism {
     /// the first call.
     pub fn world_inertias(&self, d: &mut Data) {
         for (b, body) in self.bodies.iter().enumerate().skip(1) {
-            let r = d.rot[b];
+            let r = &d.rot[b];
             d.cw[b] = d.pos[b] + r * body.com;
             if self.rotates[b] || !d.iw_ready {
-                d.iw[b] = rotated_inertia(&r, &body.inertia, self.diagonal_inertia[b]);
+                d.iw[b] = rotated_inertia(r, &body.inertia, self.diagonal_inertia[b]);
             }
         }
         d.iw_ready = true;
@@ -396,7 +396,7 @@ impl Mechanism {
                 }
                 continue;
             }
-            let iw = d.iw[b];
+            let iw = &d.iw[b];
             let w = d.w[b];
             let al = d.al[b] + dal;
             let ac = d.a0[b] + da0 + al.cross(&c) + w.cross(&(d.v0[b] + w.cross(&c)));
