@@ -287,9 +287,14 @@ impl Mechanism {
     /// [`Mechanism::fk`]).
     #[inline(always)]
     pub(crate) fn motion_axis(&self, d: &Data, k: usize) -> (V3, V3) {
-        let z = d.z[k];
+        self.motion_axis_of(k, d.z[k], d.o[k])
+    }
+
+    /// [`Mechanism::motion_axis`] of coordinate `k` with world axis `z` through the point `o`.
+    #[inline(always)]
+    fn motion_axis_of(&self, k: usize, z: V3, o: V3) -> (V3, V3) {
         if self.revolute[k] {
-            (z, d.o[k].cross(&z))
+            (z, o.cross(&z))
         } else {
             (V3::zeros(), z)
         }
@@ -815,11 +820,14 @@ impl Mechanism {
             if let Some(k) = jt.coord {
                 // The joint's axis moves with its parent.
                 let (zk, ok) = (d.z[k], d.o[k]);
-                d.z[k] = zk + w.cross(&zk);
-                d.o[k] = ok + v + w.cross(&ok);
+                let (zn, on) = (zk + w.cross(&zk), ok + v + w.cross(&ok));
+                d.z[k] = zn;
+                d.o[k] = on;
                 let i = self.dep_slot[k];
                 if i != usize::MAX {
-                    let (sw, sv) = self.motion_axis(d, k);
+                    // From the new axis in registers, not reloaded from `d` (a load straddling the two
+                    // stores just made stalls store-to-load forwarding).
+                    let (sw, sv) = self.motion_axis_of(k, zn, on);
                     w += sw * d.t2[i];
                     v += sv * d.t2[i];
                 }
