@@ -597,3 +597,95 @@ fn crossings_caused_by_events_are_handled_and_endless_iteration_is_an_error() {
         other => panic!("{other:?}"),
     }
 }
+
+/// A continuous block that records, for every `outputs` call, whether it was at a major time. With no
+/// input it outputs cos t; with one, its input.
+#[derive(Debug)]
+struct StageProbe {
+    input: bool,
+    calls: Arc<Mutex<Vec<bool>>>,
+}
+
+impl Block for StageProbe {
+    fn interface(&self) -> Interface {
+        let inputs = if self.input {
+            vec![PortDecl::input("u", Width::Fixed(1), true)]
+        } else {
+            vec![]
+        };
+        Interface::new(inputs, vec![PortDecl::output("y", Width::Fixed(1))])
+    }
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![1]))
+    }
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        self.calls.lock().unwrap().push(cx.is_major());
+        y.port(0)[0] = if self.input {
+            cx.input(0)[0]
+        } else {
+            cx.t().cos()
+        };
+        Ok(())
+    }
+}
+
+#[test]
+fn solver_stages_evaluate_only_the_blocks_that_feed_the_derivatives() {
+    // cos t → integrator → tap (feeds nothing). The source feeds a derivative, so rk4 evaluates it at its
+    // three minor stages of every step as well as at the major times; the tap is read only at major times
+    // (logging), so it is evaluated there only, as Simulink skips such blocks in minor steps. Its logged
+    // values are still the integrator's at every logged time, and the integral is sin t to rk4's accuracy.
+    let (src_calls, tap_calls) = (Arc::new(Mutex::new(vec![])), Arc::new(Mutex::new(vec![])));
+    let mut b = DiagramBuilder::new();
+    b.add(
+        "src",
+        Box::new(StageProbe {
+            input: false,
+            calls: src_calls.clone(),
+        }),
+    );
+    b.add(
+        "plant",
+        Box::new(glide::blocks::continuous::Integrator::new(0.0)),
+    );
+    b.add(
+        "tap",
+        Box::new(StageProbe {
+            input: true,
+            calls: tap_calls.clone(),
+        }),
+    );
+    b.connect_str("src", "plant").unwrap();
+    b.connect_str("plant", "tap").unwrap();
+    for s in ["plant", "tap"] {
+        b.log(glide::core::Endpoint::parse(s).unwrap());
+    }
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let out = simulate(&m, &mut ctx, &fixed(Method::Rk4, 0.01, 1.0), &mut ());
+    assert!(out.is_ok(), "{:?}", out.error);
+    let steps = out.stats.steps as usize;
+    assert_eq!(steps, 100);
+    let (src, tap) = (src_calls.lock().unwrap(), tap_calls.lock().unwrap());
+    let minor = |v: &[bool]| v.iter().filter(|&&m| !m).count();
+    assert_eq!(
+        minor(&src),
+        3 * steps,
+        "the source at rk4's three minor stages per step"
+    );
+    assert_eq!(minor(&tap), 0, "the tap never at a minor stage");
+    assert!(
+        tap.len() > steps,
+        "the tap at every major time ({} calls)",
+        tap.len()
+    );
+    let rec = ctx.recording();
+    let (plant, tapped) = (
+        rec.column("plant.y[0]").unwrap(),
+        rec.column("tap.y[0]").unwrap(),
+    );
+    assert_eq!(plant, tapped);
+    for (&t, &x) in rec.times().iter().zip(&plant) {
+        assert!((x - t.sin()).abs() < 1e-9, "t = {t}: {x} against sin t");
+    }
+}

@@ -469,6 +469,11 @@ pub trait Block: Send + Sync + fmt::Debug {
     }
 
     /// Computes the outputs at `cx.t()`.
+    ///
+    /// Called at every major time, at interpolated output times, and at the solver's stages only if the
+    /// block has continuous states or zero crossings or its outputs reach such a block through continuous
+    /// blocks (a sink, or a branch that feeds only sinks and discrete blocks, is skipped at the stages).
+    /// Outputs must be a function of time, states and inputs, so the skipped calls change no result.
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError>;
 
     /// States the block's outputs and/or state derivatives as affine expressions the engine runs inline,

@@ -906,6 +906,14 @@ impl DiagramBuilder {
             };
         let eval_order = eval.clone();
         let cont_order = by_eval(&|s| s.rate == Rate::Continuous);
+        let stage_order = {
+            let need = stage_blocks(&slots, &copies);
+            cont_order
+                .iter()
+                .copied()
+                .filter(|&b| need[b])
+                .collect::<Vec<_>>()
+        };
         let const_order = by_eval(&|s| s.rate == Rate::Constant);
         let update_blocks = by_order(&|s| matches!(s.rate, Rate::Discrete(_)) && !s.xd.is_empty());
         let with_x = by_order(&|s| !s.x.is_empty());
@@ -922,7 +930,8 @@ impl DiagramBuilder {
             )
         });
         let cont_plan = plan(&mut kernels, &cont_order, &|s| s.kout);
-        for e in &cont_plan {
+        let stage_plan = plan(&mut kernels, &stage_order, &|s| s.kout);
+        for e in cont_plan.iter().chain(&stage_plan) {
             if let Exec::Kernels(a, e) = *e {
                 kernel::chain(&mut kernels.ops[a as usize..e as usize]);
             }
@@ -932,6 +941,7 @@ impl DiagramBuilder {
             id: next_model_id(),
             kernels,
             cont_plan,
+            stage_plan,
             deriv_plan,
             ticks,
             slots,
@@ -1342,6 +1352,47 @@ fn dataflow_order(n: usize, edges: impl Iterator<Item = (usize, usize)>) -> Vec<
         }
     }
     order
+}
+
+/// Which blocks a solver stage must evaluate: the continuous blocks with continuous states or zero-crossing
+/// functions, and every continuous block whose outputs reach them (through any chain of continuous
+/// blocks). The others, sinks and the branches that feed only sinks or discrete blocks, are read at
+/// major times only (discrete blocks sample there, and logging and the dense output evaluate everything),
+/// so the stages skip them, as Simulink skips them in minor time steps. Their outputs are recomputed at
+/// every major time.
+fn stage_blocks(slots: &[Slot], copies: &[Copy]) -> Vec<bool> {
+    // The block writing each signal value.
+    let n_sig = slots.iter().map(|s| s.y.end).max().unwrap_or(0);
+    let mut owner = vec![usize::MAX; n_sig];
+    for (b, s) in slots.iter().enumerate() {
+        owner[s.y.clone()].fill(b);
+    }
+    let mut need = vec![false; slots.len()];
+    let mut stack: Vec<usize> = (0..slots.len())
+        .filter(|&b| {
+            let s = &slots[b];
+            s.rate == Rate::Continuous && !(s.x.is_empty() && s.zc.is_empty())
+        })
+        .collect();
+    for &b in &stack {
+        need[b] = true;
+    }
+    while let Some(b) = stack.pop() {
+        let s = &slots[b];
+        // Every input, direct or gathered (a block's derivatives may read any of them).
+        let direct = s.pins.iter().filter(|p| p.direct).map(|p| p.a..p.b);
+        let gathered = copies[s.gather.clone()]
+            .iter()
+            .map(|c| c.src..c.src + c.len);
+        for i in direct.chain(gathered).flatten() {
+            let Some(&src) = owner.get(i) else { continue };
+            if src != usize::MAX && !need[src] && slots[src].rate == Rate::Continuous {
+                need[src] = true;
+                stack.push(src);
+            }
+        }
+    }
+    need
 }
 
 #[cfg(test)]

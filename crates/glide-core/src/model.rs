@@ -92,6 +92,9 @@ pub struct Model {
     pub(crate) eval_order: Vec<usize>,
     /// The continuous blocks in output order, with consecutive kernel blocks merged into one batch of operations.
     pub(crate) cont_plan: Vec<Exec>,
+    /// The part of `cont_plan` the solver's stages evaluate: the blocks with continuous states or
+    /// zero-crossing functions and the continuous blocks upstream of them (`compile::stage_blocks`).
+    pub(crate) stage_plan: Vec<Exec>,
     /// The blocks with continuous states, in order, likewise.
     pub(crate) deriv_plan: Vec<Exec>,
     pub(crate) kernels: Kernels,

@@ -205,9 +205,31 @@ fn outputs_cont(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) ->
     outputs_plan(m, sig, t, x, major)
 }
 
+/// Outputs a solver stage needs: those of [`Model::stage_plan`] (the blocks that feed the derivatives and
+/// zero crossings), at a minor time.
+fn outputs_stage(m: &Model, sig: &mut Signals, t: f64, x: &[f64]) -> Result<(), Halt> {
+    if let [Exec::Kernels(a, e)] = *m.stage_plan {
+        run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x);
+        return Ok(());
+    }
+    run_plan(m, &m.stage_plan, sig, t, x, false)
+}
+
 #[inline(always)]
 fn outputs_plan(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
-    for e in &m.cont_plan {
+    run_plan(m, &m.cont_plan, sig, t, x, major)
+}
+
+#[inline(always)]
+fn run_plan(
+    m: &Model,
+    plan: &[Exec],
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    major: bool,
+) -> Result<(), Halt> {
+    for e in plan {
         match *e {
             Exec::Kernels(a, e) => run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x),
             Exec::Block(b) => eval_outputs(m, b, sig, t, x, major)?,
@@ -964,7 +986,7 @@ fn run(
                 (h_try, t + h_try)
             };
             let mut f = |tt: f64, xx: &[f64], dx: &mut [f64]| -> Result<(), Halt> {
-                outputs_cont(m, sig, tt, xx, false)?;
+                outputs_stage(m, sig, tt, xx)?;
                 derivs(m, sig, tt, xx, dx)
             };
             let (err, worst) = solver::rk_step(tab, &mut f, t, h_step, x, w, (p.rtol, p.atol))?;
