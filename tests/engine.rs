@@ -629,6 +629,70 @@ impl Block for StageProbe {
     }
 }
 
+/// Outputs cos t on port 0 and sin t on port 1, recording `(major, needed(0), needed(1))` per call.
+#[derive(Debug)]
+struct TwoPorts {
+    calls: Arc<Mutex<Vec<(bool, bool, bool)>>>,
+}
+
+impl Block for TwoPorts {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            vec![],
+            vec![
+                PortDecl::output("c", Width::Fixed(1)),
+                PortDecl::output("s", Width::Fixed(1)),
+            ],
+        )
+    }
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![1, 1]))
+    }
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let (n0, n1) = (y.needed(0), y.needed(1));
+        self.calls.lock().unwrap().push((cx.is_major(), n0, n1));
+        y.port(0)[0] = cx.t().cos();
+        if n1 {
+            y.port(1)[0] = cx.t().sin();
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn at_solver_stages_a_port_that_feeds_no_derivative_is_not_needed() {
+    // Port c feeds an integrator, port s only the log: at rk4's minor stages `needed` is true for c and
+    // false for s; at major times both are needed. The logged s is still sin t at every logged time.
+    let calls = Arc::new(Mutex::new(vec![]));
+    let mut b = DiagramBuilder::new();
+    b.add(
+        "src",
+        Box::new(TwoPorts {
+            calls: calls.clone(),
+        }),
+    );
+    b.add(
+        "plant",
+        Box::new(glide::blocks::continuous::Integrator::new(0.0)),
+    );
+    b.connect_str("src.c", "plant").unwrap();
+    b.log(glide::core::Endpoint::parse("src.s").unwrap());
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let out = simulate(&m, &mut ctx, &fixed(Method::Rk4, 0.01, 1.0), &mut ());
+    assert!(out.is_ok(), "{:?}", out.error);
+    let calls = calls.lock().unwrap();
+    let minor: Vec<_> = calls.iter().filter(|c| !c.0).collect();
+    assert_eq!(minor.len(), 300);
+    assert!(minor.iter().all(|&&(_, c, s)| c && !s));
+    assert!(calls.iter().filter(|c| c.0).all(|&(_, c, s)| c && s));
+    let rec = ctx.recording();
+    let s = rec.column("src.s[0]").unwrap();
+    for (&t, &v) in rec.times().iter().zip(&s) {
+        assert_eq!(v, t.sin(), "t = {t}");
+    }
+}
+
 #[test]
 fn solver_stages_evaluate_only_the_blocks_that_feed_the_derivatives() {
     // cos t → integrator → tap (feeds nothing). The source feeds a derivative, so rk4 evaluates it at its

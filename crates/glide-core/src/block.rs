@@ -366,9 +366,20 @@ impl<'a> Cx<'a> {
 pub struct Outputs<'a> {
     pub(crate) y: &'a mut [f64],
     pub(crate) r: &'a [(usize, usize)],
+    /// At a solver stage, which ports a block evaluated there reads (`None`: all are read).
+    pub(crate) need: Option<&'a [bool]>,
 }
 
 impl Outputs<'_> {
+    /// Whether output port `i` is read before the block's next evaluation. It is `false` only at a solver
+    /// stage, for a port that reaches no derivative or zero crossing (it feeds sinks or discrete blocks):
+    /// a block may then skip computing that port, whose values nobody reads until the block is evaluated
+    /// again at a major time, where every port is needed.
+    #[inline(always)]
+    pub fn needed(&self, i: usize) -> bool {
+        self.need.is_none_or(|n| n[i])
+    }
+
     /// Output port `i`.
     #[inline(always)]
     pub fn port(&mut self, i: usize) -> &mut [f64] {

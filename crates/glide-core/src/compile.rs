@@ -710,6 +710,8 @@ impl DiagramBuilder {
                 u: u_start..nu,
                 u_off: u_off_start..y_off_start,
                 pouts: y_offs[b].windows(2).map(|w| (w[0], w[1])).collect(),
+                // Set once every block's inputs are known (`stage_blocks`).
+                stage_ports: Box::default(),
                 pins: (u_off_start..y_off_start - 1)
                     .zip(&direct)
                     .map(|(k, d)| match d {
@@ -871,6 +873,15 @@ impl DiagramBuilder {
             }
             params.extend_from_slice(&lits.values);
         }
+        let (need, read) = stage_blocks(&slots, &copies);
+        for s in &mut slots {
+            let base = s.y.start;
+            s.stage_ports = s
+                .pouts
+                .iter()
+                .map(|&(a, e)| read[base + a..base + e].iter().any(|&r| r))
+                .collect();
+        }
         let by_order = |f: &dyn Fn(&Slot) -> bool| {
             order
                 .iter()
@@ -907,7 +918,6 @@ impl DiagramBuilder {
         let eval_order = eval.clone();
         let cont_order = by_eval(&|s| s.rate == Rate::Continuous);
         let stage_order = {
-            let need = stage_blocks(&slots, &copies);
             cont_order
                 .iter()
                 .copied()
@@ -1354,13 +1364,13 @@ fn dataflow_order(n: usize, edges: impl Iterator<Item = (usize, usize)>) -> Vec<
     order
 }
 
-/// Which blocks a solver stage must evaluate: the continuous blocks with continuous states or zero-crossing
-/// functions, and every continuous block whose outputs reach them (through any chain of continuous
-/// blocks). The others, sinks and the branches that feed only sinks or discrete blocks, are read at
-/// major times only (discrete blocks sample there, and logging and the dense output evaluate everything),
-/// so the stages skip them, as Simulink skips them in minor time steps. Their outputs are recomputed at
-/// every major time.
-fn stage_blocks(slots: &[Slot], copies: &[Copy]) -> Vec<bool> {
+/// Which blocks a solver stage must evaluate, and which signal values they read: the continuous blocks with
+/// continuous states or zero-crossing functions, and every continuous block whose outputs reach them
+/// (through any chain of continuous blocks). The others, sinks and the branches that feed only sinks or
+/// discrete blocks, are read at major times only (discrete blocks sample there, and logging and the dense
+/// output evaluate everything), so the stages skip them, as Simulink skips them in minor time steps. Their
+/// outputs are recomputed at every major time.
+fn stage_blocks(slots: &[Slot], copies: &[Copy]) -> (Vec<bool>, Vec<bool>) {
     // The block writing each signal value.
     let n_sig = slots.iter().map(|s| s.y.end).max().unwrap_or(0);
     let mut owner = vec![usize::MAX; n_sig];
@@ -1368,6 +1378,7 @@ fn stage_blocks(slots: &[Slot], copies: &[Copy]) -> Vec<bool> {
         owner[s.y.clone()].fill(b);
     }
     let mut need = vec![false; slots.len()];
+    let mut read = vec![false; n_sig];
     let mut stack: Vec<usize> = (0..slots.len())
         .filter(|&b| {
             let s = &slots[b];
@@ -1386,13 +1397,14 @@ fn stage_blocks(slots: &[Slot], copies: &[Copy]) -> Vec<bool> {
             .map(|c| c.src..c.src + c.len);
         for i in direct.chain(gathered).flatten() {
             let Some(&src) = owner.get(i) else { continue };
+            read[i] = true;
             if src != usize::MAX && !need[src] && slots[src].rate == Rate::Continuous {
                 need[src] = true;
                 stack.push(src);
             }
         }
     }
-    need
+    (need, read)
 }
 
 #[cfg(test)]

@@ -33,6 +33,8 @@ pub(crate) struct Slot {
     pub(crate) pins: Box<[Pin]>,
     /// Range of each output port relative to the block's first output.
     pub(crate) pouts: Box<[(usize, usize)]>,
+    /// Per output port, whether a block evaluated at the solver's stages reads it.
+    pub(crate) stage_ports: Box<[bool]>,
     /// Absolute range in the parameter buffer of each parameter.
     pub(crate) pars: Box<[(usize, usize)]>,
     pub(crate) y: Range<usize>,

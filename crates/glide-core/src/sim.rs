@@ -153,6 +153,7 @@ fn eval_outputs(
     t: f64,
     x: &[f64],
     major: bool,
+    stage: bool,
 ) -> Result<(), Halt> {
     let s = &m.slots[b];
     let Signals { y, b: bufs } = sig;
@@ -178,6 +179,7 @@ fn eval_outputs(
     let mut out = Outputs {
         y: mine,
         r: &s.pouts,
+        need: stage.then_some(&*s.stage_ports),
     };
     s.block
         .outputs(&cx, &mut out)
@@ -212,15 +214,16 @@ fn outputs_stage(m: &Model, sig: &mut Signals, t: f64, x: &[f64]) -> Result<(), 
         run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x);
         return Ok(());
     }
-    run_plan(m, &m.stage_plan, sig, t, x, false)
+    run_plan(m, &m.stage_plan, sig, t, x, false, true)
 }
 
 #[inline(always)]
 fn outputs_plan(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
-    run_plan(m, &m.cont_plan, sig, t, x, major)
+    run_plan(m, &m.cont_plan, sig, t, x, major, false)
 }
 
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 fn run_plan(
     m: &Model,
     plan: &[Exec],
@@ -228,11 +231,12 @@ fn run_plan(
     t: f64,
     x: &[f64],
     major: bool,
+    stage: bool,
 ) -> Result<(), Halt> {
     for e in plan {
         match *e {
             Exec::Kernels(a, e) => run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x),
-            Exec::Block(b) => eval_outputs(m, b, sig, t, x, major)?,
+            Exec::Block(b) => eval_outputs(m, b, sig, t, x, major, stage)?,
         }
     }
     Ok(())
@@ -251,8 +255,8 @@ fn outputs_major(
     }
     for &b in &m.eval_order {
         match m.slots[b].rate {
-            Rate::Continuous => eval_outputs(m, b, sig, t, x, true)?,
-            Rate::Discrete(r) if hits[r] => eval_outputs(m, b, sig, t, x, true)?,
+            Rate::Continuous => eval_outputs(m, b, sig, t, x, true, false)?,
+            Rate::Discrete(r) if hits[r] => eval_outputs(m, b, sig, t, x, true, false)?,
             _ => {}
         }
     }
@@ -871,7 +875,7 @@ fn run(
         })?;
     }
     for &b in &m.const_order {
-        eval_outputs(m, b, sig, t, x, true)?;
+        eval_outputs(m, b, sig, t, x, true, false)?;
     }
     for (i, &b) in m.with_te.iter().enumerate() {
         let s = &m.slots[b];

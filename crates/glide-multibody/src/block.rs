@@ -591,9 +591,12 @@ impl Block for MechanismBlock {
             let d = &mut slot.data;
             let m = &self.mech;
             let nj = m.n_joints();
-            {
+            // At a solver stage, ports that feed no derivative are skipped (`Outputs::needed`).
+            if y.needed(0) {
                 let (q, rest) = y.all().split_at_mut(nj);
                 m.joint_states(d, q, &mut rest[..nj]);
+            } else if y.needed(1) {
+                m.joint_rates(d, y.port(1));
             }
             // Diagnostics are computed at major steps and held in between (they feed scopes and
             // assertions; the solver's stages do not need them).
@@ -611,13 +614,17 @@ impl Block for MechanismBlock {
             }
             let mut port = 5;
             for &b in &self.opts.poses {
-                write_pose(d, b, y.port(port));
+                if y.needed(port) {
+                    write_pose(d, b, y.port(port));
+                }
                 port += 1;
             }
             if self.opts.bodies {
-                let out = y.port(port);
-                for b in 1..m.bodies().len() {
-                    write_pose(d, b, &mut out[7 * (b - 1)..7 * b]);
+                if y.needed(port) {
+                    let out = y.port(port);
+                    for b in 1..m.bodies().len() {
+                        write_pose(d, b, &mut out[7 * (b - 1)..7 * b]);
+                    }
                 }
                 port += 1;
             }

@@ -805,6 +805,21 @@ impl Mechanism {
         }
     }
 
+    /// The rates of [`Mechanism::joint_states`] alone (a cut joint's angle costs an `atan2`; its rate
+    /// does not need it).
+    pub fn joint_rates(&self, d: &Data, qd: &mut [f64]) {
+        for (slot, &j) in self.file_order.iter().enumerate() {
+            let jt = &self.joints[j];
+            qd[slot] = if let Some(k) = jt.coord {
+                d.qd[k]
+            } else if let Some(row) = jt.cut.and_then(|c| self.cut_coord[c]) {
+                self.row_rate(d, &row)
+            } else {
+                0.0
+            };
+        }
+    }
+
     /// Position and rate of every joint in file order (tree joints: their coordinate; cut joints: the angle
     /// or displacement across them; fixed joints: 0), after positions and velocities.
     pub fn joint_states(&self, d: &mut Data, q: &mut [f64], qd: &mut [f64]) {
@@ -890,6 +905,24 @@ mod tests {
     }
 
     /// A state near the assembly: independent coordinates moved a little, with rates.
+    #[test]
+    fn the_joint_rates_alone_are_the_joint_states_rates() {
+        // Every mechanism with cut joints among the cases (their rates come from the cut rows): the same
+        // numbers, bit for bit, at moving states.
+        for m in cases() {
+            let mut d = Data::new(&m);
+            let nj = m.n_joints();
+            for s in [-1.0, 0.5, 2.0] {
+                state(&m, &mut d, s);
+                let (mut q, mut qd, mut rates) = (vec![0.0; nj], vec![0.0; nj], vec![9.0; nj]);
+                m.joint_states(&mut d, &mut q, &mut qd);
+                m.joint_rates(&d, &mut rates);
+                assert_eq!(rates, qd, "{}", m.name);
+                assert!(qd.iter().any(|&v| v != 0.0));
+            }
+        }
+    }
+
     fn state(m: &Mechanism, d: &mut Data, s: f64) -> Vec<f64> {
         let ni = m.independent().len();
         let u: Vec<f64> = m
