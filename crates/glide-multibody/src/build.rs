@@ -590,6 +590,16 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
                 && i[(2, 1)] == 0.0
         })
         .collect();
+    // Coordinates with a spring, a damper or limit stops: the others have no passive force.
+    let passive = coord_joint
+        .iter()
+        .enumerate()
+        .filter(|&(_, &j)| {
+            let jt = &joints[j];
+            jt.spring != 0.0 || jt.damping != 0.0 || jt.limits.is_some()
+        })
+        .map(|(k, _)| k)
+        .collect();
     let mut mech = Mechanism {
         name: spec.name.clone(),
         gravity: v3(spec.gravity),
@@ -611,6 +621,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         dep_slot: vec![usize::MAX; n],
         rotates,
         diagonal_inertia,
+        passive,
         ind: (0..n).collect(),
         n_free: n,
         actuated,

@@ -179,8 +179,9 @@ impl Mechanism {
     pub fn applied_forces(&self, d: &mut Data, force: &[f64]) {
         let n = self.n_coords();
         d.applied[..n].fill(0.0);
-        for (k, &j) in self.coord_joint.iter().enumerate() {
-            d.applied[k] = Self::passive_force(&self.joints[j], d.q[k], d.qd[k]);
+        for &k in &self.passive {
+            let jt = &self.joints[self.coord_joint[k]];
+            d.applied[k] = Self::passive_force(jt, d.q[k], d.qd[k]);
         }
         for (a, &j) in self.actuated.iter().enumerate() {
             if let Some(k) = self.joints[j].coord {

@@ -163,6 +163,9 @@ pub struct Mechanism {
     /// Whether each body's inertia is diagonal in its own axes (its world inertia is then a sum of three
     /// outer products).
     pub(crate) diagonal_inertia: Vec<bool>,
+    /// The coordinates whose joint has a spring, a damper or limit stops (the only ones with a passive
+    /// force).
+    pub(crate) passive: Vec<usize>,
     /// Independent coordinates: free ones first, then prescribed.
     pub(crate) ind: Vec<usize>,
     /// Number of free independent coordinates (the state of the block is `ind[..n_free]` and their rates).
