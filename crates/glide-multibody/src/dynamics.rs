@@ -773,8 +773,12 @@ impl Mechanism {
             v += pe(jt, d.q[k]);
         }
         for (ci, &j) in self.cuts.iter().enumerate() {
-            if let Some(row) = self.cut_coord[ci] {
-                v += pe(&self.joints[j], self.row_phi(d, &row));
+            let jt = &self.joints[j];
+            // A cut joint without spring or stops stores no energy: its angle (an atan2) is not needed.
+            if let Some(row) = self.cut_coord[ci]
+                && (jt.spring != 0.0 || jt.limits.is_some())
+            {
+                v += pe(jt, self.row_phi(d, &row));
             }
         }
         (t, v)
