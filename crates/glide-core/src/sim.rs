@@ -199,40 +199,29 @@ fn run_kernel_outputs(m: &Model, a: u32, e: u32, y: &mut [f64], bufs: &Bufs, x: 
 
 /// Outputs of the continuous blocks (discrete outputs are held).
 fn outputs_cont(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
-    // All inline: one batch, in a small frame.
-    if let [Exec::Kernels(a, e)] = *m.cont_plan {
-        run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x);
-        return Ok(());
-    }
-    outputs_plan(m, sig, t, x, major)
+    run_plan(m, &m.cont_plan, sig, (t, major, false), x)
 }
 
 /// Outputs a solver stage needs: those of [`Model::stage_plan`] (the blocks that feed the derivatives and
 /// zero crossings), at a minor time.
 fn outputs_stage(m: &Model, sig: &mut Signals, t: f64, x: &[f64]) -> Result<(), Halt> {
-    if let [Exec::Kernels(a, e)] = *m.stage_plan {
-        run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x);
-        return Ok(());
-    }
-    run_plan(m, &m.stage_plan, sig, t, x, false, true)
+    run_plan(m, &m.stage_plan, sig, (t, false, true), x)
 }
 
+/// Runs an output plan at `(t, major, stage)`.
 #[inline(always)]
-fn outputs_plan(m: &Model, sig: &mut Signals, t: f64, x: &[f64], major: bool) -> Result<(), Halt> {
-    run_plan(m, &m.cont_plan, sig, t, x, major, false)
-}
-
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn run_plan(
     m: &Model,
     plan: &[Exec],
     sig: &mut Signals,
-    t: f64,
+    (t, major, stage): (f64, bool, bool),
     x: &[f64],
-    major: bool,
-    stage: bool,
 ) -> Result<(), Halt> {
+    // All inline: one batch, in a small frame.
+    if let [Exec::Kernels(a, e)] = *plan {
+        run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x);
+        return Ok(());
+    }
     for e in plan {
         match *e {
             Exec::Kernels(a, e) => run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x),
