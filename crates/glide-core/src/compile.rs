@@ -917,13 +917,7 @@ impl DiagramBuilder {
             };
         let eval_order = eval.clone();
         let cont_order = by_eval(&|s| s.rate == Rate::Continuous);
-        let stage_order = {
-            cont_order
-                .iter()
-                .copied()
-                .filter(|&b| need[b])
-                .collect::<Vec<_>>()
-        };
+        let stage_order: Vec<usize> = cont_order.iter().copied().filter(|&b| need[b]).collect();
         let const_order = by_eval(&|s| s.rate == Rate::Constant);
         let update_blocks = by_order(&|s| matches!(s.rate, Rate::Discrete(_)) && !s.xd.is_empty());
         let with_x = by_order(&|s| !s.x.is_empty());

@@ -909,7 +909,6 @@ mod tests {
         ]
     }
 
-    /// A state near the assembly: independent coordinates moved a little, with rates.
     #[test]
     fn the_joint_rates_alone_are_the_joint_states_rates() {
         // Every mechanism with cut joints among the cases (their rates come from the cut rows): the same
@@ -928,6 +927,7 @@ mod tests {
         }
     }
 
+    /// A state near the assembly: independent coordinates moved a little, with rates.
     fn state(m: &Mechanism, d: &mut Data, s: f64) -> Vec<f64> {
         let ni = m.independent().len();
         let u: Vec<f64> = m
