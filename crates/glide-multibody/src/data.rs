@@ -228,6 +228,8 @@ impl Mechanism {
                 Some((i, sg)) => rp.column(i) * sg,
                 None => rp * jt.ab,
             };
+            // The child's orientation at zero joint value.
+            let fixed = |rp: &M3| if jt.e_id { *rp } else { rp * jt.e };
             let rc = match (jt.kind, jt.coord) {
                 (JointKind::Revolute, Some(k)) => {
                     d.z[k] = axis(rp);
@@ -263,15 +265,9 @@ impl Mechanism {
                     d.z[k] = z;
                     d.o[k] = op;
                     op += z * d.q[k];
-                    if jt.e_id { *rp } else { rp * jt.e }
+                    fixed(rp)
                 }
-                _ => {
-                    if jt.e_id {
-                        *rp
-                    } else {
-                        rp * jt.e
-                    }
-                }
+                _ => fixed(rp),
             };
             d.pos[c] = if jt.cf.p == V3::zeros() {
                 op
