@@ -911,11 +911,13 @@ mod tests {
 
     #[test]
     fn the_joint_rates_alone_are_the_joint_states_rates() {
-        // Every mechanism with cut joints among the cases (their rates come from the cut rows): the same
-        // numbers, bit for bit, at moving states.
+        // At moving states of every case: the same numbers as `joint_states`, bit for bit; and, by a second
+        // method, a tree joint's rate is its coordinate's, and a cut joint's is its coordinate row's
+        // Jacobian (from the joint axes, `row_jac`) times q̇, where `row_rate` works from body velocities.
+        let mut cut_rates = 0;
         for m in cases() {
             let mut d = Data::new(&m);
-            let nj = m.n_joints();
+            let (n, nj) = (m.n_coords(), m.n_joints());
             for s in [-1.0, 0.5, 2.0] {
                 state(&m, &mut d, s);
                 let (mut q, mut qd, mut rates) = (vec![0.0; nj], vec![0.0; nj], vec![9.0; nj]);
@@ -923,8 +925,29 @@ mod tests {
                 m.joint_rates(&d, &mut rates);
                 assert_eq!(rates, qd, "{}", m.name);
                 assert!(qd.iter().any(|&v| v != 0.0));
+                let mut jr = vec![0.0; n];
+                for (slot, &j) in m.file_order.iter().enumerate() {
+                    let jt = &m.joints[j];
+                    let expected = if let Some(k) = jt.coord {
+                        d.qd[k]
+                    } else if let Some(row) = jt.cut.and_then(|c| m.cut_coord[c]) {
+                        m.row_jac(&d, &row, &mut jr);
+                        cut_rates += 1;
+                        jr.iter().zip(&d.qd[..n]).map(|(a, b)| a * b).sum()
+                    } else {
+                        0.0
+                    };
+                    assert!(
+                        (rates[slot] - expected).abs() <= 1e-12 * (1.0 + expected.abs()),
+                        "{}: joint {}: {} against {expected}",
+                        m.name,
+                        jt.name,
+                        rates[slot]
+                    );
+                }
             }
         }
+        assert!(cut_rates > 0, "some case has a cut joint with a coordinate");
     }
 
     /// A state near the assembly: independent coordinates moved a little, with rates.
