@@ -574,21 +574,18 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         .iter()
         .map(|&j| joints[j].kind == JointKind::Revolute)
         .collect();
-    let rotates = path
+    let rotates: Vec<bool> = path
         .iter()
         .map(|p: &Vec<usize>| p.iter().any(|&k| revolute[k]))
         .collect();
-    let diagonal_inertia = bodies
+    let inertia_kind: Vec<_> = bodies
         .iter()
-        .map(|b: &crate::model::Body| {
-            let i = &b.inertia;
-            i[(0, 1)] == 0.0
-                && i[(0, 2)] == 0.0
-                && i[(1, 0)] == 0.0
-                && i[(1, 2)] == 0.0
-                && i[(2, 0)] == 0.0
-                && i[(2, 1)] == 0.0
-        })
+        .map(|b: &crate::model::Body| crate::model::InertiaKind::of(&b.inertia))
+        .collect();
+    let turns_inertia = inertia_kind
+        .iter()
+        .zip(&rotates)
+        .map(|(&k, &r)| r && k != crate::model::InertiaKind::Isotropic)
         .collect();
     // Coordinates with a spring, a damper or limit stops: the others have no passive force.
     let passive = coord_joint
@@ -620,7 +617,8 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         dep: Vec::new(),
         dep_slot: vec![usize::MAX; n],
         rotates,
-        diagonal_inertia,
+        inertia_kind,
+        turns_inertia,
         passive,
         ind: (0..n).collect(),
         n_free: n,

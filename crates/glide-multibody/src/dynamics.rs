@@ -5,31 +5,51 @@
 use crate::data::Data;
 use crate::error::MechError;
 use crate::linalg;
-use crate::model::{M3, Mechanism, Row, V3};
+use crate::model::{InertiaKind, M3, Mechanism, Row, V3};
 use crate::spec::{Actuation, JointKind};
 
 /// A wrench: moment about the world origin and force, world coordinates.
 type Wrench = (V3, V3);
 
-/// `R I Rᵀ` for a symmetric `I`: the six distinct entries only. With `diagonal`, `I` is diagonal and `R I`
-/// scales the columns of `R`: the same numbers as the full product, whose other terms are exact zeros.
+/// `R I Rᵀ` for a symmetric `I` of the given kind. An isotropic `I` is returned as is; an axial one is
+/// `a 1 + c ê êᵀ` with `ê` a column of `R` (equal to the full product to rounding, since `R Rᵀ = 1` to
+/// rounding); a diagonal one scales the columns of `R` (the same numbers as the full product, whose other
+/// terms are exact zeros). Only the six distinct entries are computed.
 #[inline]
-fn rotated_inertia(r: &M3, i: &M3, diagonal: bool) -> M3 {
-    let a = if diagonal {
-        let (x, y, z) = (i[(0, 0)], i[(1, 1)], i[(2, 2)]);
-        M3::new(
-            r[(0, 0)] * x,
-            r[(0, 1)] * y,
-            r[(0, 2)] * z,
-            r[(1, 0)] * x,
-            r[(1, 1)] * y,
-            r[(1, 2)] * z,
-            r[(2, 0)] * x,
-            r[(2, 1)] * y,
-            r[(2, 2)] * z,
-        )
-    } else {
-        r * i
+fn rotated_inertia(r: &M3, i: &M3, kind: InertiaKind) -> M3 {
+    let a = match kind {
+        InertiaKind::Isotropic => return *i,
+        InertiaKind::Axial { i, a, c } => {
+            let e = r.column(i);
+            let ce = e * c;
+            let (xy, xz, yz) = (ce[0] * e[1], ce[0] * e[2], ce[1] * e[2]);
+            return M3::new(
+                a + ce[0] * e[0],
+                xy,
+                xz,
+                xy,
+                a + ce[1] * e[1],
+                yz,
+                xz,
+                yz,
+                a + ce[2] * e[2],
+            );
+        }
+        InertiaKind::Diagonal => {
+            let (x, y, z) = (i[(0, 0)], i[(1, 1)], i[(2, 2)]);
+            M3::new(
+                r[(0, 0)] * x,
+                r[(0, 1)] * y,
+                r[(0, 2)] * z,
+                r[(1, 0)] * x,
+                r[(1, 1)] * y,
+                r[(1, 2)] * z,
+                r[(2, 0)] * x,
+                r[(2, 1)] * y,
+                r[(2, 2)] * z,
+            )
+        }
+        InertiaKind::General => r * i,
     };
     let e =
         |p: usize, q: usize| a[(p, 0)] * r[(q, 0)] + a[(p, 1)] * r[(q, 1)] + a[(p, 2)] * r[(q, 2)];
@@ -40,14 +60,14 @@ fn rotated_inertia(r: &M3, i: &M3, diagonal: bool) -> M3 {
 impl Mechanism {
     /// World-axes inertias and centres of mass of the bodies into `d` (after [`Mechanism::fk`]).
     ///
-    /// A body that cannot rotate (no revolute coordinate on its path) keeps the world inertia computed at
-    /// the first call.
+    /// A body that cannot rotate (no revolute coordinate on its path), or whose inertia is isotropic, keeps
+    /// the world inertia computed at the first call.
     pub fn world_inertias(&self, d: &mut Data) {
         for (b, body) in self.bodies.iter().enumerate().skip(1) {
             let r = &d.rot[b];
             d.cw[b] = d.pos[b] + r * body.com;
-            if self.rotates[b] || !d.iw_ready {
-                d.iw[b] = rotated_inertia(r, &body.inertia, self.diagonal_inertia[b]);
+            if self.turns_inertia[b] || !d.iw_ready {
+                d.iw[b] = rotated_inertia(r, &body.inertia, self.inertia_kind[b]);
             }
         }
         d.iw_ready = true;
@@ -845,7 +865,7 @@ impl Mechanism {
 
 #[cfg(test)]
 mod tests {
-    use crate::model::{M3, V3};
+    use crate::model::{InertiaKind, M3, V3};
     use crate::{Data, Mechanism};
 
     fn mechanism(file: &str, edit: &[(&str, &str)]) -> Mechanism {
@@ -861,23 +881,75 @@ mod tests {
     }
 
     #[test]
-    fn the_diagonal_inertia_rotation_equals_the_full_product() {
-        // A rotation about a skew axis and a diagonal inertia: the column-scaling path against the full
-        // matrix product (`==`, the sign of a zero aside), and the Isoglide3's bodies take that path.
+    fn every_inertia_kind_rotates_as_the_full_product() {
+        // A rotation about a skew axis, and one inertia of each kind: each kind's path against the full
+        // matrix product R I Rᵀ (the second method). The diagonal path gives the same numbers (`==`, the
+        // sign of a zero aside); the axial one uses R Rᵀ = 1, so it agrees to rounding.
         let r = crate::data::rotation_sc(&V3::new(0.48, -0.6, 0.64), 0.3f64.sin(), 0.3f64.cos());
-        let i = M3::from_diagonal(&V3::new(0.021, 0.0025, 0.0193));
-        let (a, b) = (
-            super::rotated_inertia(&r, &i, true),
-            super::rotated_inertia(&r, &i, false),
-        );
-        assert!(a.iter().zip(b.iter()).all(|(x, y)| x == y), "{a} vs {b}");
-        assert!(a[(0, 1)] != 0.0);
+        let full = |i: &M3| r * i * r.transpose();
+        let cases = [
+            (V3::new(0.021, 0.0025, 0.0193), InertiaKind::Diagonal),
+            (
+                V3::new(5e-5, 0.0208, 0.0208),
+                InertiaKind::Axial {
+                    i: 0,
+                    a: 0.0208,
+                    c: 5e-5 - 0.0208,
+                },
+            ),
+            (
+                V3::new(0.0208, 5e-5, 0.0208),
+                InertiaKind::Axial {
+                    i: 1,
+                    a: 0.0208,
+                    c: 5e-5 - 0.0208,
+                },
+            ),
+            (
+                V3::new(0.0208, 0.0208, 5e-5),
+                InertiaKind::Axial {
+                    i: 2,
+                    a: 0.0208,
+                    c: 5e-5 - 0.0208,
+                },
+            ),
+            (V3::new(0.0025, 0.0025, 0.0025), InertiaKind::Isotropic),
+        ];
+        for (diag, kind) in cases {
+            let i = M3::from_diagonal(&diag);
+            assert_eq!(InertiaKind::of(&i), kind, "{diag}");
+            let (a, b) = (super::rotated_inertia(&r, &i, kind), full(&i));
+            for (x, y) in a.iter().zip(b.iter()) {
+                assert!((x - y).abs() <= 1e-17, "{kind:?}: {a} vs {b}");
+            }
+            if kind == InertiaKind::Diagonal {
+                let g = super::rotated_inertia(&r, &i, InertiaKind::General);
+                assert!(a.iter().zip(g.iter()).all(|(x, y)| x == y), "{a} vs {g}");
+            }
+        }
+        let mut g = M3::from_diagonal(&V3::new(0.02, 0.02, 0.01));
+        g[(0, 1)] = 1e-3;
+        g[(1, 0)] = 1e-3;
+        assert_eq!(InertiaKind::of(&g), InertiaKind::General);
+        // The Isoglide3's bodies: cubes (sliders), rods (links) and a platform with equal moments.
         let m = mechanism("isoglide3.mech.ron", &[]);
-        let n = m.diagonal_inertia.iter().skip(1).filter(|&&x| x).count();
+        let kinds: Vec<_> = m.inertia_kind[1..]
+            .iter()
+            .map(|k| match k {
+                InertiaKind::Isotropic => "iso",
+                InertiaKind::Axial { .. } => "axial",
+                _ => "other",
+            })
+            .collect();
         assert_eq!(
-            n,
-            m.bodies.len() - 1,
-            "every Isoglide3 body has a diagonal inertia"
+            kinds.iter().filter(|&&k| k == "iso").count(),
+            4,
+            "{kinds:?}"
+        );
+        assert_eq!(
+            kinds.iter().filter(|&&k| k == "axial").count(),
+            6,
+            "{kinds:?}"
         );
     }
 

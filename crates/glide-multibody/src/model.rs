@@ -92,6 +92,55 @@ pub struct Joint {
     pub(crate) ab_axis: Option<(usize, f64)>,
 }
 
+/// The form of a body's inertia about its centre of mass in body axes: what its world inertia `R I Rᵀ`
+/// costs. Uniform bodies are mostly of the first two kinds (cubes and spheres; rods, cylinders and discs).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum InertiaKind {
+    /// `a 1`: every rotation leaves it unchanged.
+    Isotropic,
+    /// Diagonal, with the two entries off body axis `i` equal to `a` and the one on it `a + c`:
+    /// `I = a 1 + c eᵢ eᵢᵀ`, so `R I Rᵀ = a 1 + c (R eᵢ)(R eᵢ)ᵀ`, from column `i` of `R` alone.
+    Axial { i: usize, a: f64, c: f64 },
+    /// Diagonal: `R I` scales the columns of `R`.
+    Diagonal,
+    /// Any other symmetric matrix.
+    General,
+}
+
+impl InertiaKind {
+    /// The kind of `i` (exact comparisons: a kind is only taken when it gives the same matrix).
+    pub(crate) fn of(i: &M3) -> InertiaKind {
+        let off = [(0, 1), (0, 2), (1, 0), (1, 2), (2, 0), (2, 1)];
+        if off.iter().any(|&(r, c)| i[(r, c)] != 0.0) {
+            return InertiaKind::General;
+        }
+        let (x, y, z) = (i[(0, 0)], i[(1, 1)], i[(2, 2)]);
+        if x == y && y == z {
+            InertiaKind::Isotropic
+        } else if y == z {
+            InertiaKind::Axial {
+                i: 0,
+                a: y,
+                c: x - y,
+            }
+        } else if x == z {
+            InertiaKind::Axial {
+                i: 1,
+                a: x,
+                c: y - x,
+            }
+        } else if x == y {
+            InertiaKind::Axial {
+                i: 2,
+                a: x,
+                c: z - x,
+            }
+        } else {
+            InertiaKind::Diagonal
+        }
+    }
+}
+
 /// Kinds of constraint (and cut-joint coordinate) rows between a parent and a child frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum RowKind {
@@ -160,9 +209,11 @@ pub struct Mechanism {
     /// Whether each body's path from the ground has a revolute coordinate (else its orientation, and its
     /// world inertia, never change, and its angular velocity and acceleration are zero).
     pub(crate) rotates: Vec<bool>,
-    /// Whether each body's inertia is diagonal in its own axes (its world inertia is then a sum of three
-    /// outer products).
-    pub(crate) diagonal_inertia: Vec<bool>,
+    /// The form of each body's inertia in its own axes, which sets how its world inertia is computed.
+    pub(crate) inertia_kind: Vec<InertiaKind>,
+    /// Whether each body's world inertia changes with the configuration: it rotates, and its inertia is not
+    /// isotropic.
+    pub(crate) turns_inertia: Vec<bool>,
     /// The coordinates whose joint has a spring, a damper or limit stops (the only ones with a passive
     /// force).
     pub(crate) passive: Vec<usize>,
