@@ -91,6 +91,11 @@ impl MotorScrew {
         (s * self.efficiency.ln()).exp()
     }
 
+    /// `ln η`, for [`Self::force_at_current_ln`].
+    pub fn ln_efficiency(&self) -> f64 {
+        self.efficiency.ln()
+    }
+
     /// Slider force for net screw torque `torque` (motor torque minus friction) at motor speed `w`.
     pub fn force(&self, torque: f64, w: f64) -> f64 {
         self.ratio() * torque * self.eff(torque, w)
@@ -99,9 +104,14 @@ impl MotorScrew {
     /// Slider force for armature current `i` at motor speed `w`: [`Self::force`] of the motor torque
     /// `kt i` minus [`Self::friction`], with their common `tanh(w / coulomb_speed)` computed once.
     pub fn force_at_current(&self, i: f64, w: f64) -> f64 {
+        self.force_at_current_ln(i, w, self.ln_efficiency())
+    }
+
+    /// [`Self::force_at_current`] with `ln η` ([`Self::ln_efficiency`]) computed ahead: the same number.
+    pub fn force_at_current_ln(&self, i: f64, w: f64, ln_eff: f64) -> f64 {
         let th = (w / self.coulomb_speed).tanh();
         let torque = self.kt * i - (self.viscous * w + self.coulomb * th);
-        self.ratio() * torque * self.eff_power(th * torque.signum())
+        self.ratio() * torque * (th * torque.signum() * ln_eff).exp()
     }
 
     /// The net screw torque that gives slider force `f` at motor speed `w` (inverse of [`Self::force`]).
@@ -235,7 +245,9 @@ pub fn motor_from(p: &Params) -> Result<MotorScrew, ParamError> {
 #[derive(Debug, Clone)]
 pub struct DcMotorScrew {
     /// Parameters.
-    pub motor: MotorScrew,
+    motor: MotorScrew,
+    /// `ln η`, computed once.
+    ln_eff: f64,
 }
 
 /// Work memory per channel: current and back-EMF at the last major step; then its time.
@@ -250,17 +262,41 @@ struct Electrical {
 }
 
 impl DcMotorScrew {
-    fn electrical(&self, cx: &Cx<'_>, k: usize, n: usize) -> Electrical {
+    /// A motor block with parameters `motor`.
+    pub fn new(motor: MotorScrew) -> DcMotorScrew {
+        DcMotorScrew {
+            motor,
+            ln_eff: motor.ln_efficiency(),
+        }
+    }
+
+    /// Its parameters.
+    pub fn motor(&self) -> &MotorScrew {
+        &self.motor
+    }
+
+    /// The time since the last major step and the current's decay factor `e^(−dt/τ)` over it, shared by
+    /// all channels (one exponential per evaluation, not one per motor).
+    fn decay(&self, cx: &Cx<'_>, n: usize) -> (f64, f64) {
+        let m = &self.motor;
+        let dt = cx.t() - cx.work()[2 * n];
+        let f = if m.inductance == 0.0 || dt <= 0.0 {
+            1.0
+        } else {
+            (-dt / (m.inductance / m.resistance)).exp()
+        };
+        (dt, f)
+    }
+
+    fn electrical(&self, cx: &Cx<'_>, k: usize, (dt, decay): (f64, f64)) -> Electrical {
         let m = &self.motor;
         let work = cx.work();
         let (i0, e0) = (work[2 * k + M_I], work[2 * k + M_E]);
-        let t0 = work[2 * n];
         let cmd = cx.input(0)[k];
         let w = cx.input(1)[k] * m.ratio();
         let mut v = cmd.clamp(-m.supply, m.supply);
         let mut sat = v != cmd;
         let e1 = m.ke * w;
-        let dt = cx.t() - t0;
         let mut i = if m.inductance == 0.0 || dt <= 0.0 {
             if m.inductance == 0.0 {
                 (v - e1) / m.resistance
@@ -273,7 +309,7 @@ impl DcMotorScrew {
             let edot = (e1 - e0) / dt;
             let a = (v - e0 + tau * edot) / m.resistance;
             let b = -edot / m.resistance;
-            a + b * dt + (i0 - a) * (-dt / tau).exp()
+            a + b * dt + (i0 - a) * decay
         };
         if i.abs() > m.current_limit {
             // The driver holds the current at its limit by lowering the terminal voltage.
@@ -325,9 +361,10 @@ impl Block for DcMotorScrew {
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
         let n = cx.input(0).len();
+        let decay = self.decay(cx, n);
         for k in 0..n {
-            let e = self.electrical(cx, k, n);
-            y.port(0)[k] = self.motor.force_at_current(e.i, e.w);
+            let e = self.electrical(cx, k, decay);
+            y.port(0)[k] = self.motor.force_at_current_ln(e.i, e.w, self.ln_eff);
             y.port(1)[k] = e.i;
             y.port(2)[k] = e.v;
             y.port(3)[k] = e.w;
@@ -339,8 +376,9 @@ impl Block for DcMotorScrew {
     fn major_step(&self, cx: &Cx<'_>, work: &mut [f64]) -> Result<(), BlockError> {
         // `cx.work()` keeps the last major step's values while `work` receives this one's.
         let n = cx.input(0).len();
+        let decay = self.decay(cx, n);
         for k in 0..n {
-            let e = self.electrical(cx, k, n);
+            let e = self.electrical(cx, k, decay);
             work[2 * k + M_I] = e.i;
             work[2 * k + M_E] = self.motor.ke * e.w;
         }
@@ -413,9 +451,7 @@ pub(crate) fn motor_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_motor(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    Ok(Box::new(DcMotorScrew {
-        motor: motor_from(p)?,
-    }))
+    Ok(Box::new(DcMotorScrew::new(motor_from(p)?)))
 }
 
 /// The motor's inverse model for feedforward: the terminal voltage that makes the motor give slider force
