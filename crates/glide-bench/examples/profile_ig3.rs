@@ -1,6 +1,7 @@
 //! Runs the Isoglide3 for profilers (`valgrind --tool=callgrind`, `perf`): by default 1 s of the
 //! `ig3_10s_rk4_1ms` benchmark's model (the mechanism in motion, 1 ms rk4); `--seconds T` changes the
-//! simulated time, and `--diagram FILE` runs a diagram file instead (e.g. `diagrams/isoglide3_circle.ron`).
+//! simulated time, `--diagram FILE` runs a diagram file instead (e.g. `diagrams/isoglide3_circle.ron`), and
+//! `--method NAME` changes the fixed-step method (`euler` for a one-evaluation step, as in MuJoCo's default).
 
 use glide_core::{Context, Method, SimOptions, SolverOptions, simulate};
 
@@ -47,6 +48,9 @@ fn main() {
         }
     };
     sim.stop_time = sim.start_time + secs;
+    if let Some(m) = arg("--method") {
+        sim.solver.method = m.parse().expect("--method euler|rk4|ode23|ode45");
+    }
     let mut ctx = Context::new(&l.model);
     let t = std::time::Instant::now();
     let out = simulate(&l.model, &mut ctx, &sim, &mut ());
