@@ -64,6 +64,12 @@ impl Default for MotorScrew {
     }
 }
 
+/// `η^s` from `ln η`: `e^(s ln η)`.
+#[inline]
+fn eff_power_ln(s: f64, ln_eff: f64) -> f64 {
+    (s * ln_eff).exp()
+}
+
 impl MotorScrew {
     /// Motor speed per slider speed, rad/m: 2π / lead.
     pub fn ratio(&self) -> f64 {
@@ -88,7 +94,7 @@ impl MotorScrew {
 
     /// `η^s`, as `e^(s ln η)` (within an ulp or two of `powf`, at a quarter of its cost).
     fn eff_power(&self, s: f64) -> f64 {
-        (s * self.efficiency.ln()).exp()
+        eff_power_ln(s, self.ln_efficiency())
     }
 
     /// `ln η`, for [`Self::force_at_current_ln`].
@@ -111,7 +117,7 @@ impl MotorScrew {
     pub fn force_at_current_ln(&self, i: f64, w: f64, ln_eff: f64) -> f64 {
         let th = (w / self.coulomb_speed).tanh();
         let torque = self.kt * i - (self.viscous * w + self.coulomb * th);
-        self.ratio() * torque * (th * torque.signum() * ln_eff).exp()
+        self.ratio() * torque * eff_power_ln(th * torque.signum(), ln_eff)
     }
 
     /// The net screw torque that gives slider force `f` at motor speed `w` (inverse of [`Self::force`]).
