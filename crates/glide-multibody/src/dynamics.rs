@@ -933,21 +933,11 @@ mod tests {
         assert_eq!(InertiaKind::of(&g), InertiaKind::General);
         // The Isoglide3's bodies: cubes (sliders), rods (links) and a platform with equal moments.
         let m = mechanism("isoglide3.mech.ron", &[]);
-        let kinds: Vec<_> = m.inertia_kind[1..]
-            .iter()
-            .map(|k| match k {
-                InertiaKind::Isotropic => "iso",
-                InertiaKind::Axial { .. } => "axial",
-                _ => "other",
-            })
-            .collect();
+        let kinds = &m.inertia_kind[1..];
+        let count = |f: fn(&InertiaKind) -> bool| kinds.iter().filter(|k| f(k)).count();
+        assert_eq!(count(|k| *k == InertiaKind::Isotropic), 4, "{kinds:?}");
         assert_eq!(
-            kinds.iter().filter(|&&k| k == "iso").count(),
-            4,
-            "{kinds:?}"
-        );
-        assert_eq!(
-            kinds.iter().filter(|&&k| k == "axial").count(),
+            count(|k| matches!(k, InertiaKind::Axial { .. })),
             6,
             "{kinds:?}"
         );

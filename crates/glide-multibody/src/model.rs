@@ -212,7 +212,7 @@ pub struct Mechanism {
     /// The form of each body's inertia in its own axes, which sets how its world inertia is computed.
     pub(crate) inertia_kind: Vec<InertiaKind>,
     /// Whether each body's world inertia changes with the configuration: it rotates, and its inertia is not
-    /// isotropic.
+    /// isotropic (a list made at build: comparing the kinds in the per-evaluation loop cost more).
     pub(crate) turns_inertia: Vec<bool>,
     /// The coordinates whose joint has a spring, a damper or limit stops (the only ones with a passive
     /// force).
