@@ -186,6 +186,45 @@ fn four_bar_diagram_runs_and_its_rocker_follows_the_closed_form() {
 }
 
 #[test]
+fn rssr_diagram_runs_with_ball_joints_and_its_rocker_follows_the_closed_form() {
+    let dir = std::env::temp_dir().join(format!("glide-rssr-{}", std::process::id()));
+    let o = glide(&["run", "diagrams/rssr.ron", "--out", dir.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    // One ball joint in the tree (three coordinates), one closing the loop (three rows).
+    assert!(
+        String::from_utf8_lossy(&o.stdout)
+            .contains("5 coordinates, 3 constraint rows of rank 3: 2 degrees of freedom")
+    );
+    // The coupler keeps the crank tip A(θ) = (a cos θ, a sin θ, 0) and the rocker tip
+    // B(φ) = G + b (0, cos φ, sin φ) at distance L: with D = A − G, D_y cos φ + D_z sin φ = (|D|² + b² − L²) / 2b.
+    let (a, b, l, g) = (0.12f64, 0.25f64, 0.3f64, [0.05f64, 0.15, 0.05]);
+    let mut rd = csv::Reader::from_path(dir.join("angles.csv")).unwrap();
+    let (mut n, mut lo, mut hi) = (0, f64::INFINITY, f64::NEG_INFINITY);
+    for rec in rd.records() {
+        let rec = rec.unwrap();
+        let (th, phi): (f64, f64) = (rec[1].parse().unwrap(), rec[2].parse().unwrap());
+        let d = [a * th.cos() - g[0], a * th.sin() - g[1], -g[2]];
+        let k = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2] + b * b - l * l) / (2.0 * b);
+        assert!(
+            (d[1] * phi.cos() + d[2] * phi.sin() - k).abs() < 1e-12,
+            "t = {}",
+            &rec[0]
+        );
+        (lo, hi) = (lo.min(phi), hi.max(phi));
+        n += 1;
+    }
+    assert_eq!(n, 601);
+    // Two crank turns in 6 s: the rocker sweeps its whole range (1.646 to 2.233 rad on this branch).
+    assert!(lo < 1.65 && hi > 2.23, "rocker range [{lo}, {hi}]");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_mechanism_near_a_leg_singularity_warns_and_one_far_from_it_does_not() {
     // Leg 2 of the default design stretches at z = 0.8933 (x = 0.5): at z = 0.892 its margin is 0.086 and the
     // conditioning of the loop closure 4.6e-3, below the default warning level 5e-3 (docs/multibody.md).

@@ -45,13 +45,15 @@ fn allocs() -> u64 {
 fn simulating_allocates_nothing_per_step() {
     let reg = glide::cli::registry();
     // Fixed and variable steps (pi_first_order.ron on the inline step loop), sample hits at two rates, time
-    // events, zero crossings with state resets, a closed-loop mechanism (its loop-closure solve and dynamics).
+    // events, zero crossings with state resets, closed-loop mechanisms (their loop-closure solves and
+    // dynamics; rssr.ron with ball joints).
     for name in [
         "pi_first_order.ron",
         "multirate.ron",
         "bouncing_ball.ron",
         "pi_subsystem.ron",
         "four_bar.ron",
+        "rssr.ron",
         "isoglide3_pd.ron",
         "isoglide3_circle_ctc.ron",
     ] {

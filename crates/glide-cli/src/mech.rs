@@ -194,9 +194,16 @@ pub fn inspect(
         return EXIT_OK;
     }
     println!("mechanism: {} ({})", m.name(), file.display());
+    // Compound joints in the tree add massless links (named `joint.link1`, ...) and split into `joint.1`, ...
+    let links = m.bodies()[1..].iter().filter(|b| b.mass == 0.0).count();
+    let links = if links > 0 {
+        format!(" (of which {links} massless links of compound joints)")
+    } else {
+        String::new()
+    };
     println!(
-        "{} bodies, {} joints; {} tree coordinates, {} constraint rows of rank {}: {} degrees of freedom, \
-         {} redundant constraints",
+        "{} bodies{links}, {} joints; {} tree coordinates, {} constraint rows of rank {}: {} degrees of \
+         freedom, {} redundant constraints",
         m.bodies().len() - 1,
         m.n_joints(),
         diag.coordinates,

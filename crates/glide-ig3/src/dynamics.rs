@@ -123,6 +123,7 @@ pub fn mechanism_spec(r: &Robot, p: [f64; 3]) -> Result<MechanismSpec, KinError>
                 parent,
                 child,
                 axis,
+                axis2: None,
                 limits: None,
                 stop: (1e6, 1e3),
                 spring: 0.0,

@@ -10,7 +10,8 @@ use nalgebra::{DMatrix, SymmetricEigen};
 use crate::data::Data;
 use crate::error::{Location, MechError};
 use crate::model::{
-    Body, Frame, Joint, M3, Mechanism, Row, RowKind, V3, has_coord, perp_basis, rpy,
+    Body, Frame, Joint, M3, Mechanism, Row, RowKind, V3, has_axis, has_coord, is_compound,
+    perp_basis, primitives, rpy,
 };
 use crate::spec::{Actuation, JointKind, MechanismSpec};
 
@@ -254,6 +255,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         Ok((b, *f))
     };
     let mut joints = Vec::with_capacity(spec.joints.len());
+    let mut axis2s = Vec::with_capacity(spec.joints.len());
     for (i, j) in spec.joints.iter().enumerate() {
         if j.name.is_empty() {
             return Err(joint_err(i, Some("name"), "a joint needs a name".into()));
@@ -261,19 +263,85 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         if spec.joints[..i].iter().any(|o| o.name == j.name) {
             return Err(joint_err(i, Some("name"), "duplicate joint name".into()));
         }
-        match j.kind {
-            JointKind::Revolute | JointKind::Prismatic | JointKind::Fixed => {}
-            k => {
+        if is_compound(j.kind) {
+            // One value of a spring, a limit or a drive does not fit several coordinates: those belong on
+            // revolute and prismatic joints.
+            let kind = j.kind;
+            let refuse = |field: &str| {
+                joint_err(
+                    i,
+                    Some(field),
+                    format!(
+                        "a {kind:?} joint takes no `{field}` (it has several coordinates); model the motion \
+                         that needs it with revolute and prismatic joints"
+                    ),
+                )
+            };
+            if j.actuation != Actuation::Passive {
+                return Err(refuse("actuation"));
+            }
+            if j.limits.is_some() {
+                return Err(refuse("limits"));
+            }
+            for (v, f) in [
+                (j.spring, "spring"),
+                (j.rest, "rest"),
+                (j.damping, "damping"),
+                (j.armature, "armature"),
+                (j.initial_velocity, "initial_velocity"),
+            ] {
+                if v != 0.0 {
+                    return Err(refuse(f));
+                }
+            }
+            if j.initial.is_some() {
+                return Err(refuse("initial"));
+            }
+        }
+        let a2 = match (j.kind, j.axis2) {
+            (JointKind::Universal, None) => {
                 return Err(joint_err(
                     i,
-                    Some("type"),
+                    Some("axis2"),
+                    "a Universal joint needs `axis2`, its second axis, perpendicular to `axis`"
+                        .into(),
+                ));
+            }
+            (JointKind::Universal, Some(a2)) => {
+                let (a, b) = (v3(j.axis), v3(a2));
+                let (la, lb) = (a.norm(), b.norm());
+                if !(lb.is_finite() && lb > 1e-12) {
+                    return Err(joint_err(
+                        i,
+                        Some("axis2"),
+                        format!("the second axis has zero length: {a2:?}"),
+                    ));
+                }
+                if la > 1e-12 && (a.dot(&b) / (la * lb)).abs() > 1e-9 {
+                    return Err(joint_err(
+                        i,
+                        Some("axis2"),
+                        format!(
+                            "`axis2` {a2:?} must be perpendicular to `axis` {:?}",
+                            j.axis
+                        ),
+                    ));
+                }
+                b / lb
+            }
+            (_, Some(_)) => {
+                return Err(joint_err(
+                    i,
+                    Some("axis2"),
                     format!(
-                        "{k:?} joints are not supported yet (Revolute, Prismatic and Fixed are); model it as \
-                         revolute and prismatic joints between small intermediate bodies"
+                        "only Universal joints take `axis2`; this one is {:?}",
+                        j.kind
                     ),
                 ));
             }
-        }
+            (_, None) => V3::zeros(),
+        };
+        axis2s.push(a2);
         let (pb, pf) = resolve(i, "parent", &j.parent)?;
         let (cb, cf) = resolve(i, "child", &j.child)?;
         if pb == cb {
@@ -285,7 +353,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         }
         let axis = v3(j.axis);
         let len = axis.norm();
-        if has_coord(j.kind) && !(len.is_finite() && len > 1e-12) {
+        if has_axis(j.kind) && !(len.is_finite() && len > 1e-12) {
             return Err(joint_err(
                 i,
                 Some("axis"),
@@ -360,15 +428,19 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
             ab_axis: None,
         });
     }
-    // Spanning tree: actuated and driven joints first, joints marked `cut` last, else file order.
+    // Spanning tree: actuated and driven joints first, then the other one-coordinate joints, then the
+    // compound ones (a loop closed at a ball joint takes three rows and no coordinates), joints marked `cut`
+    // last, else file order.
     let nb = bodies.len();
     let mut order: Vec<usize> = (0..joints.len()).collect();
     order.sort_by_key(|&i| {
         let j = &spec.joints[i];
         let pri = if j.cut {
-            2
+            3
         } else if j.actuation != Actuation::Passive {
             0
+        } else if is_compound(j.kind) {
+            2
         } else {
             1
         };
@@ -393,6 +465,25 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
             in_tree[i] = true;
         }
     }
+    // Compound joints in the tree become chains of primitives through massless bodies, in place (so joint
+    // outputs keep file order); `spec_of` maps each compiled joint back to its entry in the file.
+    let (joints, in_tree, spec_of) = expand_compound(joints, in_tree, &axis2s, &mut bodies);
+    let axis2s_c: Vec<V3> = spec_of.iter().map(|&i| axis2s[i]).collect();
+    let joint_err = |i: usize, field: Option<&str>, msg: String| joint_err(spec_of[i], field, msg);
+    for (i, j) in joints.iter().enumerate() {
+        if joints[..i].iter().any(|o| o.name == j.name) {
+            return Err(joint_err(
+                i,
+                Some("name"),
+                format!(
+                    "duplicate joint name `{}` (a compound joint's parts are named `joint.1`, `joint.2`, ...)",
+                    j.name
+                ),
+            ));
+        }
+    }
+    let nb = bodies.len();
+    let mut joints = joints;
     // Orient the tree from the ground (breadth first).
     let mut body_joint = vec![usize::MAX; nb];
     let mut seen = vec![false; nb];
@@ -518,7 +609,40 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
                 rows.push(row(RowKind::Dot { u: u2p, w: u1c }));
                 cut_coord.push(Some(row(RowKind::Perp { u: a_p })));
             }
-            _ => {
+            JointKind::Spherical => {
+                // The two frame origins coincide; nothing else is held.
+                for k in 0..3 {
+                    rows.push(row(RowKind::Point(k)));
+                }
+                cut_coord.push(None);
+            }
+            JointKind::Universal => {
+                // A common point, and the child's second axis stays perpendicular to the first.
+                for k in 0..3 {
+                    rows.push(row(RowKind::Point(k)));
+                }
+                rows.push(row(RowKind::Dot {
+                    u: a_p,
+                    w: j.cf.r * axis2s_c[i],
+                }));
+                cut_coord.push(None);
+            }
+            JointKind::Cylindrical => {
+                // The child's origin stays on the axis line, and the axes stay parallel.
+                rows.push(row(RowKind::Perp { u: u1p }));
+                rows.push(row(RowKind::Perp { u: u2p }));
+                rows.push(row(RowKind::Dot { u: u1p, w: a_c }));
+                rows.push(row(RowKind::Dot { u: u2p, w: a_c }));
+                cut_coord.push(None);
+            }
+            JointKind::Planar => {
+                // The child's origin stays in the plane, and the normals stay parallel.
+                rows.push(row(RowKind::Perp { u: a_p }));
+                rows.push(row(RowKind::Dot { u: u1p, w: a_c }));
+                rows.push(row(RowKind::Dot { u: u2p, w: a_c }));
+                cut_coord.push(None);
+            }
+            JointKind::Fixed => {
                 for k in 0..3 {
                     rows.push(row(RowKind::Point(k)));
                 }
@@ -633,6 +757,68 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
     partition(&mut mech, &|i, f, m| joint_err(i, f, m))?;
     initial_rates(&mut mech)?;
     Ok(mech)
+}
+
+/// Replaces each compound joint of the spanning tree by its chain of primitives (see
+/// [`crate::model::primitives`]): `name.1`, `name.2`, ... through massless bodies `name.link1`, ... (a body
+/// name with a `.` cannot collide with a file's). Every frame of the chain coincides with the joint's parent
+/// frame at zero coordinates, so each primitive's axis keeps the coordinates it has there. Returns the joints,
+/// whether each is in the tree, and each one's index in the file.
+fn expand_compound(
+    joints: Vec<Joint>,
+    in_tree: Vec<bool>,
+    axis2s: &[V3],
+    bodies: &mut Vec<Body>,
+) -> (Vec<Joint>, Vec<bool>, Vec<usize>) {
+    let origin = Frame {
+        r: M3::identity(),
+        p: V3::zeros(),
+    };
+    let mut out = Vec::with_capacity(joints.len());
+    let mut tree = Vec::with_capacity(joints.len());
+    let mut spec_of = Vec::with_capacity(joints.len());
+    for (i, j) in joints.into_iter().enumerate() {
+        if !(in_tree[i] && is_compound(j.kind)) {
+            out.push(j);
+            tree.push(in_tree[i]);
+            spec_of.push(i);
+            continue;
+        }
+        let parts = primitives(j.kind, j.axis, axis2s[i]);
+        let last = parts.len() - 1;
+        let (mut pb, mut pf) = (j.parent, j.pf);
+        for (k, (kind, axis)) in parts.into_iter().enumerate() {
+            let (cb, cf) = if k == last {
+                (j.child, j.cf)
+            } else {
+                bodies.push(Body {
+                    name: format!("{}.link{}", j.name, k + 1),
+                    mass: 0.0,
+                    com: V3::zeros(),
+                    inertia: M3::zeros(),
+                    frames: vec![("origin".to_string(), origin)],
+                    geometry: Vec::new(),
+                });
+                (bodies.len() - 1, origin)
+            };
+            // Every link's frame has the parent frame's orientation at zero, so the axis, given in the parent
+            // frame, has the same coordinates in each link's frame.
+            out.push(Joint {
+                name: format!("{}.{}", j.name, k + 1),
+                kind,
+                parent: pb,
+                pf,
+                child: cb,
+                cf,
+                axis,
+                ..j.clone()
+            });
+            tree.push(true);
+            spec_of.push(i);
+            (pb, pf) = (cb, origin);
+        }
+    }
+    (out, tree, spec_of)
 }
 
 fn check_inertia(i: &M3) -> Result<(), String> {
@@ -765,7 +951,7 @@ fn assemble(m: &mut Mechanism) -> Result<(), MechError> {
     // An axis that closed the wrong way round (anti-parallel) is an assembly on the wrong branch.
     for (ci, &jc) in m.cuts.iter().enumerate() {
         let j = &m.joints[jc];
-        if has_coord(j.kind) {
+        if has_coord(j.kind) || matches!(j.kind, JointKind::Cylindrical | JointKind::Planar) {
             let ap = d.rot[j.parent] * (j.pf.r * j.axis);
             let ac = d.rot[j.child] * (j.cf.r * j.axis);
             if ap.dot(&ac) < 0.0 {
@@ -818,7 +1004,10 @@ fn partition(
         Vec::new()
     };
     let smax = sv.first().copied().unwrap_or(0.0);
-    let tol = 1e-9 * smax.max(1e-300) * (nr.max(n) as f64);
+    // Relative to the largest singular value, but never below 1e-9 of the unit scale of the scaled rows:
+    // rows that all hold identically (a joint closing a loop in parallel with the same joint in the tree)
+    // leave only rounding, which is no rank.
+    let tol = 1e-9 * smax.max(1.0) * (nr.max(n) as f64);
     let rank = sv.iter().filter(|&&s| s > tol).count();
     // Rows: greedy Gram–Schmidt with pivoting on the largest remaining norm.
     let mut basis: Vec<nalgebra::DVector<f64>> = Vec::new();

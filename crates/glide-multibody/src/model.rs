@@ -374,6 +374,42 @@ pub(crate) fn perp_basis(a: &V3) -> (V3, V3) {
     (u1, u2)
 }
 
+/// `true` for the joint kinds with several coordinates (expanded into primitives in the tree).
+pub(crate) fn is_compound(k: JointKind) -> bool {
+    matches!(
+        k,
+        JointKind::Spherical | JointKind::Universal | JointKind::Cylindrical | JointKind::Planar
+    )
+}
+
+/// `true` for the joint kinds whose `axis` means something.
+pub(crate) fn has_axis(k: JointKind) -> bool {
+    !matches!(k, JointKind::Fixed | JointKind::Spherical)
+}
+
+/// The primitives a compound joint becomes in the spanning tree: kind and axis (in the joint's parent frame
+/// at zero coordinates, which every intermediate frame shares), from the parent side to the child side.
+pub(crate) fn primitives(k: JointKind, axis: V3, axis2: V3) -> Vec<(JointKind, V3)> {
+    match k {
+        JointKind::Spherical => vec![
+            (JointKind::Revolute, V3::x()),
+            (JointKind::Revolute, V3::y()),
+            (JointKind::Revolute, V3::z()),
+        ],
+        JointKind::Universal => vec![(JointKind::Revolute, axis), (JointKind::Revolute, axis2)],
+        JointKind::Cylindrical => vec![(JointKind::Prismatic, axis), (JointKind::Revolute, axis)],
+        JointKind::Planar => {
+            let (u1, u2) = perp_basis(&axis);
+            vec![
+                (JointKind::Prismatic, u1),
+                (JointKind::Prismatic, u2),
+                (JointKind::Revolute, axis),
+            ]
+        }
+        other => vec![(other, axis)],
+    }
+}
+
 /// `true` for joint kinds with one coordinate.
 pub(crate) fn has_coord(k: JointKind) -> bool {
     matches!(k, JointKind::Revolute | JointKind::Prismatic)

@@ -126,9 +126,15 @@ pub struct JointSpec {
     pub parent: String,
     /// `body.frame` of the follower.
     pub child: String,
-    /// Joint axis in the parent frame's coordinates (revolute and prismatic; normalised). Default `(0, 0, 1)`.
+    /// Joint axis in the parent frame's coordinates (normalised). Default `(0, 0, 1)`. Revolute and prismatic:
+    /// the axis of motion; universal: the first rotation's; cylindrical: the shared one; planar: the plane's
+    /// normal; spherical: unused.
     #[serde(default = "default_axis")]
     pub axis: [f64; 3],
+    /// Universal joints: the second rotation's axis, in the parent frame's coordinates at zero angles
+    /// (perpendicular to `axis`; it turns with the first rotation, like a Cardan cross).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub axis2: Option<[f64; 3]>,
     /// Position limits `(lower, upper)` (rad or m): hard stops modelled as stiff spring-dampers.
     #[serde(default)]
     pub limits: Option<(f64, f64)>,
@@ -171,8 +177,9 @@ fn default_stop() -> (f64, f64) {
     (1e6, 1e3)
 }
 
-/// Joint kinds. Revolute, prismatic and fixed are implemented; the others parse and are reported as not yet
-/// supported (their constraint primitives exist; see docs/multibody.md).
+/// Joint kinds. The compound kinds (spherical, universal, cylindrical, planar) close loops with their own
+/// constraint rows; in the spanning tree they become a chain of revolute and prismatic joints through
+/// massless bodies, one coordinate each (see docs/multibody.md, "Compound joints").
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum JointKind {
     /// One rotation about the axis.
@@ -181,13 +188,16 @@ pub enum JointKind {
     Prismatic,
     /// No relative motion.
     Fixed,
-    /// Three rotations (not yet supported).
+    /// Three rotations about one point: a ball joint. In the tree, rotations about the parent frame's x, then
+    /// the turned y, then the turned z (`name.1`, `name.2`, `name.3`; a gimbal, singular where the second
+    /// angle is ±90°); closing a loop, three point rows and no coordinates.
     Spherical,
-    /// Two rotations (not yet supported).
+    /// Two rotations about perpendicular axes through one point (`axis`, then `axis2`): a Cardan joint.
     Universal,
-    /// Rotation and translation along one axis (not yet supported).
+    /// A translation along the axis and a rotation about it (`name.1`, `name.2`).
     Cylindrical,
-    /// Planar motion (not yet supported).
+    /// Two translations in the plane normal to the axis and a rotation about the normal (`name.1`, `name.2`,
+    /// `name.3`).
     Planar,
 }
 

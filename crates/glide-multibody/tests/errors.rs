@@ -68,10 +68,35 @@ fn bad_mechanism_files_are_reported_with_position_and_subject() {
             vec!["joint `pin`", "duplicate joint name"],
         ),
         (
-            "unsupported joint kind",
-            mech(BODY, r#"Joint(name: "ball", type: Spherical, parent: "ground", child: "arm")"#),
-            "7:35",
-            vec!["joint `ball`", "Spherical joints are not supported yet"],
+            "a drive on a compound joint",
+            mech(BODY, r#"Joint(name: "ball", type: Spherical, parent: "ground", child: "arm", actuation: Force)"#),
+            "7:89",
+            vec!["joint `ball`", "a Spherical joint takes no `actuation`"],
+        ),
+        (
+            "a universal joint without its second axis",
+            mech(BODY, r#"Joint(name: "cross", type: Universal, parent: "ground", child: "arm")"#),
+            "7:9",
+            vec!["joint `cross`", "needs `axis2`"],
+        ),
+        (
+            "a second axis not perpendicular to the first",
+            mech(
+                BODY,
+                r#"Joint(name: "cross", type: Universal, parent: "ground", child: "arm", axis2: (0, 1, 1))"#,
+            ),
+            "7:86",
+            vec!["joint `cross`", "must be perpendicular to `axis`"],
+        ),
+        (
+            "a compound joint's part named like another joint",
+            mech(
+                &format!("{BODY},\n        Body(name: \"hand\", mass: 1.0, inertia: Diagonal(1, 1, 1))"),
+                r#"Joint(name: "c", type: Cylindrical, parent: "ground", child: "arm"),
+        Joint(name: "c.2", type: Revolute, parent: "arm.tip", child: "hand")"#,
+            ),
+            "9:21",
+            vec!["duplicate joint name `c.2`"],
         ),
         (
             "unknown field",
