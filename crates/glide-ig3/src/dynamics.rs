@@ -132,6 +132,8 @@ pub fn mechanism_spec(r: &Robot, p: [f64; 3]) -> Result<MechanismSpec, KinError>
                 armature: 0.0,
                 initial: Some(init),
                 initial_velocity: 0.0,
+                initials: None,
+                initial_velocities: None,
                 actuation: act,
                 cut: false,
             };

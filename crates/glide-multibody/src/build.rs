@@ -256,6 +256,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
     };
     let mut joints = Vec::with_capacity(spec.joints.len());
     let mut axis2s = Vec::with_capacity(spec.joints.len());
+    let mut part_initials = Vec::with_capacity(spec.joints.len());
     for (i, j) in spec.joints.iter().enumerate() {
         if j.name.is_empty() {
             return Err(joint_err(i, Some("name"), "a joint needs a name".into()));
@@ -288,16 +289,69 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
                 (j.rest, "rest"),
                 (j.damping, "damping"),
                 (j.armature, "armature"),
-                (j.initial_velocity, "initial_velocity"),
             ] {
                 if v != 0.0 {
                     return Err(refuse(f));
                 }
             }
-            if j.initial.is_some() {
-                return Err(refuse("initial"));
+            for (given, f, instead) in [
+                (j.initial.is_some(), "initial", "initials"),
+                (
+                    j.initial_velocity != 0.0,
+                    "initial_velocity",
+                    "initial_velocities",
+                ),
+            ] {
+                if given {
+                    return Err(joint_err(
+                        i,
+                        Some(f),
+                        format!(
+                            "a {kind:?} joint takes no `{f}` (it has several coordinates); give `{instead}`, \
+                             one value per part"
+                        ),
+                    ));
+                }
             }
         }
+        // Per-part initial values and rates of a compound joint: one per part, finite.
+        let parts = if is_compound(j.kind) {
+            primitives(j.kind, V3::z(), V3::x()).len()
+        } else {
+            0
+        };
+        let per_part = |list: &Option<Vec<f64>>,
+                        field: &str|
+         -> Result<Option<Vec<f64>>, MechError> {
+            let Some(v) = list else {
+                return Ok(None);
+            };
+            if parts == 0 {
+                return Err(joint_err(
+                    i,
+                    Some(field),
+                    format!(
+                        "only compound joints take `{field}` (one value per part); this one is {:?}",
+                        j.kind
+                    ),
+                ));
+            }
+            if v.len() != parts || v.iter().any(|x| !x.is_finite()) {
+                return Err(joint_err(
+                    i,
+                    Some(field),
+                    format!(
+                        "a {:?} joint has {parts} parts: `{field}` needs {parts} finite values, got {v:?}",
+                        j.kind
+                    ),
+                ));
+            }
+            Ok(Some(v.clone()))
+        };
+        part_initials.push((
+            per_part(&j.initials, "initials")?,
+            per_part(&j.initial_velocities, "initial_velocities")?,
+        ));
         let a2 = match (j.kind, j.axis2) {
             (JointKind::Universal, None) => {
                 return Err(joint_err(
@@ -467,7 +521,25 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
     }
     // Compound joints in the tree become chains of primitives through massless bodies, in place (so joint
     // outputs keep file order); `spec_of` maps each compiled joint back to its entry in the file.
-    let (joints, in_tree, spec_of) = expand_compound(joints, in_tree, &axis2s, &mut bodies);
+    for (i, (init, vel)) in part_initials.iter().enumerate() {
+        if !in_tree[i] && (init.is_some() || vel.is_some()) {
+            let field = if init.is_some() {
+                "initials"
+            } else {
+                "initial_velocities"
+            };
+            return Err(joint_err(
+                i,
+                Some(field),
+                format!(
+                    "closes a loop (cut joint), so its parts have no coordinates for `{field}`; mark another \
+                     joint of the loop `cut: true`"
+                ),
+            ));
+        }
+    }
+    let (joints, in_tree, spec_of) =
+        expand_compound(joints, in_tree, &axis2s, &part_initials, &mut bodies);
     let axis2s_c: Vec<V3> = spec_of.iter().map(|&i| axis2s[i]).collect();
     let joint_err = |i: usize, field: Option<&str>, msg: String| joint_err(spec_of[i], field, msg);
     for (i, j) in joints.iter().enumerate() {
@@ -762,12 +834,15 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
 /// Replaces each compound joint of the spanning tree by its chain of primitives (see
 /// [`crate::model::primitives`]): `name.1`, `name.2`, ... through massless bodies `name.link1`, ... (a body
 /// name with a `.` cannot collide with a file's). Every frame of the chain coincides with the joint's parent
-/// frame at zero coordinates, so each primitive's axis keeps the coordinates it has there. Returns the joints,
-/// whether each is in the tree, and each one's index in the file.
+/// frame at zero coordinates, so each primitive's axis keeps the coordinates it has there. The parts take the
+/// joint's `initials` and `initial_velocities`. Returns the joints, whether each is in the tree, and each
+/// one's index in the file.
+#[allow(clippy::type_complexity)]
 fn expand_compound(
     joints: Vec<Joint>,
     in_tree: Vec<bool>,
     axis2s: &[V3],
+    part_initials: &[(Option<Vec<f64>>, Option<Vec<f64>>)],
     bodies: &mut Vec<Body>,
 ) -> (Vec<Joint>, Vec<bool>, Vec<usize>) {
     let origin = Frame {
@@ -811,6 +886,8 @@ fn expand_compound(
                 child: cb,
                 cf,
                 axis,
+                initial: part_initials[i].0.as_ref().map(|v| v[k]),
+                initial_velocity: part_initials[i].1.as_ref().map_or(0.0, |v| v[k]),
                 ..j.clone()
             });
             tree.push(true);

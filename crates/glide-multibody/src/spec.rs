@@ -161,6 +161,13 @@ pub struct JointSpec {
     /// Initial velocity (m/s or rad/s); used for independent joints.
     #[serde(default)]
     pub initial_velocity: f64,
+    /// Compound joints in the spanning tree: one initial value per part (`name.1`, `name.2`, ...), rad or m,
+    /// as `initial` is for a passive joint (the assembly's starting point).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initials: Option<Vec<f64>>,
+    /// Compound joints in the spanning tree: one initial rate per part, as `initial_velocity`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_velocities: Option<Vec<f64>>,
     /// What drives the joint.
     #[serde(default)]
     pub actuation: Actuation,

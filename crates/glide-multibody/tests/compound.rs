@@ -429,3 +429,14 @@ fn each_compound_joint_closing_a_loop_allows_exactly_the_motion_of_the_same_join
         assert!(worst < 1e-14, "{kind}: residual {worst:e}");
     }
 }
+
+#[test]
+fn a_compound_joint_in_the_tree_starts_from_its_parts_initial_values_and_rates() {
+    let m = mech(&BALL.replace(
+        r#"child: "bob")"#,
+        r#"child: "bob", initials: [0.3, -0.2, 0.7], initial_velocities: [0.5, 0.0, -1.0])"#,
+    ));
+    assert_eq!(m.coord_names(), ["ball.1", "ball.2", "ball.3"]);
+    assert_eq!(m.q0(), [0.3, -0.2, 0.7]);
+    assert_eq!(m.qd0(), [0.5, 0.0, -1.0]);
+}

@@ -89,6 +89,25 @@ fn bad_mechanism_files_are_reported_with_position_and_subject() {
             vec!["joint `cross`", "must be perpendicular to `axis`"],
         ),
         (
+            "initial values that do not fit a compound joint's parts",
+            mech(
+                BODY,
+                r#"Joint(name: "ball", type: Spherical, parent: "ground", child: "arm", initials: [0.1, 0.2])"#,
+            ),
+            "7:88",
+            vec!["joint `ball`", "has 3 parts", "`initials` needs 3 finite values"],
+        ),
+        (
+            "initial values for a compound joint that closes a loop",
+            mech(
+                BODY,
+                r#"Joint(name: "pin", type: Revolute, parent: "ground", child: "arm"),
+        Joint(name: "ball", type: Spherical, parent: "ground", child: "arm", initials: [0.1, 0.2, 0.3])"#,
+            ),
+            "8:88",
+            vec!["joint `ball`", "closes a loop", "`initials`"],
+        ),
+        (
             "a compound joint's part named like another joint",
             mech(
                 &format!("{BODY},\n        Body(name: \"hand\", mass: 1.0, inertia: Diagonal(1, 1, 1))"),
