@@ -98,7 +98,8 @@ pub fn option_docs() -> Vec<ParamDoc> {
             kind: "bool",
             default: "false",
             units: "",
-            meaning: "add the `bodies` output: every moving body's pose (7 each, body order), for `Animation`",
+            meaning: "add the `bodies` output: every moving body's pose (7 each, body order, then the massless \
+                      links of compound joints), for `Animation`",
         },
         ParamDoc {
             name: "reactions",
@@ -151,7 +152,8 @@ pub fn port_docs() -> (Vec<PortDoc>, Vec<PortDoc>) {
             PortDoc {
                 name: "q",
                 width: "joints",
-                meaning: "joint positions, file order (cut joints: the angle or travel across them; fixed: 0)",
+                meaning: "joint positions, file order (cut joints: the angle or travel across them; fixed and \
+                          loop-closing compound joints: 0; a compound joint in the tree: one per part, `name.1`, ...)",
             },
             PortDoc {
                 name: "qd",
