@@ -225,6 +225,57 @@ fn rssr_diagram_runs_with_ball_joints_and_its_rocker_follows_the_closed_form() {
 }
 
 #[test]
+fn a_ball_joint_swinging_into_its_gimbal_singularity_warns() {
+    // A ball-joint pendulum started with its middle angle at 89.5° (|cos β| = 8.7e-3), turning towards 90° at
+    // 0.2 rad/s without gravity: within 0.02 s |cos β| falls below the default warning level 5e-3 (89.71°), not
+    // at the start.
+    let dir = std::env::temp_dir().join(format!("glide-gimbal-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("ball.mech.ron"),
+        r#"Mechanism(
+            gravity: (0, 0, 0),
+            bodies: [Body(name: "bob", mass: 1.0, com: (0, 0, -0.5), inertia: Diagonal(0.01, 0.01, 0.01))],
+            joints: [Joint(name: "ball", type: Spherical, parent: "ground", child: "bob",
+                           initials: [0.0, 1.5621, 0.0], initial_velocities: [0.0, 0.2, 0.0])],
+        )"#,
+    )
+    .unwrap();
+    let diagram = dir.join("ball.ron");
+    std::fs::write(
+        &diagram,
+        r#"Diagram(
+            name: "ball",
+            stop_time: 0.02,
+            solver: (method: "rk4", step: 0.001),
+            blocks: { "pendulum": Mechanism(file: "ball.mech.ron") },
+            connections: [],
+        )"#,
+    )
+    .unwrap();
+    let o = glide(&[
+        "run",
+        diagram.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("warning: block `pendulum`: approached a singular configuration")
+            && err.contains("tree ball joint's gimbal")
+            && !err.contains("at t = 0.000000 s"),
+        "{err}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn a_mechanism_near_a_leg_singularity_warns_and_one_far_from_it_does_not() {
     // Leg 2 of the default design stretches at z = 0.8933 (x = 0.5): at z = 0.892 its margin is 0.086 and the
     // conditioning of the loop closure 4.6e-3, below the default warning level 5e-3 (docs/multibody.md).

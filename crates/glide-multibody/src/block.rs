@@ -750,9 +750,9 @@ impl Block for MechanismBlock {
             out.push(BlockNote {
                 warning: true,
                 message: format!(
-                    "approached a singular configuration: the conditioning of the loop-closure Jacobian fell to \
-                     {:.2e} at t = {:.6} s (warning below {:e}); the actuated joints barely determine the motion \
-                     there",
+                    "approached a singular configuration: the conditioning indicator (the loop-closure Jacobian's, \
+                     or a tree ball joint's gimbal) fell to {:.2e} at t = {:.6} s (warning below {:e}); the \
+                     independent joints barely determine the motion there",
                     work[W_MINCOND], work[W_TMINCOND], self.opts.singular_warn
                 ),
             });

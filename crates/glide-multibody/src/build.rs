@@ -749,6 +749,13 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
             ));
         }
     }
+    // A ball joint in the tree turns about x, y, z in turn: its middle part's angle measures its gimbal.
+    let gimbals: Vec<usize> = (0..joints.len())
+        .filter(|&i| {
+            spec.joints[spec_of[i]].kind == JointKind::Spherical && joints[i].name.ends_with(".2")
+        })
+        .filter_map(|i| joints[i].coord)
+        .collect();
     let n = coord_joint.len();
     let mut q0 = vec![0.0; n];
     for (k, &j) in coord_joint.iter().enumerate() {
@@ -824,6 +831,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         qd0: vec![0.0; n],
         singular_values: Vec::new(),
         file_order,
+        gimbals,
     };
     assemble(&mut mech)?;
     partition(&mut mech, &|i, f, m| joint_err(i, f, m))?;

@@ -928,9 +928,23 @@ impl Mechanism {
         }
     }
 
-    /// Reciprocal 1-norm condition number of the dependent-coordinate Jacobian (after a position solve; scaled
-    /// rows): near 0 when the independent coordinates stop determining the motion.
+    /// The conditioning indicator, 1 well determined and 0 singular (after a position solve): the reciprocal
+    /// 1-norm condition number of the dependent-coordinate Jacobian (scaled rows), near 0 when the
+    /// independent coordinates stop determining the motion, or `|cos β|` of a tree ball joint's middle angle
+    /// β where that is smaller (near 0 at its gimbal singularity).
     pub fn conditioning(&self, d: &mut Data) -> f64 {
+        // A ball joint in the tree is a gimbal: the map from its angle rates to the angular velocity has
+        // determinant cos β (β its middle angle), which vanishes where the first and third axes line up.
+        let gimbal = self
+            .gimbals
+            .iter()
+            .map(|&k| d.q[k].cos().abs())
+            .fold(1.0, f64::min);
+        gimbal.min(self.loop_conditioning(d))
+    }
+
+    /// The loop-closure part of [`Mechanism::conditioning`].
+    fn loop_conditioning(&self, d: &mut Data) -> f64 {
         let r = self.sel_rows.len();
         if r == 0 {
             return 1.0;

@@ -232,6 +232,9 @@ pub struct Mechanism {
     pub(crate) singular_values: Vec<f64>,
     /// Joint order as written in the file (tree order may differ).
     pub(crate) file_order: Vec<usize>,
+    /// The coordinates of the middle rotations of ball joints in the tree (their gimbals are singular where
+    /// these reach ±90°).
+    pub(crate) gimbals: Vec<usize>,
 }
 
 /// Rank and redundancy diagnostics at the assembled configuration.

@@ -440,3 +440,24 @@ fn a_compound_joint_in_the_tree_starts_from_its_parts_initial_values_and_rates()
     assert_eq!(m.q0(), [0.3, -0.2, 0.7]);
     assert_eq!(m.qd0(), [0.5, 0.0, -1.0]);
 }
+
+#[test]
+fn the_conditioning_indicator_falls_as_a_tree_ball_joint_nears_its_gimbal_singularity() {
+    // |cos β| of the middle angle: the determinant of the map from (α̇, β̇, γ̇) to the angular velocity
+    // (unit columns x, R_x(α) y, R_x(α) R_y(β) z).
+    let m = mech(BALL);
+    let mut d = Data::new(&m);
+    for beta in [0.0f64, 0.7, 1.4, 1.55, -1.5705] {
+        m.solve_state(&mut d, &[0.3, beta, -0.4], &[0.0; 3], &[])
+            .unwrap();
+        let rx = Rotation3::from_axis_angle(&V3::x_axis(), 0.3);
+        let ry = Rotation3::from_axis_angle(&V3::y_axis(), beta);
+        let cols = M3::from_columns(&[V3::x(), rx * V3::y(), rx * ry * V3::z()]);
+        let det = cols.determinant().abs();
+        assert!(
+            (m.conditioning(&mut d) - det).abs() < 1e-15,
+            "β = {beta}: {} against {det}",
+            m.conditioning(&mut d)
+        );
+    }
+}
