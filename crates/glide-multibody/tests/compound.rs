@@ -34,8 +34,8 @@ fn joint_states(m: &Mechanism, d: &mut Data) -> (Vec<f64>, Vec<f64>) {
 
 /// A Cardan joint between two shafts through the origin: the input about x, the output about
 /// b = (cos β, sin β, 0), the cross's axes y (input yoke) and z (output yoke). `extra` is added to the output
-/// shaft's joint (e.g. `cut: true`).
-fn cardan(beta: f64, extra: &str) -> Mechanism {
+/// shaft's joint (e.g. `cut: true`); `universal` is the universal joint's parent, child and axes.
+fn cardan(beta: f64, extra: &str, universal: &str) -> Mechanism {
     let (c, s) = (beta.cos(), beta.sin());
     mech(&format!(
         r#"Mechanism(
@@ -48,8 +48,7 @@ fn cardan(beta: f64, extra: &str) -> Mechanism {
             joints: [
                 Joint(name: "in", type: Revolute, parent: "ground", child: "input", axis: (1, 0, 0),
                       actuation: Motion, initial: 0.3),
-                Joint(name: "u", type: Universal, parent: "input", child: "output", axis: (0, 1, 0),
-                      axis2: (0, 0, 1)),
+                Joint(name: "u", type: Universal, {universal}),
                 Joint(name: "out", type: Revolute, parent: "ground", child: "output", axis: ({c}, {s}, 0),
                       initial: 0.3 {extra}),
             ],
@@ -64,8 +63,18 @@ fn a_cardan_joint_follows_the_cardan_law_in_the_tree_and_closing_the_loop() {
     // Closed form (the input cross axis R_x(θ₁) y stays perpendicular to the output one R_b(θ₂) z):
     // tan θ₂ = tan θ₁ / cos β, and dθ₂/dθ₁ = cos β / (1 − sin²β cos²θ₁).
     let beta: f64 = 0.5;
-    for (extra, cut_universal) in [("", true), (", cut: true", false)] {
-        let m = cardan(beta, extra);
+    // Third: the same cross written from the output yoke (first axis z) to the input one (second axis y),
+    // in the tree and so run the other way from the ground.
+    let forward = r#"parent: "input", child: "output", axis: (0, 1, 0),
+                      axis2: (0, 0, 1)"#;
+    let backward = r#"parent: "output", child: "input", axis: (0, 0, 1),
+                      axis2: (0, 1, 0)"#;
+    for (extra, cut_universal, written) in [
+        ("", true, forward),
+        (", cut: true", false, forward),
+        (", cut: true", false, backward),
+    ] {
+        let m = cardan(beta, extra, written);
         let diag = m.diagnostics();
         assert_eq!(diag.dof, 1, "{diag:?}");
         // Closing the loop the universal joint has no coordinates; in the tree it has two (`u.1`, `u.2`).
