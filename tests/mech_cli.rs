@@ -15,6 +15,14 @@ fn glide(args: &[&str]) -> Output {
         .expect("run glide")
 }
 
+/// `glide run DIAGRAM --out OUT`, which must succeed; returns its standard error (notes and warnings).
+fn run_ok(diagram: &str, out: &Path) -> String {
+    let o = glide(&["run", diagram, "--out", out.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    err + &String::from_utf8_lossy(&o.stdout)
+}
+
 fn ok_json(o: &Output) -> serde_json::Value {
     assert_eq!(
         o.status.code(),
@@ -148,19 +156,7 @@ fn the_isoglide3_mechanism_file_is_what_glide_ig3_mech_writes() {
 #[test]
 fn four_bar_diagram_runs_and_its_rocker_follows_the_closed_form() {
     let dir = std::env::temp_dir().join(format!("glide-fourbar-{}", std::process::id()));
-    let o = glide(&[
-        "run",
-        "diagrams/four_bar.ron",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    assert!(String::from_utf8_lossy(&o.stdout).contains("3 redundant constraints"));
+    assert!(run_ok("diagrams/four_bar.ron", &dir).contains("3 redundant constraints"));
     let mut rd = csv::Reader::from_path(dir.join("angles.csv")).unwrap();
     let (a, b, c, d) = (0.4f64, 0.1f64, 0.35f64, 0.3f64);
     let mut n = 0;
@@ -188,18 +184,9 @@ fn four_bar_diagram_runs_and_its_rocker_follows_the_closed_form() {
 #[test]
 fn rssr_diagram_runs_with_ball_joints_and_its_rocker_follows_the_closed_form() {
     let dir = std::env::temp_dir().join(format!("glide-rssr-{}", std::process::id()));
-    let o = glide(&["run", "diagrams/rssr.ron", "--out", dir.to_str().unwrap()]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let out = run_ok("diagrams/rssr.ron", &dir);
     // One ball joint in the tree (three coordinates), one closing the loop (three rows).
-    assert!(
-        String::from_utf8_lossy(&o.stdout)
-            .contains("5 coordinates, 3 constraint rows of rank 3: 2 degrees of freedom")
-    );
+    assert!(out.contains("5 coordinates, 3 constraint rows of rank 3: 2 degrees of freedom"));
     // The coupler keeps the crank tip A(θ) = (a cos θ, a sin θ, 0) and the rocker tip
     // B(φ) = G + b (0, cos φ, sin φ) at distance L: with D = A − G, D_y cos φ + D_z sin φ = (|D|² + b² − L²) / 2b.
     let (a, b, l, g) = (0.12f64, 0.25f64, 0.3f64, [0.05f64, 0.15, 0.05]);
@@ -253,19 +240,7 @@ fn a_ball_joint_swinging_into_its_gimbal_singularity_warns() {
         )"#,
     )
     .unwrap();
-    let o = glide(&[
-        "run",
-        diagram.to_str().unwrap(),
-        "--out",
-        dir.join("out").to_str().unwrap(),
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = run_ok(diagram.to_str().unwrap(), &dir.join("out"));
     assert!(
         err.contains("warning: block `pendulum`: approached a singular configuration")
             && err.contains("tree ball joint's gimbal")
@@ -296,19 +271,7 @@ fn a_mechanism_near_a_leg_singularity_warns_and_one_far_from_it_does_not() {
         )"#,
     )
     .unwrap();
-    let o = glide(&[
-        "run",
-        diagram.to_str().unwrap(),
-        "--out",
-        dir.join("out").to_str().unwrap(),
-    ]);
-    assert_eq!(
-        o.status.code(),
-        Some(0),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let err = String::from_utf8_lossy(&o.stderr);
+    let err = run_ok(diagram.to_str().unwrap(), &dir.join("out"));
     assert!(
         err.contains("warning: block `robot`: approached a singular configuration"),
         "{err}"
@@ -324,17 +287,7 @@ fn a_mechanism_near_a_leg_singularity_warns_and_one_far_from_it_does_not() {
             .any(|n| n["warning"] == true)
     );
     // The PD diagram stays near home: no warning.
-    let o = glide(&[
-        "run",
-        "diagrams/isoglide3_pd.ron",
-        "--out",
-        dir.join("pd").to_str().unwrap(),
-    ]);
-    assert_eq!(o.status.code(), Some(0));
-    assert!(
-        !String::from_utf8_lossy(&o.stderr).contains("warning"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let err = run_ok("diagrams/isoglide3_pd.ron", &dir.join("pd"));
+    assert!(!err.contains("warning"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -7,7 +7,7 @@ use std::f64::consts::PI;
 
 mod common;
 
-use common::rk4;
+use common::{rk4, swing_period};
 use glide_multibody::{Data, Mechanism, parse};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
@@ -210,17 +210,7 @@ fn a_ball_joint_pendulum_swings_with_the_physical_pendulum_period_and_keeps_its_
     // lengthens it by θ²/16 ≈ 6e-8.
     let m = mech(BALL);
     let period = 2.0 * PI * ((0.02 + 1.5 * 0.36) / (1.5 * 9.81 * 0.6f64)).sqrt();
-    let mut prev = (0.0, 0.0);
-    let mut maxima = Vec::new();
-    rk4(&m, &[1e-3, 0.0, 0.0], &[0.0; 3], 1e-3, 3500, |t, d| {
-        let qd = d.qd[0];
-        if prev.1 > 0.0 && qd <= 0.0 {
-            maxima.push(prev.0 + (t - prev.0) * prev.1 / (prev.1 - qd));
-        }
-        prev = (t, qd);
-    });
-    assert!(maxima.len() >= 2, "{maxima:?}");
-    let measured = maxima[1] - maxima[0];
+    let measured = swing_period(&m, &[1e-3, 0.0, 0.0], 1e-3, 3500);
     assert!(
         (measured / period - 1.0).abs() < 1e-5,
         "period {measured} s against {period} s"

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 mod common;
 
-use common::rk4;
+use common::{rk4, swing_period};
 use glide_multibody::{Data, Mechanism, load};
 
 fn file(name: &str) -> Mechanism {
@@ -22,18 +22,7 @@ fn pendulum_small_angle_period_matches_the_physical_pendulum_formula() {
     let m = file("pendulum.mech.ron");
     let (mm, l, g, ic): (f64, f64, f64, f64) = (2.0, 0.8, 9.81, 0.01);
     let period = 2.0 * std::f64::consts::PI * ((ic + mm * l * l) / (mm * g * l)).sqrt();
-    let mut prev = (0.0, 0.0);
-    let mut maxima = Vec::new();
-    rk4(&m, &[0.001], &[0.0], 1e-3, 4000, |t, d| {
-        let qd = d.qd[0];
-        if prev.1 > 0.0 && qd <= 0.0 {
-            // Linear interpolation of the rate's zero: a maximum of the angle.
-            maxima.push(prev.0 + (t - prev.0) * prev.1 / (prev.1 - qd));
-        }
-        prev = (t, qd);
-    });
-    assert!(maxima.len() >= 2, "{maxima:?}");
-    let measured = maxima[1] - maxima[0];
+    let measured = swing_period(&m, &[0.001], 1e-3, 4000);
     assert!(
         ((measured - period) / period).abs() < 1e-5,
         "measured {measured} vs analytic {period}"

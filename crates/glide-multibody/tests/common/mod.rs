@@ -51,3 +51,19 @@ pub fn rk4(
         each((s + 1) as f64 * h, &mut d);
     }
 }
+
+/// The time between the first two maxima of coordinate 0 in an rk4 run from rest at `u0` (each maximum at the
+/// linearly interpolated zero of its rate).
+pub fn swing_period(m: &Mechanism, u0: &[f64], h: f64, steps: usize) -> f64 {
+    let mut prev = (0.0, 0.0);
+    let mut maxima = Vec::new();
+    rk4(m, u0, &vec![0.0; u0.len()], h, steps, |t, d| {
+        let qd = d.qd[0];
+        if prev.1 > 0.0 && qd <= 0.0 {
+            maxima.push(prev.0 + (t - prev.0) * prev.1 / (prev.1 - qd));
+        }
+        prev = (t, qd);
+    });
+    assert!(maxima.len() >= 2, "fewer than two maxima: {maxima:?}");
+    maxima[1] - maxima[0]
+}
