@@ -538,8 +538,12 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
             ));
         }
     }
-    let (joints, in_tree, spec_of) =
-        expand_compound(joints, in_tree, &axis2s, &part_initials, &mut bodies);
+    let Expanded {
+        joints,
+        in_tree,
+        spec_of,
+        gimbal_parts,
+    } = expand_compound(joints, in_tree, &axis2s, &part_initials, &mut bodies);
     let axis2s_c: Vec<V3> = spec_of.iter().map(|&i| axis2s[i]).collect();
     let joint_err = |i: usize, field: Option<&str>, msg: String| joint_err(spec_of[i], field, msg);
     for (i, j) in joints.iter().enumerate() {
@@ -750,11 +754,9 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         }
     }
     // A ball joint in the tree turns about x, y, z in turn: its middle part's angle measures its gimbal.
-    let gimbals: Vec<usize> = (0..joints.len())
-        .filter(|&i| {
-            spec.joints[spec_of[i]].kind == JointKind::Spherical && joints[i].name.ends_with(".2")
-        })
-        .filter_map(|i| joints[i].coord)
+    let gimbals: Vec<usize> = gimbal_parts
+        .iter()
+        .filter_map(|&i| joints[i].coord)
         .collect();
     let n = coord_joint.len();
     let mut q0 = vec![0.0; n];
@@ -843,16 +845,14 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
 /// [`crate::model::primitives`]): `name.1`, `name.2`, ... through massless bodies `name.link1`, ... (a body
 /// name with a `.` cannot collide with a file's). Every frame of the chain coincides with the joint's parent
 /// frame at zero coordinates, so each primitive's axis keeps the coordinates it has there. The parts take the
-/// joint's `initials` and `initial_velocities`. Returns the joints, whether each is in the tree, and each
-/// one's index in the file.
-#[allow(clippy::type_complexity)]
+/// joint's `initials` and `initial_velocities`.
 fn expand_compound(
     joints: Vec<Joint>,
     in_tree: Vec<bool>,
     axis2s: &[V3],
-    part_initials: &[(Option<Vec<f64>>, Option<Vec<f64>>)],
+    part_initials: &[PartInitials],
     bodies: &mut Vec<Body>,
-) -> (Vec<Joint>, Vec<bool>, Vec<usize>) {
+) -> Expanded {
     let origin = Frame {
         r: M3::identity(),
         p: V3::zeros(),
@@ -860,6 +860,7 @@ fn expand_compound(
     let mut out = Vec::with_capacity(joints.len());
     let mut tree = Vec::with_capacity(joints.len());
     let mut spec_of = Vec::with_capacity(joints.len());
+    let mut gimbal_parts = Vec::new();
     for (i, j) in joints.into_iter().enumerate() {
         if !(in_tree[i] && is_compound(j.kind)) {
             out.push(j);
@@ -884,6 +885,9 @@ fn expand_compound(
                 });
                 (bodies.len() - 1, origin)
             };
+            if j.kind == JointKind::Spherical && k == 1 {
+                gimbal_parts.push(out.len());
+            }
             // Every link's frame has the parent frame's orientation at zero, so the axis, given in the parent
             // frame, has the same coordinates in each link's frame.
             out.push(Joint {
@@ -903,7 +907,26 @@ fn expand_compound(
             (pb, pf) = (cb, origin);
         }
     }
-    (out, tree, spec_of)
+    Expanded {
+        joints: out,
+        in_tree: tree,
+        spec_of,
+        gimbal_parts,
+    }
+}
+
+/// A compound joint's `initials` and `initial_velocities`, checked.
+type PartInitials = (Option<Vec<f64>>, Option<Vec<f64>>);
+
+/// The joints after [`expand_compound`].
+struct Expanded {
+    joints: Vec<Joint>,
+    /// Whether each joint is in the spanning tree.
+    in_tree: Vec<bool>,
+    /// Each joint's index in the file.
+    spec_of: Vec<usize>,
+    /// The middle rotations of ball joints (their gimbals' singularity is where these reach ±90°).
+    gimbal_parts: Vec<usize>,
 }
 
 fn check_inertia(i: &M3) -> Result<(), String> {
