@@ -1,6 +1,7 @@
 //! A fast arctangent after fdlibm's `s_atan.c`/`e_atan2.c` (Sun Microsystems, freely redistributable):
 //! argument reduction to |x| < 7/16 around atan(1/2), atan(1), atan(3/2) and atan(∞), then an odd polynomial.
-//! Accurate to about 1 ulp; the kinematics call it six times per pose, where the platform `atan2` dominated.
+//! Accurate to about 1 ulp; the kinematics need six per pose, where the platform `atan2` dominated, and take
+//! them in one batch ([`atan2_n`]: the same bits, without branches).
 // The constants are written as published (more digits than an f64 holds; atan(1) is π/4 on purpose) so they
 // can be checked against the reference text.
 #![allow(clippy::excessive_precision, clippy::approx_constant)]
@@ -76,9 +77,109 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     if y < 0.0 { -r } else { r }
 }
 
+/// Reduction of [`atan_ratio`] per interval (`idx` = how many of the thresholds 7/16, 11/16, 19/16, 39/16 the
+/// ratio reaches): `x = (P·ay − Q·ax) / (P·ax + Q·ay)` and `atan = HI − ((x·S − LO) − x)`. Each row gives the
+/// same operations, so the same bits, as the corresponding branch there: a factor 1 or 0 is exact, and
+/// `0 − (x·S − x)` is `x − x·S` exactly.
+const RED_P: [f64; 5] = [1.0, 2.0, 1.0, 1.0, 0.0];
+const RED_Q: [f64; 5] = [0.0, 1.0, 1.0, 1.5, 1.0];
+const RED_HI: [f64; 5] = [0.0, ATAN_HI[0], ATAN_HI[1], ATAN_HI[2], ATAN_HI[3]];
+const RED_LO: [f64; 5] = [0.0, ATAN_LO[0], ATAN_LO[1], ATAN_LO[2], ATAN_LO[3]];
+
+/// [`atan2`] of `N` pairs at once, bit for bit the same results, without branches in the common case (all
+/// arguments finite and nonzero, ratios within 1e60): the interval is chosen by table and the polynomials of
+/// all pairs run side by side. Otherwise each pair goes through [`atan2`].
+#[inline]
+pub fn atan2_n<const N: usize>(y: [f64; N], x: [f64; N]) -> [f64; N] {
+    let mut out = [0.0; N];
+    // Without short-circuits: both finite (a NaN or an overflowing sum fails `<`), both nonzero, and the
+    // larger within 1e60 of the smaller (the scalar function's `ay > ax·1e60 || ax > ay·1e60`).
+    let mut ordinary = true;
+    for k in 0..N {
+        let (ax, ay) = (x[k].abs(), y[k].abs());
+        let (mn, mx) = if ax < ay { (ax, ay) } else { (ay, ax) };
+        ordinary &= (ax + ay < f64::INFINITY) & (mn > 0.0) & (mx <= mn * 1e60);
+    }
+    if !ordinary {
+        for k in 0..N {
+            out[k] = atan2(y[k], x[k]);
+        }
+        return out;
+    }
+    let mut red = [0.0; N];
+    let mut idx = [0usize; N];
+    for k in 0..N {
+        let (ax, ay) = (x[k].abs(), y[k].abs());
+        let i = usize::from(ay >= 0.4375 * ax)
+            + usize::from(ay >= 0.6875 * ax)
+            + usize::from(ay >= 1.1875 * ax)
+            + usize::from(ay >= 2.4375 * ax);
+        idx[k] = i;
+        let (p, q) = (RED_P[i], RED_Q[i]);
+        red[k] = (p * ay - q * ax) / (p * ax + q * ay);
+    }
+    for k in 0..N {
+        let xr = red[k];
+        let z = xr * xr;
+        let w = z * z;
+        let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
+        let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
+        let i = idx[k];
+        let a = RED_HI[i] - ((xr * (s1 + s2) - RED_LO[i]) - xr);
+        let r = if x[k] > 0.0 { a } else { PI - (a - PI_LO) };
+        out[k] = if y[k] < 0.0 { -r } else { r };
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
-    use super::atan2;
+    use super::{atan2, atan2_n};
+
+    #[test]
+    fn the_batched_arctangent_gives_the_same_bits() {
+        // The batch must be the scalar function run N times: same operations per interval, so equal bits.
+        let mut s: u64 = 11;
+        let mut next = || {
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (s >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..200_000 {
+            let mut y = [0.0; 6];
+            let mut x = [0.0; 6];
+            for k in 0..6 {
+                y[k] = (next() - 0.5) * 10f64.powf(next() * 8.0 - 4.0);
+                x[k] = (next() - 0.5) * 10f64.powf(next() * 8.0 - 4.0);
+            }
+            let b = atan2_n(y, x);
+            for k in 0..6 {
+                assert_eq!(
+                    b[k].to_bits(),
+                    atan2(y[k], x[k]).to_bits(),
+                    "atan2({}, {})",
+                    y[k],
+                    x[k]
+                );
+            }
+        }
+        // Ratios at the interval boundaries, exact zeros and non-finite lanes (the scalar fallback).
+        for (y, x) in [
+            (0.4375, 1.0),
+            (0.6875, 1.0),
+            (1.1875, 1.0),
+            (2.4375, 1.0),
+            (-2.4375, -1.0),
+            (0.0, -1.0),
+            (f64::INFINITY, 2.0),
+        ] {
+            let b = atan2_n([y, 0.3], [x, -0.7]);
+            assert_eq!(b[0].to_bits(), atan2(y, x).to_bits(), "atan2({y}, {x})");
+            assert_eq!(b[1].to_bits(), atan2(0.3, -0.7).to_bits());
+        }
+        assert!(atan2_n([f64::NAN], [1.0])[0].is_nan());
+    }
 
     fn ulps(a: f64, b: f64) -> u64 {
         if a == b {

@@ -6,7 +6,7 @@
 //! leg 1 (eqs. 1–2): `a = y - L`, `b = z`; leg 2 (eqs. 4–5): `a = z`, `b = x - L`;
 //! leg 3 (eqs. 7–8): `a = x`, `b = D - L - y`. The sliders follow the platform: `P = (d1, d2, d3)` (eq. 10).
 
-use crate::fastmath::atan2;
+use crate::fastmath::{atan2, atan2_n};
 use crate::robot::Robot;
 
 /// A kinematics failure, naming the leg (1-based) and the numbers involved.
@@ -116,12 +116,7 @@ pub fn solve_leg(
     let rr = a * a + b * b;
     let c = cos_phi(r, rr);
     if !(-1.0 - 1e-12..=1.0 + 1e-12).contains(&c) {
-        return Err(KinError::Unreachable {
-            leg: i + 1,
-            reach: rr.sqrt(),
-            min: (r.l1 - r.l2).abs(),
-            max: r.l1 + r.l2,
-        });
+        return Err(unreachable(r, i, rr));
     }
     let c = c.clamp(-1.0, 1.0);
     let s = f64::from(branch) * (1.0 - c * c).sqrt();
@@ -174,6 +169,33 @@ pub fn ik_branches(r: &Robot, p: [f64; 3], branch: [i8; 3]) -> Result<Pose, KinE
         margin: [0.0; 3],
         reach: [0.0; 3],
     };
+    if r.l1 == r.l2 {
+        // Equal links (the default robot): the same numbers as `solve_leg`, with the six arctangents of
+        // the three legs in one batch.
+        let (mut a, mut b, mut c, mut s) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
+        for i in 0..3 {
+            (a[i], b[i]) = leg_ab(r, i, p);
+            let rr = a[i] * a[i] + b[i] * b[i];
+            let ci = cos_phi(r, rr);
+            if !(-1.0 - 1e-12..=1.0 + 1e-12).contains(&ci) {
+                return Err(unreachable(r, i, rr));
+            }
+            c[i] = ci.clamp(-1.0, 1.0);
+            s[i] = f64::from(branch[i]) * (1.0 - c[i] * c[i]).sqrt();
+            pose.margin[i] = s[i].abs();
+            pose.reach[i] = rr.sqrt();
+        }
+        if c.iter().all(|&ci| ci > -1.0) {
+            let t = atan2_n(
+                [b[0], b[1], b[2], s[0], s[1], s[2]],
+                [a[0], a[1], a[2], 1.0 + c[0], 1.0 + c[1], 1.0 + c[2]],
+            );
+            for i in 0..3 {
+                pose.theta[i] = [t[i] - t[3 + i], t[i] + t[3 + i]];
+            }
+            return Ok(pose);
+        }
+    }
     for i in 0..3 {
         let (a, b) = leg_ab(r, i, p);
         let (t, m, rr) = solve_leg(r, i, a, b, branch[i])?;
@@ -182,6 +204,16 @@ pub fn ik_branches(r: &Robot, p: [f64; 3], branch: [i8; 3]) -> Result<Pose, KinE
         pose.reach[i] = rr;
     }
     Ok(pose)
+}
+
+/// The error of leg `i` (0-based) needing the squared reach `rr`.
+fn unreachable(r: &Robot, i: usize, rr: f64) -> KinError {
+    KinError::Unreachable {
+        leg: i + 1,
+        reach: rr.sqrt(),
+        min: (r.l1 - r.l2).abs(),
+        max: r.l1 + r.l2,
+    }
 }
 
 /// Forward kinematics: platform position and passive angles for slider positions `d` (eq. 10: P = d).

@@ -2,7 +2,8 @@
 //! differences, reach limits, the paper's circle, and workspace convergence against a semi-analytic volume.
 
 use glide_ig3::kinematics::{
-    fk_branches, ik_branches, joint_accels, joint_rates, margins, paper_residuals,
+    fk_branches, ik_branches, joint_accels, joint_rates, leg_ab, margins, paper_residuals,
+    solve_leg,
 };
 use glide_ig3::trajectory::Circle;
 use glide_ig3::workspace::{Workspace, volume_semi_analytic};
@@ -73,6 +74,39 @@ fn round_trips_and_the_paper_equations_hold_on_every_branch() {
             }
         }
         tested += 1;
+    }
+}
+
+#[test]
+fn the_batched_ik_gives_the_per_leg_solvers_numbers_bit_for_bit() {
+    // `ik_branches` runs the six arctangents of an equal-link robot in one batch; the reference is
+    // `solve_leg`, one leg at a time with the scalar arctangent. Random points of the stroke box, and points
+    // where a leg's (a, b) has a zero component (the batch's scalar fallback).
+    let r = Robot::default();
+    assert_eq!(r.l1, r.l2, "the default robot has equal links");
+    let mut g = Lcg(5);
+    let mut points: Vec<[f64; 3]> = (0..5000).map(|_| g.point(&r)).collect();
+    points.push([r.l, r.l, r.d - r.l]);
+    points.push([0.62, r.l, 0.0]);
+    for p in points {
+        for b in BRANCHES {
+            let Ok(pose) = ik_branches(&r, p, b) else {
+                continue;
+            };
+            for i in 0..3 {
+                let (a, bb) = leg_ab(&r, i, p);
+                let (t, m, rr) = solve_leg(&r, i, a, bb, b[i]).unwrap();
+                for k in 0..2 {
+                    assert_eq!(
+                        pose.theta[i][k].to_bits(),
+                        t[k].to_bits(),
+                        "{p:?} {b:?} leg {i}"
+                    );
+                }
+                assert_eq!(pose.margin[i].to_bits(), m.to_bits());
+                assert_eq!(pose.reach[i].to_bits(), rr.to_bits());
+            }
+        }
     }
 }
 
