@@ -1,4 +1,4 @@
-//! ODE solvers: fixed-step `euler` and `rk4`, variable-step `ode23` (Bogacki–Shampine 3(2)) and `ode45`
+//! ODE solvers: fixed-step `euler`, `heun` and `rk4`, variable-step `ode23` (Bogacki–Shampine 3(2)) and `ode45`
 //! (Dormand–Prince 5(4)), each with dense output so results can be sampled between steps.
 //!
 //! A solver here is an explicit Runge–Kutta tableau plus an interpolant; the engine ([`crate::simulate`])
@@ -12,6 +12,8 @@ use std::str::FromStr;
 pub enum Method {
     /// Forward Euler, fixed step, order 1.
     Euler,
+    /// Heun's method (explicit trapezoidal rule), fixed step, order 2 (Simulink `ode2`).
+    Heun,
     /// Classical Runge–Kutta, fixed step, order 4.
     Rk4,
     /// Bogacki–Shampine 3(2), variable step (MATLAB `ode23`).
@@ -22,8 +24,9 @@ pub enum Method {
 
 impl Method {
     /// All methods with their names.
-    pub const ALL: [(&'static str, Method); 4] = [
+    pub const ALL: [(&'static str, Method); 5] = [
         ("euler", Method::Euler),
+        ("heun", Method::Heun),
         ("rk4", Method::Rk4),
         ("ode23", Method::Ode23),
         ("ode45", Method::Ode45),
@@ -38,6 +41,7 @@ impl Method {
     pub fn order(self) -> u32 {
         match self {
             Method::Euler => 1,
+            Method::Heun => 2,
             Method::Rk4 => 4,
             Method::Ode23 => 3,
             Method::Ode45 => 5,
@@ -47,6 +51,7 @@ impl Method {
     pub(crate) fn tableau(self) -> &'static Tableau {
         match self {
             Method::Euler => &EULER,
+            Method::Heun => &HEUN,
             Method::Rk4 => &RK4,
             Method::Ode23 => &BS23,
             Method::Ode45 => &DP45,
@@ -161,6 +166,15 @@ const EULER: Tableau = Tableau {
     b: &[1.0],
     e: None,
     err_order: 1,
+};
+
+const HEUN: Tableau = Tableau {
+    stages: 2,
+    c: &[0.0, 1.0],
+    a: &[&[], &[1.0]],
+    b: &[0.5, 0.5],
+    e: None,
+    err_order: 2,
 };
 
 const RK4: Tableau = Tableau {
@@ -372,6 +386,14 @@ pub(crate) fn interpolate(
                 out[i] = x0[i] + s * (x1[i] - x0[i]);
             }
         }
+        Method::Heun => {
+            // Continuous extension of Heun's method (order 2): weights s − s²/2 and s²/2.
+            let b2 = 0.5 * s * s;
+            let b1 = s - b2;
+            for i in 0..out.len() {
+                out[i] = x0[i] + h * (b1 * k[0][i] + b2 * k[1][i]);
+            }
+        }
         Method::Rk4 => {
             // Continuous extension of classical RK4 (order 3), e.g. Hairer, Nørsett & Wanner, Sec. II.6.
             let s2 = s * s;
@@ -433,8 +455,32 @@ mod tests {
 
     #[test]
     fn tableaus_are_consistent() {
-        for t in [&EULER, &RK4, &BS23, &DP45] {
+        for t in [&EULER, &HEUN, &RK4, &BS23, &DP45] {
             consistent(t);
+        }
+    }
+
+    #[test]
+    fn heuns_continuous_extension_is_exact_where_heun_is() {
+        // x' = t from (t0, x0 = t0²/2): the trapezoidal rule integrates a linear rate exactly, and so does
+        // the extension x0 + h ((θ − θ²/2) k1 + θ²/2 k2), k1 = t0, k2 = t0 + h, at every θ (a linear
+        // interpolation between the steps would be off by h² θ (1 − θ) / 2). The interpolant serves where a
+        // step is not cut: locating zero crossings.
+        let (t0, h) = (0.3, 0.1);
+        let x0 = [t0 * t0 / 2.0];
+        let x1 = [(t0 + h) * (t0 + h) / 2.0];
+        let k = vec![vec![t0], vec![t0 + h]];
+        for i in 0..=10 {
+            let s = i as f64 / 10.0;
+            let mut out = [0.0];
+            interpolate(Method::Heun, s, h, &x0, &x1, &k, &mut out);
+            let t = t0 + s * h;
+            assert!(
+                (out[0] - t * t / 2.0).abs() < 1e-16,
+                "θ = {s}: {} vs {}",
+                out[0],
+                t * t / 2.0
+            );
         }
     }
 
