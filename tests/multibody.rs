@@ -1,5 +1,6 @@
 //! The Mechanism block inside the engine: the Isoglide3 in free motion on slider springs (no actuation, no
-//! damping) conserves energy and keeps its loops closed over 10 s with rk4 at 1 ms.
+//! damping) conserves energy and keeps its loops closed over 10 s with rk4 at 1 ms, and keeps each solver's
+//! order.
 
 use glide::core::{Context, Method, SimOptions, SolverOptions, simulate};
 use glide::diagram::{LoadOptions, load_str};
@@ -20,10 +21,10 @@ fn rk4(stop: f64, h: f64) -> SimOptions {
     }
 }
 
-#[test]
-fn isoglide3_free_motion_conserves_energy_and_closes_its_loops() {
-    // Passive sliders on springs (k = 400 N/m, rest at home): the robot oscillates about the spring-gravity
-    // equilibrium. Started 5 cm off home in every axis with a velocity, it sweeps a few cm of workspace.
+/// The Isoglide3 with passive sliders on springs (k = 400 N/m, rest at home), started 5 cm off home in every
+/// axis with a velocity, in a diagram that logs its energy, residual and platform: loaded from a file
+/// written under `dir`, with the Mechanism block's `stabilization` rate.
+fn sprung_isoglide3(dir: &std::path::Path, stabilization: f64) -> glide::diagram::Loaded {
     let r = Robot::default();
     let start = [r.home[0] + 0.05, r.home[1] - 0.05, r.home[2] + 0.05];
     let mut spec = mechanism_spec(&r, start).unwrap();
@@ -38,19 +39,26 @@ fn isoglide3_free_motion_conserves_energy_and_closes_its_loops() {
         j.rest = r.home[i];
         j.initial_velocity = [0.1, 0.2, -0.1][i];
     }
-    let dir = std::env::temp_dir().join(format!("glide-free-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::create_dir_all(dir).unwrap();
     let text = ron::ser::to_string_pretty(&spec, ron::ser::PrettyConfig::default()).unwrap();
     std::fs::write(dir.join("sprung.mech.ron"), text).unwrap();
     let diagram = r#"Diagram(
         name: "free",
-        blocks: { "mech": Mechanism(file: "sprung.mech.ron", poses: ["platform"]) },
+        blocks: { "mech": Mechanism(file: "sprung.mech.ron", poses: ["platform"], stabilization: STAB) },
         connections: [],
         log: ["mech.energy", "mech.residual", "mech.platform"],
     )"#;
+    let diagram = diagram.replace("STAB", &format!("{stabilization:?}"));
     let reg = glide::cli::registry();
-    let l = load_str("free.ron", diagram, &dir, &reg, &LoadOptions::default())
-        .unwrap_or_else(|e| panic!("{}", e.render()));
+    load_str("free.ron", &diagram, dir, &reg, &LoadOptions::default())
+        .unwrap_or_else(|e| panic!("{}", e.render()))
+}
+
+#[test]
+fn isoglide3_free_motion_conserves_energy_and_closes_its_loops() {
+    // The robot oscillates about the spring-gravity equilibrium and sweeps a few cm of workspace.
+    let dir = std::env::temp_dir().join(format!("glide-free-{}", std::process::id()));
+    let l = sprung_isoglide3(&dir, 100.0);
     let mut ctx = Context::new(&l.model);
     let out = simulate(&l.model, &mut ctx, &rk4(10.0, 1e-3), &mut ());
     assert!(out.is_ok(), "{:?}", out.error);
@@ -77,6 +85,44 @@ fn isoglide3_free_motion_conserves_energy_and_closes_its_loops() {
     assert!(xmax - xmin > 0.05, "x range {xmin}..{xmax}");
     assert!(drift <= 1e-6, "energy drift {drift:e}");
     assert!(res <= 1e-10, "constraint residual {res:e}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn the_mechanism_keeps_each_solvers_order_through_its_loop_closure() {
+    // Every evaluation, stages included, corrects the positions onto the loop-closure equations by a Newton
+    // step, so the derivative is one smooth function of the state and each method keeps its order:
+    // p = log2(e(h) / e(h/2)) for the platform's position after 0.5 s, against rk4 at 1/16 ms. Theory: heun
+    // 2, rk4 4. Measured with the drift stabilisation off, which otherwise leaves rk4 a floor of about
+    // 1e-9 m at these steps (far below anything the runs report). Evaluating the stages at uncorrected
+    // positions and only the major times at corrected ones measured rk4 at order 2.2 here: that was tried
+    // for speed and not kept.
+    let dir = std::env::temp_dir().join(format!("glide-order-{}", std::process::id()));
+    let l = sprung_isoglide3(&dir, 0.0);
+    let platform = |method: Method, h: f64| {
+        let mut o = rk4(0.5, h);
+        o.solver.method = method;
+        let mut ctx = Context::new(&l.model);
+        let out = simulate(&l.model, &mut ctx, &o, &mut ());
+        assert!(out.is_ok(), "{:?}", out.error);
+        let rec = ctx.recording();
+        (0..3)
+            .map(|k| rec.last(&format!("mech.platform[{k}]")).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let reference = platform(Method::Rk4, 1.0 / 16_000.0);
+    let err = |method: Method, h: f64| {
+        platform(method, h)
+            .iter()
+            .zip(&reference)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max)
+    };
+    let order = |method: Method, h: f64| (err(method, h) / err(method, h / 2.0)).log2();
+    let (heun, rk4_order) = (order(Method::Heun, 2e-3), order(Method::Rk4, 8e-3));
+    eprintln!("heun order {heun:.3}, rk4 order {rk4_order:.3}");
+    assert!((heun - 2.0).abs() < 0.2, "heun order {heun}");
+    assert!((rk4_order - 4.0).abs() < 0.3, "rk4 order {rk4_order}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
