@@ -450,9 +450,8 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
         return;
     }
     rec.time.push(t);
-    for &i in &m.log_src {
-        rec.data.push(y[i]);
-    }
+    // One capacity check for the row, not one per value (the buffer is reserved for the whole run).
+    rec.data.extend(m.log_src.iter().map(|&i| y[i]));
 }
 
 /// Whether every value is finite. A short buffer (≤ 16 values) takes one branch-free pass,
