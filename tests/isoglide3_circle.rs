@@ -5,7 +5,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glide::core::{Context, Metric, simulate};
+use glide::core::{Context, Method, Metric, simulate};
 use glide::diagram::{LoadOptions, Loaded, load_file, load_str};
 
 fn diagrams() -> PathBuf {
@@ -66,6 +66,72 @@ fn pid_meets_two_millimetres_and_computed_torque_is_five_times_better() {
     ));
     assert!(number(&pid, "constraint_residual_m") <= 1e-10);
     assert!(number(&pid, "rms_error_m") <= e_pid);
+}
+
+#[test]
+fn heun_at_the_controllers_period_gives_the_figures_of_rk4_and_of_a_twenty_times_finer_step() {
+    // The circle diagrams run Heun's method (two evaluations per step) at 1 ms, not rk4 (four): the motors'
+    // 0.27 ms electrical transient is solved in closed form inside DcMotorScrew and the controllers are
+    // discrete at 1 kHz, so what is left to the solver is slow. The references are a second method (rk4 at
+    // the same step) and a twenty times finer step (rk4 at 0.05 ms). The encoders' quantisation is taken
+    // out (2·10⁹ counts per revolution): with it, the figures jump between neighbouring count sequences by
+    // more than any solver error (docs/isoglide3.md, "Choosing the solver").
+    let l0 = load("isoglide3_circle.ron");
+    assert_eq!(l0.options.solver.method, Method::Heun);
+    assert_eq!(l0.options.solver.step, Some(1e-3));
+    let text = std::fs::read_to_string(diagrams().join("isoglide3_circle.ron"))
+        .unwrap()
+        .replacen(
+            "Encoder(counts_per_rev: 2000,",
+            "Encoder(counts_per_rev: 2e9,",
+            1,
+        );
+    let reg = glide::cli::registry();
+    let figures = |method: Method, step: f64| {
+        let mut l = load_str(
+            "fine.ron",
+            &text,
+            &diagrams(),
+            &reg,
+            &LoadOptions::default(),
+        )
+        .unwrap_or_else(|e| panic!("{}", e.render()));
+        l.options.solver.method = method;
+        l.options.solver.step = Some(step);
+        let (_, m) = run(&l, 3.0);
+        let peaks = match m.iter().find(|(n, _)| n == "peak_force_n") {
+            Some((_, Metric::Vector(v))) => v.clone(),
+            other => panic!("peak_force_n: {other:?}"),
+        };
+        (number(&m, "max_error_m"), number(&m, "rms_error_m"), peaks)
+    };
+    let heun = figures(Method::Heun, 1e-3);
+    let rk4 = figures(Method::Rk4, 1e-3);
+    let fine = figures(Method::Rk4, 5e-5);
+    eprintln!("heun 1 ms {heun:?}\nrk4 1 ms {rk4:?}\nrk4 0.05 ms {fine:?}");
+    let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+    // Measured over these 3 s: Heun and rk4 at 1 ms differ by 5e-5 (maximum error) and 4e-7 (RMS), and both
+    // differ from the fine step by about 3e-4 and 3e-6. Bounds with margin, and Heun no further from the
+    // fine step than rk4 is, but for rounding-level differences.
+    assert!(
+        rel(heun.0, rk4.0) < 5e-4 && rel(heun.1, rk4.1) < 1e-5,
+        "heun {heun:?} rk4 {rk4:?}"
+    );
+    assert!(
+        rel(heun.0, fine.0) < 2e-3 && rel(heun.1, fine.1) < 1e-4,
+        "heun {heun:?} fine {fine:?}"
+    );
+    assert!(rel(heun.0, fine.0) <= 1.5 * rel(rk4.0, fine.0) + 1e-5);
+    assert!(rel(heun.1, fine.1) <= 1.5 * rel(rk4.1, fine.1) + 1e-6);
+    // The peak forces come from the start transient (z peaks at t ≈ 5 ms). There the motors' closed-form
+    // current, with the back-EMF taken linear over each step, depends on the step itself: z is 94.0 N at
+    // 0.05 ms and 89.2–89.3 N at 1 ms, with either method. At one step the two methods agree to 0.2 %.
+    for k in 0..3 {
+        assert!(
+            rel(heun.2[k], rk4.2[k]) < 5e-3,
+            "peak force {k}: heun {heun:?} rk4 {rk4:?}"
+        );
+    }
 }
 
 #[test]

@@ -171,7 +171,8 @@ fn lu_7x7(b: Bencher) {
 }
 
 /// The paper's experiment: diagrams/isoglide3_circle.ron (circle, IK, three 1 kHz PIDs, three DcMotorScrew
-/// actuators, the Isoglide3 mechanism, encoders, FK, metrics, scopes logging every 1 ms), 10 s simulated.
+/// actuators, the Isoglide3 mechanism, encoders, FK, metrics, scopes logging every 1 ms), 10 s simulated with
+/// the diagram's solver (Heun at 1 ms).
 #[divan::bench(sample_count = 10)]
 fn circle_pid_10s(b: Bencher) {
     circle(b, "isoglide3_circle.ron");
@@ -183,7 +184,18 @@ fn circle_ctc_10s(b: Bencher) {
     circle(b, "isoglide3_circle_ctc.ron");
 }
 
+/// The PID circle with rk4 at the same 1 ms step, four evaluations per step instead of Heun's two (the
+/// diagram's own solver; docs/isoglide3.md, "Choosing the solver").
+#[divan::bench(sample_count = 10)]
+fn circle_pid_10s_rk4(b: Bencher) {
+    circle_with(b, "isoglide3_circle.ron", Some(glide_core::Method::Rk4));
+}
+
 fn circle(b: Bencher, name: &str) {
+    circle_with(b, name, None);
+}
+
+fn circle_with(b: Bencher, name: &str, method: Option<glide_core::Method>) {
     let mut reg = glide_core::Registry::new();
     glide_blocks::register(&mut reg).expect("register");
     glide_multibody::block::register(&mut reg).expect("register");
@@ -194,9 +206,13 @@ fn circle(b: Bencher, name: &str) {
         .join(name);
     let l = glide_diagram::load_file(&path, &reg, &glide_diagram::LoadOptions::default())
         .expect("loads");
+    let mut options = l.options;
+    if let Some(m) = method {
+        options.solver.method = m;
+    }
     let mut ctx = Context::new(&l.model);
     b.bench_local(|| {
-        let out = simulate(&l.model, &mut ctx, &l.options, &mut ());
+        let out = simulate(&l.model, &mut ctx, &options, &mut ());
         assert!(out.is_ok());
     });
 }
