@@ -136,16 +136,21 @@ pub fn atan2_n<const N: usize>(y: [f64; N], x: [f64; N]) -> [f64; N] {
 mod tests {
     use super::{atan2, atan2_n};
 
-    #[test]
-    fn the_batched_arctangent_gives_the_same_bits() {
-        // The batch must be the scalar function run N times: same operations per interval, so equal bits.
-        let mut s: u64 = 11;
-        let mut next = || {
+    /// Uniform numbers in [0, 1) from Knuth's MMIX LCG, deterministic from `seed`.
+    fn uniform(seed: u64) -> impl FnMut() -> f64 {
+        let mut s = seed;
+        move || {
             s = s
                 .wrapping_mul(6364136223846793005)
                 .wrapping_add(1442695040888963407);
             (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        }
+    }
+
+    #[test]
+    fn the_batched_arctangent_gives_the_same_bits() {
+        // The batch must be the scalar function run N times: same operations per interval, so equal bits.
+        let mut next = uniform(11);
         for _ in 0..200_000 {
             let mut y = [0.0; 6];
             let mut x = [0.0; 6];
@@ -191,13 +196,7 @@ mod tests {
     #[test]
     fn agrees_with_the_platform_atan2_to_two_ulp() {
         // The reference is the platform's correctly rounded or near-correctly rounded atan2.
-        let mut s: u64 = 7;
-        let mut next = || {
-            s = s
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (s >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut next = uniform(7);
         let mut worst = 0;
         for _ in 0..1_000_000 {
             let scale = 10f64.powf(next() * 12.0 - 6.0);
