@@ -245,9 +245,11 @@ pub fn motor_from(p: &Params) -> Result<MotorScrew, ParamError> {
 /// and slider speed in; slider force, current, terminal voltage, motor speed and a saturation flag out.
 ///
 /// The armature circuit `L di/dt = V − R i − ke ω` is solved in closed form between major steps (the
-/// terminal voltage is piecewise constant from the controller's hold, the back-EMF is taken linear in time
-/// between the last major step and the evaluation), so the 0.27 ms electrical time constant of the default
-/// motor does not limit the solver's step. The current at each major step is kept in work memory.
+/// terminal voltage is the one applied at the last major step, piecewise constant from the controller's
+/// hold; the back-EMF is taken linear in time between the last major step and the evaluation), so the
+/// 0.27 ms electrical time constant of the default motor does not limit the solver's step. The current,
+/// back-EMF and voltage at each major step are kept in work memory; a new voltage at a major step acts from
+/// there on, and the current is continuous across it.
 #[derive(Debug, Clone)]
 pub struct DcMotorScrew {
     /// Parameters.
@@ -256,12 +258,19 @@ pub struct DcMotorScrew {
     ln_eff: f64,
 }
 
-/// Work memory per channel: current and back-EMF at the last major step; then its time.
+/// Work memory per channel (`W` values): current, back-EMF and voltage command (within the supply) at the
+/// last major step, which the driver applies until the next one; then that step's time.
 const M_I: usize = 0;
 const M_E: usize = 1;
+const M_V: usize = 2;
+const W: usize = 3;
 
 struct Electrical {
+    /// Terminal voltage (lowered by the driver at its current limit).
     v: f64,
+    /// The command within the supply: what the driver applies until the next major step, current limit
+    /// aside.
+    v_cmd: f64,
     i: f64,
     w: f64,
     sat: bool,
@@ -285,7 +294,7 @@ impl DcMotorScrew {
     /// all channels (one exponential per evaluation, not one per motor).
     fn decay(&self, cx: &Cx<'_>, n: usize) -> (f64, f64) {
         let m = &self.motor;
-        let dt = cx.t() - cx.work()[2 * n];
+        let dt = cx.t() - cx.work()[W * n];
         let f = if m.inductance == 0.0 || dt <= 0.0 {
             1.0
         } else {
@@ -297,10 +306,14 @@ impl DcMotorScrew {
     fn electrical(&self, cx: &Cx<'_>, k: usize, (dt, decay): (f64, f64)) -> Electrical {
         let m = &self.motor;
         let work = cx.work();
-        let (i0, e0) = (work[2 * k + M_I], work[2 * k + M_E]);
+        let (i0, e0, v0) = (work[W * k + M_I], work[W * k + M_E], work[W * k + M_V]);
         let cmd = cx.input(0)[k];
         let w = cx.input(1)[k] * m.ratio();
-        let mut v = cmd.clamp(-m.supply, m.supply);
+        // The terminal voltage from now on; the current got here under the one applied since the last major
+        // step (`v0`). They differ at a major step where the command was just resampled: the current cannot
+        // jump, so it is the end of the last interval's transient, not a full step of the new voltage.
+        let v_cmd = cmd.clamp(-m.supply, m.supply);
+        let mut v = v_cmd;
         let mut sat = v != cmd;
         let e1 = m.ke * w;
         let mut i = if m.inductance == 0.0 || dt <= 0.0 {
@@ -310,10 +323,10 @@ impl DcMotorScrew {
                 i0
             }
         } else {
-            // L i' + R i = V − e0 − ė s: i = A + B s + (i0 − A) e^(−s/τ).
+            // L i' + R i = v0 − e0 − ė s: i = A + B s + (i0 − A) e^(−s/τ).
             let tau = m.inductance / m.resistance;
             let edot = (e1 - e0) / dt;
-            let a = (v - e0 + tau * edot) / m.resistance;
+            let a = (v0 - e0 + tau * edot) / m.resistance;
             let b = -edot / m.resistance;
             a + b * dt + (i0 - a) * decay
         };
@@ -323,7 +336,13 @@ impl DcMotorScrew {
             v = m.resistance * i + e1;
             sat = true;
         }
-        Electrical { v, i, w, sat }
+        Electrical {
+            v,
+            v_cmd,
+            i,
+            w,
+            sat,
+        }
     }
 }
 
@@ -354,14 +373,14 @@ impl Block for DcMotorScrew {
             ));
         }
         let n = w[0];
-        Ok(Layout::outputs(vec![n; 5]).work(2 * n + 1))
+        Ok(Layout::outputs(vec![n; 5]).work(W * n + 1))
     }
 
     fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
         // Current starts at zero, the back-EMF at the initial speed (read at the first major step).
-        let n = (s.work.len() - 1) / 2;
+        let n = (s.work.len() - 1) / W;
         s.work.fill(0.0);
-        s.work[2 * n] = cx.t();
+        s.work[W * n] = cx.t();
         Ok(())
     }
 
@@ -385,10 +404,11 @@ impl Block for DcMotorScrew {
         let decay = self.decay(cx, n);
         for k in 0..n {
             let e = self.electrical(cx, k, decay);
-            work[2 * k + M_I] = e.i;
-            work[2 * k + M_E] = self.motor.ke * e.w;
+            work[W * k + M_I] = e.i;
+            work[W * k + M_E] = self.motor.ke * e.w;
+            work[W * k + M_V] = e.v_cmd;
         }
-        work[2 * n] = cx.t();
+        work[W * n] = cx.t();
         Ok(())
     }
 }

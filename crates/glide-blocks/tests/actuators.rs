@@ -54,6 +54,38 @@ fn locked_rotor_current_rises_as_v_over_r_times_one_minus_exp() {
 }
 
 #[test]
+fn a_voltage_step_at_a_major_time_starts_the_current_there_and_does_not_jump_it() {
+    // A controller's hold: 0 V until t = 1 ms, then 1 V, rotor held, steps of 1 ms (as long as the period).
+    // The current cannot jump: it is 0 at t = 1 ms, and from there i = (1/R) (1 − e^(−(t − 1 ms)/τ)). A
+    // model that ran the step before under the new voltage would report 3.25 A at t = 1 ms.
+    let inputs = Inputs::hold(&[1, 1], &[0.0, 1e-3], &[vec![0.0, 0.0], vec![1.0, 0.0]]).unwrap();
+    let mut h = Harness::new(block("DcMotorScrew", vec![]), inputs).unwrap();
+    let run = h.run_fixed(Method::Rk4, 1e-3, 0.004).unwrap();
+    let (t, i, v) = (
+        run.times().to_vec(),
+        run.output("current", 0),
+        run.output("voltage", 0),
+    );
+    let tau = L / R;
+    assert_eq!(t.len(), 5);
+    for k in 0..t.len() {
+        let exact = if t[k] < 1e-3 - 1e-12 {
+            0.0
+        } else {
+            1.0 / R * (1.0 - (-(t[k] - 1e-3) / tau).exp())
+        };
+        assert!(
+            (i[k] - exact).abs() < 1e-12,
+            "t = {}: current {} vs {exact}",
+            t[k],
+            i[k]
+        );
+        // The terminal voltage reported at a major time is the one applied from then on.
+        assert_eq!(v[k], if t[k] < 1e-3 - 1e-12 { 0.0 } else { 1.0 });
+    }
+}
+
+#[test]
 fn the_driver_limits_current_and_saturates_voltage() {
     // 24 V on a held rotor would drive 80 A; the driver holds 10 A with R · 10 A = 2.99 V at the terminals.
     let mut h = Harness::new(
