@@ -69,15 +69,16 @@ fn pid_meets_two_millimetres_and_computed_torque_is_five_times_better() {
 }
 
 #[test]
-fn heun_at_the_controllers_period_gives_the_figures_of_rk4_and_of_a_twenty_times_finer_step() {
-    // The circle diagrams run Heun's method (two evaluations per step) at 1 ms, not rk4 (four): the motors'
-    // 0.27 ms electrical transient is solved in closed form inside DcMotorScrew and the controllers are
-    // discrete at 1 kHz, so what is left to the solver is slow. The references are a second method (rk4 at
-    // the same step) and a twenty times finer step (rk4 at 0.05 ms). The encoders' quantisation is taken
-    // out (2·10⁹ counts per revolution): with it, the figures jump between neighbouring count sequences by
-    // more than any solver error (docs/isoglide3.md, "Choosing the solver").
+fn rk4_at_the_controllers_period_gives_the_figures_of_a_twenty_times_finer_step() {
+    // The circle diagrams run rk4 at 1 ms, the controllers' period. The reference is the same diagram at
+    // 0.05 ms. The encoders' quantisation is taken out (2·10⁹ counts per revolution): with it, the figures
+    // jump between neighbouring count sequences by more than any solver error (docs/isoglide3.md,
+    // "Choosing the solver"). Measured over these 3 s: the maximum error within 3e-6 and the RMS error
+    // within 5e-6 of the reference, the peak forces within 2 % (the z peak, in the start transient,
+    // within 0.4 %). Heun's method at 1 ms is 9 % off in the z peak force: after each voltage step the
+    // current settles with τ = 0.27 ms, and its two samples per step miss that transient's impulse.
     let l0 = load("isoglide3_circle.ron");
-    assert_eq!(l0.options.solver.method, Method::Heun);
+    assert_eq!(l0.options.solver.method, Method::Rk4);
     assert_eq!(l0.options.solver.step, Some(1e-3));
     let text = std::fs::read_to_string(diagrams().join("isoglide3_circle.ron"))
         .unwrap()
@@ -87,7 +88,7 @@ fn heun_at_the_controllers_period_gives_the_figures_of_rk4_and_of_a_twenty_times
             1,
         );
     let reg = glide::cli::registry();
-    let figures = |method: Method, step: f64| {
+    let figures = |step: f64| {
         let mut l = load_str(
             "fine.ron",
             &text,
@@ -96,7 +97,6 @@ fn heun_at_the_controllers_period_gives_the_figures_of_rk4_and_of_a_twenty_times
             &LoadOptions::default(),
         )
         .unwrap_or_else(|e| panic!("{}", e.render()));
-        l.options.solver.method = method;
         l.options.solver.step = Some(step);
         let (_, m) = run(&l, 3.0);
         let peaks = match m.iter().find(|(n, _)| n == "peak_force_n") {
@@ -105,33 +105,27 @@ fn heun_at_the_controllers_period_gives_the_figures_of_rk4_and_of_a_twenty_times
         };
         (number(&m, "max_error_m"), number(&m, "rms_error_m"), peaks)
     };
-    let heun = figures(Method::Heun, 1e-3);
-    let rk4 = figures(Method::Rk4, 1e-3);
-    let fine = figures(Method::Rk4, 5e-5);
-    eprintln!("heun 1 ms {heun:?}\nrk4 1 ms {rk4:?}\nrk4 0.05 ms {fine:?}");
+    let (coarse, fine) = (figures(1e-3), figures(5e-5));
+    eprintln!("rk4 1 ms {coarse:?}\nrk4 0.05 ms {fine:?}");
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
-    // Measured over these 3 s: Heun and rk4 at 1 ms differ by 5e-5 (maximum error) and 4e-7 (RMS), and both
-    // differ from the fine step by about 3e-4 and 3e-6. Bounds with margin, and Heun no further from the
-    // fine step than rk4 is, but for rounding-level differences.
     assert!(
-        rel(heun.0, rk4.0) < 5e-4 && rel(heun.1, rk4.1) < 1e-5,
-        "heun {heun:?} rk4 {rk4:?}"
+        rel(coarse.0, fine.0) < 5e-5,
+        "max error {coarse:?} vs {fine:?}"
     );
     assert!(
-        rel(heun.0, fine.0) < 2e-3 && rel(heun.1, fine.1) < 1e-4,
-        "heun {heun:?} fine {fine:?}"
+        rel(coarse.1, fine.1) < 2e-5,
+        "RMS error {coarse:?} vs {fine:?}"
     );
-    assert!(rel(heun.0, fine.0) <= 1.5 * rel(rk4.0, fine.0) + 1e-5);
-    assert!(rel(heun.1, fine.1) <= 1.5 * rel(rk4.1, fine.1) + 1e-6);
-    // The peak forces come from the start transient (z peaks at t ≈ 5 ms). There the motors' closed-form
-    // current, with the back-EMF taken linear over each step, depends on the step itself: z is 94.0 N at
-    // 0.05 ms and 89.2–89.3 N at 1 ms, with either method. At one step the two methods agree to 0.2 %.
     for k in 0..3 {
         assert!(
-            rel(heun.2[k], rk4.2[k]) < 5e-3,
-            "peak force {k}: heun {heun:?} rk4 {rk4:?}"
+            rel(coarse.2[k], fine.2[k]) < 3e-2,
+            "peak force {k}: {coarse:?} vs {fine:?}"
         );
     }
+    assert!(
+        rel(coarse.2[2], fine.2[2]) < 1e-2,
+        "z peak force: {coarse:?} vs {fine:?}"
+    );
 }
 
 #[test]
@@ -215,6 +209,12 @@ fn the_actuators_energy_balance_closes() {
         &LoadOptions::default(),
     )
     .unwrap_or_else(|e| panic!("{}", e.render()));
+    // At 0.2 ms. After each 1 ms voltage step the current settles with τ = 0.27 ms, and the diagram's 1 ms
+    // step integrates the powers across that transient only roughly: the balance closes to 4.5e-3 there,
+    // 6e-4 at 0.5 ms, 1.9e-5 at 0.2 ms and 1.2e-6 at 0.1 ms (the model conserves energy; the quadrature
+    // does not resolve the transient).
+    let mut l = l;
+    l.options.solver.step = Some(2e-4);
     let (ctx, _) = run(&l, 3.0);
     let rec = ctx.recording();
     let last = |n: &str| rec.last(n).unwrap();
