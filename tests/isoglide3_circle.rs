@@ -18,6 +18,13 @@ fn load(name: &str) -> Loaded {
         .unwrap_or_else(|e| panic!("{}", e.render()))
 }
 
+/// A diagram from `text` (a shipped one edited, or one written here), its files resolved in `diagrams/`.
+fn load_text(name: &str, text: &str) -> Loaded {
+    let reg = glide::cli::registry();
+    load_str(name, text, &diagrams(), &reg, &LoadOptions::default())
+        .unwrap_or_else(|e| panic!("{}", e.render()))
+}
+
 /// Runs `l` for `stop` s; returns the context and the metrics by name.
 fn run(l: &Loaded, stop: f64) -> (Context, Vec<(String, Metric)>) {
     let mut o = l.options;
@@ -87,16 +94,8 @@ fn rk4_at_the_controllers_period_gives_the_figures_of_a_twenty_times_finer_step(
             "Encoder(counts_per_rev: 2e9,",
             1,
         );
-    let reg = glide::cli::registry();
     let figures = |step: f64| {
-        let mut l = load_str(
-            "fine.ron",
-            &text,
-            &diagrams(),
-            &reg,
-            &LoadOptions::default(),
-        )
-        .unwrap_or_else(|e| panic!("{}", e.render()));
+        let mut l = load_text("fine.ron", &text);
         l.options.solver.step = Some(step);
         let (_, m) = run(&l, 3.0);
         let peaks = match m.iter().find(|(n, _)| n == "peak_force_n") {
@@ -200,15 +199,7 @@ fn the_actuators_energy_balance_closes() {
             "log: [\"e_elec.y\", \"e_mech.y\", \"e_cu.y\", \"e_fric.y\", \"e_screw.y\", \"motors.current\", ",
             1,
         );
-    let reg = glide::cli::registry();
-    let l = load_str(
-        "energy.ron",
-        &text,
-        &diagrams(),
-        &reg,
-        &LoadOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{}", e.render()));
+    let l = load_text("energy.ron", &text);
     // At 0.2 ms. After each 1 ms voltage step the current settles with τ = 0.27 ms, and the diagram's 1 ms
     // step integrates the powers across that transient only roughly: the balance closes to 4.5e-3 there,
     // 6e-4 at 0.5 ms, 1.9e-5 at 0.2 ms and 1.2e-6 at 0.1 ms (the model conserves energy; the quadrature
@@ -303,15 +294,7 @@ fn tracking_metrics_match_closed_form_integrals() {
             ("sat", "sat2.in1"), ("nosat", "sat2.in2"), ("sat2", "m.saturated"), ("res", "m.residual"),
         ],
     )"#;
-    let reg = glide::cli::registry();
-    let l = load_str(
-        "metrics.ron",
-        text,
-        &diagrams(),
-        &reg,
-        &LoadOptions::default(),
-    )
-    .unwrap_or_else(|e| panic!("{}", e.render()));
+    let l = load_text("metrics.ron", text);
     let (_, m) = run(&l, 2.0);
     // The block integrates e² by the trapezoid rule over the 1 ms steps, whose error on a quadratic is exactly
     // (b − a) h² f''/12 = 1e-6 · 2/12: the expected RMS is √(7/3 + 1e-6/6).
