@@ -186,7 +186,7 @@ fn run(text: &str, inline: bool) -> (Vec<String>, Vec<u64>, Vec<String>) {
 #[test]
 fn inline_kernels_give_bitwise_the_blocks_own_results() {
     for (case, body, expect) in CASES {
-        for method in ["rk4", "ode45", "euler"] {
+        for method in ["rk4", "ode45", "euler", "heun"] {
             let text = format!(
                 "Diagram(name: \"case\", stop_time: 0.6, solver: (method: \"{method}\", step: 0.004), \
                  output: (interval: 0.01), {body})"
@@ -371,6 +371,8 @@ fn the_inline_step_loop_gives_bitwise_the_general_loop_s_results() {
             ("euler", 0.001, 0.001, 0.6),
             ("rk4", 0.01, 0.025, 0.337),
             ("euler", 0.003, 0.007, 0.5),
+            ("heun", 0.004, 0.01, 0.6),
+            ("heun", 0.003, 0.007, 0.5),
         ] {
             let text = format!(
                 "Diagram(name: \"case\", stop_time: {stop}, solver: (method: \"{method}\", step: {step}), \
