@@ -49,14 +49,28 @@ fn atan_ratio(ay: f64, ax: f64) -> f64 {
     } else {
         (Some(3), -ax / ay)
     };
+    let s = odd_part(x);
+    match id {
+        None => x - x * s,
+        Some(i) => ATAN_HI[i] - ((x * s - ATAN_LO[i]) - x),
+    }
+}
+
+/// fdlibm's polynomial for atan on |x| < 7/16, without its leading term: atan x = x − x · `odd_part(x)`.
+#[inline(always)]
+fn odd_part(x: f64) -> f64 {
     let z = x * x;
     let w = z * z;
     let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
     let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
-    match id {
-        None => x - x * (s1 + s2),
-        Some(i) => ATAN_HI[i] - ((x * (s1 + s2) - ATAN_LO[i]) - x),
-    }
+    s1 + s2
+}
+
+/// atan2's quadrant from `a` = atan(|y| / |x|).
+#[inline(always)]
+fn quadrant(a: f64, y: f64, x: f64) -> f64 {
+    let r = if x > 0.0 { a } else { PI - (a - PI_LO) };
+    if y < 0.0 { -r } else { r }
 }
 
 /// The four-quadrant arctangent of `y / x`, as `f64::atan2`, within about 1 ulp of it. Non-finite, zero and
@@ -72,9 +86,7 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     {
         return y.atan2(x);
     }
-    let z = atan_ratio(ay, ax);
-    let r = if x > 0.0 { z } else { PI - (z - PI_LO) };
-    if y < 0.0 { -r } else { r }
+    quadrant(atan_ratio(ay, ax), y, x)
 }
 
 /// Reduction of [`atan_ratio`] per interval (`idx` = how many of the thresholds 7/16, 11/16, 19/16, 39/16 the
@@ -120,14 +132,9 @@ pub fn atan2_n<const N: usize>(y: [f64; N], x: [f64; N]) -> [f64; N] {
     }
     for k in 0..N {
         let xr = red[k];
-        let z = xr * xr;
-        let w = z * z;
-        let s1 = z * (AT[0] + w * (AT[2] + w * (AT[4] + w * (AT[6] + w * (AT[8] + w * AT[10])))));
-        let s2 = w * (AT[1] + w * (AT[3] + w * (AT[5] + w * (AT[7] + w * AT[9]))));
         let i = idx[k];
-        let a = RED_HI[i] - ((xr * (s1 + s2) - RED_LO[i]) - xr);
-        let r = if x[k] > 0.0 { a } else { PI - (a - PI_LO) };
-        out[k] = if y[k] < 0.0 { -r } else { r };
+        let a = RED_HI[i] - ((xr * odd_part(xr) - RED_LO[i]) - xr);
+        out[k] = quadrant(a, y[k], x[k]);
     }
     out
 }
