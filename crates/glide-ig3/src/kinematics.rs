@@ -104,6 +104,25 @@ fn cos_phi(r: &Robot, rr: f64) -> f64 {
     (rr - r.l1 * r.l1 - r.l2 * r.l2) / (2.0 * r.l1 * r.l2)
 }
 
+/// Leg `i`'s triangle for target `(a, b)`: `cos φ` (clamped), `sin φ` on `branch`, and the squared reach; an
+/// error if the links cannot span it.
+#[inline(always)]
+fn leg_triangle(
+    r: &Robot,
+    i: usize,
+    a: f64,
+    b: f64,
+    branch: i8,
+) -> Result<(f64, f64, f64), KinError> {
+    let rr = a * a + b * b;
+    let c = cos_phi(r, rr);
+    if !(-1.0 - 1e-12..=1.0 + 1e-12).contains(&c) {
+        return Err(unreachable(r, i, rr));
+    }
+    let c = c.clamp(-1.0, 1.0);
+    Ok((c, f64::from(branch) * (1.0 - c * c).sqrt(), rr))
+}
+
 /// Solves one leg: link angles `(θi1, θi2)`, margin and reach for target `(a, b)` on `branch` (±1).
 #[inline]
 pub fn solve_leg(
@@ -113,13 +132,7 @@ pub fn solve_leg(
     b: f64,
     branch: i8,
 ) -> Result<([f64; 2], f64, f64), KinError> {
-    let rr = a * a + b * b;
-    let c = cos_phi(r, rr);
-    if !(-1.0 - 1e-12..=1.0 + 1e-12).contains(&c) {
-        return Err(unreachable(r, i, rr));
-    }
-    let c = c.clamp(-1.0, 1.0);
-    let s = f64::from(branch) * (1.0 - c * c).sqrt();
+    let (c, s, rr) = leg_triangle(r, i, a, b, branch)?;
     let alpha = atan2(b, a);
     let (t1, t2) = if r.l1 == r.l2 {
         // Equal links: the triangle is isosceles, both links make the half angle φ/2 = atan2(sin φ, 1 + cos φ)
@@ -175,13 +188,8 @@ pub fn ik_branches(r: &Robot, p: [f64; 3], branch: [i8; 3]) -> Result<Pose, KinE
         let (mut a, mut b, mut c, mut s) = ([0.0; 3], [0.0; 3], [0.0; 3], [0.0; 3]);
         for i in 0..3 {
             (a[i], b[i]) = leg_ab(r, i, p);
-            let rr = a[i] * a[i] + b[i] * b[i];
-            let ci = cos_phi(r, rr);
-            if !(-1.0 - 1e-12..=1.0 + 1e-12).contains(&ci) {
-                return Err(unreachable(r, i, rr));
-            }
-            c[i] = ci.clamp(-1.0, 1.0);
-            s[i] = f64::from(branch[i]) * (1.0 - c[i] * c[i]).sqrt();
+            let rr;
+            (c[i], s[i], rr) = leg_triangle(r, i, a[i], b[i], branch[i])?;
             pose.margin[i] = s[i].abs();
             pose.reach[i] = rr.sqrt();
         }
