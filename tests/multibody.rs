@@ -90,13 +90,15 @@ fn isoglide3_free_motion_conserves_energy_and_closes_its_loops() {
 
 #[test]
 fn the_mechanism_keeps_each_solvers_order_through_its_loop_closure() {
-    // Every evaluation, stages included, corrects the positions onto the loop-closure equations by a Newton
-    // step, so the derivative is one smooth function of the state and each method keeps its order:
-    // p = log2(e(h) / e(h/2)) for the platform's position after 0.5 s, against rk4 at 1/16 ms. Theory: heun
-    // 2, rk4 4. Measured with the drift stabilisation off, which otherwise leaves rk4 a floor of about
-    // 1e-9 m at these steps (far below anything the runs report). Evaluating the stages at uncorrected
-    // positions and only the major times at corrected ones measured rk4 at order 2.2 here: that was tried
-    // for speed and not kept.
+    // A major time corrects the dependent positions onto the loop-closure equations by a Newton step; the
+    // solver's stages up to the next major time add that same correction to their states and make no new
+    // one. So within a step the derivative is one smooth function of the state, and each method keeps its
+    // order: p = log2(e(h) / e(h/2)) for the platform's position after 0.5 s, against rk4 at 1/16 ms.
+    // Theory: heun 2, rk4 4. Measured with the drift stabilisation off, which otherwise leaves rk4 a floor
+    // of about 1e-9 m at these steps (far below anything the runs report). The test fails when the stages
+    // are a different function from the major time's: with the stages falling back to their own correction
+    // once their points are 1e-6 off the constraints (at 8 ms steps the stage points are that far off, by
+    // the curvature of the constraint manifold), rk4 measured 2.2 here.
     let dir = std::env::temp_dir().join(format!("glide-order-{}", std::process::id()));
     let l = sprung_isoglide3(&dir, 0.0);
     let platform = |method: Method, h: f64| {

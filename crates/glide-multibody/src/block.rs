@@ -219,9 +219,9 @@ fn doc() -> BlockDoc {
         category: "Multibody",
         summary: "A rigid-body mechanism described in a mechanism file: bodies, frames and joints, closed loops \
                   included. The free independent coordinates, their rates and the dependent coordinates are \
-                  continuous states; every evaluation corrects the dependent ones onto the loop-closure equations \
-                  by a Newton step, and their rates pull the states back at `stabilization`, so constraints do not \
-                  drift. Joint limits are zero crossings.",
+                  continuous states; each major time corrects the dependent ones onto the loop-closure equations \
+                  by a Newton step (the solver's stages up to the next one reuse that correction), and their \
+                  rates pull the states back at `stabilization`, so constraints do not drift. Joint limits are zero crossings.",
         params,
         inputs,
         outputs,
@@ -257,6 +257,8 @@ struct Slot {
     key: Vec<f64>,
     next: Vec<f64>,
     valid: bool,
+    /// Whether the evaluation in `data` made its own correction (a major time's), not the last one's shift.
+    fresh: bool,
     /// Kinetic and potential energy and the loop-closure residual at the state of `key`, once computed
     /// (the major step's outputs and `major_step` share them).
     diag: Option<(f64, f64, f64)>,
@@ -280,6 +282,22 @@ impl Slot {
         false
     }
 
+    /// [`Slot::reuse`] on the key's first `n` values, for an evaluation that made its own correction.
+    fn reuse_fresh(&mut self, n: usize) -> bool {
+        if self.valid
+            && self.fresh
+            && self.key[..n]
+                .iter()
+                .zip(&self.next[..n])
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        {
+            return true;
+        }
+        self.valid = false;
+        self.diag = None;
+        false
+    }
+
     /// Records that `data` now holds the evaluation for the key in `next`.
     fn commit(&mut self) {
         std::mem::swap(&mut self.key, &mut self.next);
@@ -293,8 +311,8 @@ fn diagnostics(m: &Mechanism, d: &mut Data) -> (f64, f64, f64) {
     (t, v, m.residual(d))
 }
 
-/// Runs `f` on this thread's buffers for block `id` (made on first use).
-fn with_slot<R>(id: u64, mech: &Mechanism, f: impl FnOnce(&mut Slot) -> R) -> R {
+/// Runs `f` on this thread's buffers for block `id` (made on first use, with keys of `len` values).
+fn with_slot<R>(id: u64, mech: &Mechanism, len: usize, f: impl FnOnce(&mut Slot) -> R) -> R {
     DATA.with(|cell| {
         let mut v = cell.borrow_mut();
         let i = match v.iter().position(|s| s.id == id) {
@@ -304,13 +322,13 @@ fn with_slot<R>(id: u64, mech: &Mechanism, f: impl FnOnce(&mut Slot) -> R) -> R 
                 if v.len() >= 8 {
                     v.remove(0);
                 }
-                let len = 1 + 2 * mech.independent().len() + mech.dependent().len();
                 v.push(Slot {
                     id,
                     data: Data::new(mech),
                     key: vec![0.0; len],
                     next: vec![0.0; len],
                     valid: false,
+                    fresh: false,
                     diag: None,
                 });
                 v.len() - 1
@@ -337,7 +355,7 @@ const W_TMINCOND: usize = 2;
 const W_MAXRES: usize = 3;
 /// Energies, residual and conditioning at the last major step (held between major steps).
 const W_DIAG: usize = 4;
-/// Size of the work memory.
+/// Size of the work memory's head; the last major time's correction of the dependent states follows.
 const W_HEAD: usize = 9;
 
 impl MechanismBlock {
@@ -401,17 +419,26 @@ impl MechanismBlock {
     }
 
     fn with_data<R>(&self, f: impl FnOnce(&mut Slot) -> R) -> R {
-        with_slot(self.id, &self.mech, f)
+        // Key: [t, u, u̇, v, shift].
+        let len = 1 + 2 * self.mech.independent().len() + 2 * self.n_dep();
+        with_slot(self.id, &self.mech, len, f)
     }
 
     /// Positions and velocities at the current states and inputs (kept from the last call at the same time,
-    /// state and inputs).
+    /// state, inputs and shift).
+    ///
+    /// At a major time the dependent states are corrected onto the constraints by a Newton step
+    /// ([`Mechanism::set_state`]), and `major_step` keeps that correction in the work memory. Between major
+    /// times (the solver's stages, interpolated points) the same correction is added to the dependent states
+    /// with no new one ([`Mechanism::set_state_shifted`]): all stages of a step evaluate one smooth function
+    /// of the state, so the solver keeps its order, and they skip the constraint values' correction and the
+    /// pose update that follows it. The stage at a major time is that time's evaluation.
     fn solve(&self, cx: &Cx<'_>, slot: &mut Slot) -> Result<(), BlockError> {
         let nf = self.mech.n_free();
         let ni = self.mech.independent().len();
         let nd = self.n_dep();
         let x = cx.x();
-        // The candidate key [t, u, u̇, guess] is built in the slot's second buffer: no stack arrays.
+        // The candidate key [t, u, u̇, v, shift] is built in the slot's second buffer: no stack arrays.
         let next = &mut slot.next;
         next[0] = cx.t();
         next[1..1 + nf].copy_from_slice(&x[..nf]);
@@ -424,20 +451,49 @@ impl MechanismBlock {
             }
         }
         // The dependent coordinates are states too (after the free coordinates and their rates).
-        next[1 + 2 * ni..].copy_from_slice(&x[2 * nf..2 * nf + nd]);
-        // The evaluation is a pure function of (t, state, inputs): reuse it when they are bitwise the same.
-        if slot.reuse() {
-            return Ok(());
+        let at = 1 + 2 * ni;
+        next[at..at + nd].copy_from_slice(&x[2 * nf..2 * nf + nd]);
+        let sh = at + nd;
+        let err = |e: crate::MechError| BlockError::new(e.to_string());
+        // The evaluation is a pure function of (t, state, inputs, work): reuse it when they are bitwise the
+        // same.
+        if cx.is_major() {
+            if slot.reuse_fresh(sh) {
+                return Ok(());
+            }
+            let next = &slot.next;
+            self.mech
+                .set_state(
+                    &mut slot.data,
+                    &next[1..at - ni],
+                    &next[at - ni..at],
+                    &next[at..sh],
+                )
+                .map_err(err)?;
+            // A later stage at this state with this correction as its shift is the same evaluation.
+            slot.next[sh..].copy_from_slice(&slot.data.delta[..nd]);
+            slot.fresh = true;
+        } else {
+            next[sh..].copy_from_slice(&cx.work()[W_HEAD..W_HEAD + nd]);
+            if slot.reuse() {
+                return Ok(());
+            }
+            let next = &slot.next;
+            let (u, ud, v, shift) = (
+                &next[1..at - ni],
+                &next[at - ni..at],
+                &next[at..sh],
+                &next[sh..],
+            );
+            if !self
+                .mech
+                .set_state_shifted(&mut slot.data, u, ud, v, shift)
+                .map_err(err)?
+            {
+                self.mech.set_state(&mut slot.data, u, ud, v).map_err(err)?;
+            }
+            slot.fresh = false;
         }
-        let next = &slot.next;
-        self.mech
-            .set_state(
-                &mut slot.data,
-                &next[1..1 + ni],
-                &next[1 + ni..1 + 2 * ni],
-                &next[1 + 2 * ni..],
-            )
-            .map_err(|e| BlockError::new(e.to_string()))?;
         slot.commit();
         Ok(())
     }
@@ -545,7 +601,7 @@ impl Block for MechanismBlock {
                     .iter()
                     .flat_map(|_| [ZcDirection::Either, ZcDirection::Either]),
             )
-            .work(W_HEAD))
+            .work(W_HEAD + self.n_dep()))
     }
 
     fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
@@ -579,6 +635,7 @@ impl Block for MechanismBlock {
             }
             m.set_state(d, &u[..ni], &ud[..ni], &v[..nd])
                 .map_err(|e| BlockError::new(e.to_string()))?;
+            s.work[W_HEAD..W_HEAD + nd].copy_from_slice(&d.delta[..nd]);
             let (t, pe) = m.energy(d);
             let c = m.conditioning(d);
             s.work[W_DIAG..W_DIAG + 5].copy_from_slice(&[t, pe, t + pe, m.residual(d), c]);
@@ -727,6 +784,9 @@ impl Block for MechanismBlock {
             }
             work[W_MAXRES] = work[W_MAXRES].max(res);
             work[W_DIAG..W_DIAG + 5].copy_from_slice(&[t, v, t + v, res, c]);
+            // The correction made now, the shift of the stages up to the next major time.
+            let nd = self.n_dep();
+            work[W_HEAD..W_HEAD + nd].copy_from_slice(&d.delta[..nd]);
             Ok(())
         })
     }
@@ -820,12 +880,14 @@ impl Block for InverseDynamicsBlock {
         for (i, &k) in self.mech.dependent().iter().enumerate() {
             s.work[i] = self.mech.q0()[k];
         }
-        with_slot(self.id, &self.mech, |slot| slot.valid = false);
+        with_slot(self.id, &self.mech, self.key_len(), |slot| {
+            slot.valid = false
+        });
         Ok(())
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        with_slot(self.id, &self.mech, |slot| {
+        with_slot(self.id, &self.mech, self.key_len(), |slot| {
             self.solve(cx, slot)?;
             self.mech
                 .inverse_dynamics(&mut slot.data, cx.input(2), y.port(0))
@@ -834,7 +896,7 @@ impl Block for InverseDynamicsBlock {
     }
 
     fn major_step(&self, cx: &Cx<'_>, work: &mut [f64]) -> Result<(), BlockError> {
-        with_slot(self.id, &self.mech, |slot| {
+        with_slot(self.id, &self.mech, self.key_len(), |slot| {
             self.solve(cx, slot)?;
             self.mech.dependent_values(&slot.data, work);
             Ok(())
@@ -843,6 +905,11 @@ impl Block for InverseDynamicsBlock {
 }
 
 impl InverseDynamicsBlock {
+    /// The solve's key: [t, u, u̇, warm start].
+    fn key_len(&self) -> usize {
+        1 + 2 * self.mech.independent().len() + self.mech.dependent().len()
+    }
+
     /// The loop-closure solve at the inputs, warm-started from the work memory; kept when time, inputs and
     /// warm start are bitwise those of the last call (`outputs` and `major_step` at one sample hit).
     fn solve(&self, cx: &Cx<'_>, slot: &mut Slot) -> Result<(), BlockError> {

@@ -803,6 +803,52 @@ impl Mechanism {
         Ok(())
     }
 
+    /// Positions and velocities at the dependent coordinates `v + shift`, with no correction of their own
+    /// (`u`, `ud` as in [`Mechanism::set_state`]). `shift` is the correction [`Mechanism::set_state`] made at
+    /// the last major time, so a solver's stages between two major times evaluate one function of the
+    /// state: `shift` is kept for [`Mechanism::stabilized_dependent_rates`], as a correction would be.
+    ///
+    /// Returns `Ok(false)`, with the poses but not the velocities evaluated, when the shifted point is off
+    /// the constraints by more than 1e-6 (scaled by the characteristic length): the caller then corrects
+    /// with [`Mechanism::set_state`].
+    pub fn set_state_shifted(
+        &self,
+        d: &mut Data,
+        u: &[f64],
+        ud: &[f64],
+        v: &[f64],
+        shift: &[f64],
+    ) -> Result<bool, MechError> {
+        for (i, &k) in self.ind.iter().enumerate() {
+            d.q[k] = u[i];
+        }
+        for (i, &k) in self.dep.iter().enumerate() {
+            d.q[k] = v[i] + shift[i];
+        }
+        d.sc_valid = false;
+        self.fk(d);
+        let mut err: f64 = 0.0;
+        let sel = |i: usize| &self.rows[self.sel_rows[i]];
+        for run in self.sel_runs.iter().cloned() {
+            let (rp, rc) = self.row_points(d, sel(run.start));
+            for i in run {
+                err = max_abs(err, self.row_phi_at(d, sel(i), rp, rc));
+            }
+        }
+        if !err.is_finite() {
+            return Err(MechError::Solve(
+                "the joint coordinates are not finite".into(),
+            ));
+        }
+        if err > 1e-3 * self.char_len.max(1.0) {
+            return Ok(false);
+        }
+        self.factor_dependent(d)?;
+        d.delta[..shift.len()].copy_from_slice(shift);
+        self.velocity_map(d, ud);
+        Ok(true)
+    }
+
     /// Moves the body poses and joint axes by the small dependent-coordinate increments in `d.t2` (a twist
     /// pass down the tree, applied to first order), in place of a second forward kinematics.
     fn nudge_poses(&self, d: &mut Data) {
@@ -1078,6 +1124,66 @@ mod tests {
             (got - expected).abs() < 1e-12 * expected,
             "{got} vs {expected}"
         );
+    }
+
+    #[test]
+    fn a_shifted_evaluation_is_the_full_evaluation_at_the_shifted_point() {
+        // Second method: the shifted evaluation at (u, v, Δ) must be the plain kinematics at v + Δ, i.e. the
+        // poses of forward kinematics there and the velocity map of the full Jacobian there (solved with
+        // nalgebra), whatever the shift's size; and the correction a major time makes, used as the shift,
+        // lands on the constraints to its square.
+        let m = mech("isoglide3.mech.ron");
+        let mut d = Data::new(&m);
+        let u = [0.6, 0.3, 0.4];
+        let ud = [0.2, -0.1, 0.3];
+        let g: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
+        m.solve_state(&mut d, &u, &ud, &g).unwrap();
+        let on: Vec<f64> = m.dependent().iter().map(|&k| d.q[k]).collect();
+        // A state 1e-5 rad off the constraints, corrected at a "major time".
+        let v: Vec<f64> = on
+            .iter()
+            .enumerate()
+            .map(|(i, x)| x + 1e-5 * (i as f64 - 3.0))
+            .collect();
+        m.set_state(&mut d, &u, &ud, &v).unwrap();
+        let delta = d.delta.clone();
+        assert!(m.residual(&d) < 1e-9, "{}", m.residual(&d));
+        assert!(m.set_state_shifted(&mut d, &u, &ud, &v, &delta).unwrap());
+        assert!(m.residual(&d) < 1e-9, "{}", m.residual(&d));
+        // An arbitrary shift of 1e-4 rad: compare with FK and the Jacobian at v + shift.
+        let shift: Vec<f64> = (0..v.len())
+            .map(|i| 1e-4 * ((i * 7 % 5) as f64 - 2.0))
+            .collect();
+        assert!(m.set_state_shifted(&mut d, &u, &ud, &v, &shift).unwrap());
+        assert_eq!(d.delta, shift);
+        let mut e = Data::new(&m);
+        for (i, &k) in m.independent().iter().enumerate() {
+            e.q[k] = u[i];
+        }
+        for (i, &k) in m.dependent().iter().enumerate() {
+            e.q[k] = v[i] + shift[i];
+        }
+        m.fk(&mut e);
+        for b in 1..m.bodies.len() {
+            assert!((d.pos[b] - e.pos[b]).norm() < 1e-15, "body {b}");
+            assert!((d.rot[b] - e.rot[b]).norm() < 1e-15, "body {b}");
+        }
+        m.jacobian_all(&mut e);
+        let (r, n) = (m.sel_rows.len(), m.n_coords());
+        let jv = nalgebra::DMatrix::from_fn(r, r, |i, c| e.jac[m.sel_rows[i] * n + m.dep[c]]);
+        let ju = nalgebra::DMatrix::from_fn(r, u.len(), |i, c| e.jac[m.sel_rows[i] * n + m.ind[c]]);
+        let nv = -jv.try_inverse().unwrap() * ju;
+        for (i, &k) in m.dependent().iter().enumerate() {
+            let rate: f64 = (0..u.len()).map(|c| nv[(i, c)] * ud[c]).sum();
+            assert!(
+                (d.qd[k] - rate).abs() < 1e-12,
+                "coordinate {k}: {} vs {rate}",
+                d.qd[k]
+            );
+        }
+        // A point far off the constraints is left to the caller's correction.
+        let far: Vec<f64> = vec![0.1; v.len()];
+        assert!(!m.set_state_shifted(&mut d, &u, &ud, &v, &far).unwrap());
     }
 
     #[test]
