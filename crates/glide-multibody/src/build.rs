@@ -834,11 +834,39 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         singular_values: Vec::new(),
         file_order,
         gimbals,
+        fixed_axis: Vec::new(),
+        turns_inertia_freely: Vec::new(),
     };
     assemble(&mut mech)?;
     partition(&mut mech, &|i, f, m| joint_err(i, f, m))?;
     initial_rates(&mut mech)?;
+    fixed_axes(&mut mech);
     Ok(mech)
+}
+
+/// Finds the bodies that turn about one fixed world direction ([`Mechanism`]'s `fixed_axis`), at the
+/// assembled configuration. The first revolute coordinate on a body's path has a constant world axis `e`
+/// (only translations and constant transforms come before it). If every later one has its axis along `e`
+/// there, it has it everywhere: the rotations before it are about `e`, and they leave `e` where it is.
+fn fixed_axes(m: &mut Mechanism) {
+    let mut d = Data::new(m);
+    d.q[..m.n_coords()].copy_from_slice(&m.q0);
+    m.fk(&mut d);
+    let axes = (0..m.bodies.len())
+        .map(|b| {
+            let mut turns = m.path[b].iter().filter(|&&k| m.revolute[k]);
+            let e = d.z[*turns.next()?].normalize();
+            if !turns.all(|&k| d.z[k].cross(&e).norm() <= 1e-12 * d.z[k].norm()) {
+                return None;
+            }
+            let eb = d.rot[b].tr_mul(&e);
+            Some((e, eb.dot(&(m.bodies[b].inertia * eb))))
+        })
+        .collect::<Vec<_>>();
+    m.turns_inertia_freely = (0..m.bodies.len())
+        .map(|b| m.turns_inertia[b] && axes[b].is_none())
+        .collect();
+    m.fixed_axis = axes;
 }
 
 /// Replaces each compound joint of the spanning tree by its chain of primitives (see

@@ -63,10 +63,17 @@ impl Mechanism {
     /// A body that cannot rotate (no revolute coordinate on its path), or whose inertia is isotropic, keeps
     /// the world inertia computed at the first call.
     pub fn world_inertias(&self, d: &mut Data) {
+        self.inertias_turning(d, &self.turns_inertia);
+    }
+
+    /// The centres of mass of all bodies, and the world inertias of those marked in `turning` (all of them
+    /// at the first call).
+    #[inline]
+    fn inertias_turning(&self, d: &mut Data, turning: &[bool]) {
         for (b, body) in self.bodies.iter().enumerate().skip(1) {
             let r = &d.rot[b];
             d.cw[b] = d.pos[b] + r * body.com;
-            if self.turns_inertia[b] || !d.iw_ready {
+            if turning[b] || !d.iw_ready {
                 d.iw[b] = rotated_inertia(r, &body.inertia, self.inertia_kind[b]);
             }
         }
@@ -321,10 +328,12 @@ impl Mechanism {
         Ok(())
     }
 
-    /// What [`Mechanism::project`] needs: the world inertias, the q̈ = 0 accelerations and offset, the
+    /// What [`Mechanism::project`] needs: the world inertias (but those of bodies turning about a fixed
+    /// axis, which stay as they were), the q̈ = 0 accelerations and offset, the
     /// applied forces, and the known part of q̈, `q̈₀ = N_P ü_P + g`, in `d.qdd`.
     fn projection_inputs(&self, d: &mut Data, force: &[f64], driven_acc: &[f64]) {
-        self.world_inertias(d);
+        // The bodies turning about a fixed axis need only their centre of mass: their moment is constant.
+        self.inertias_turning(d, &self.turns_inertia_freely);
         self.accel_offset(d);
         self.applied_forces(d, force);
         let ni = self.ind.len();
@@ -417,11 +426,28 @@ impl Mechanism {
                 }
                 continue;
             }
-            let iw = &d.iw[b];
             let w = d.w[b];
             let al = d.al[b] + dal;
             let ac = d.a0[b] + da0 + al.cross(&c) + w.cross(&(d.v0[b] + w.cross(&c)));
             let f = (ac - self.gravity) * m;
+            if let Some((e, je)) = self.fixed_axis[b] {
+                // Turning about the fixed direction e only: ω_a = ω_a e, ω and α along e, so
+                // ω_a · (I α + ω × I ω) = ω_a J α and ω_a · I ω_b = ω_a ω_b J, with J = eᵀ I e.
+                let ja = je * al.dot(&e);
+                let ec = e.cross(&c);
+                let mut om = [0.0f64; F];
+                for a in 0..nf {
+                    let o = cw[a].dot(&e);
+                    om[a] = o;
+                    cv[a] += ec * o;
+                    rhs[a] -= o * ja + cv[a].dot(&f);
+                    for bb in 0..=a {
+                        red[a][bb] += m * cv[a].dot(&cv[bb]) + je * o * om[bb];
+                    }
+                }
+                continue;
+            }
+            let iw = &d.iw[b];
             let nc = iw * al + w.cross(&(iw * w));
             let mut ia = [V3::zeros(); F];
             for a in 0..nf {
@@ -601,6 +627,8 @@ impl Mechanism {
         let n = self.n_coords();
         let nr = self.rows.len();
         let r = self.sel_rows.len();
+        // The forward dynamics leaves the world inertias of bodies turning about a fixed axis unset.
+        self.world_inertias(d);
         self.residual_forces(d);
         d.lambda[..nr].fill(0.0);
         if r > 0 {
@@ -968,7 +996,41 @@ mod tests {
             ),
             mechanism("four_bar.mech.ron", &[]),
             mechanism("isoglide3.mech.ron", &[]),
+            // Spatial: ball joints, bodies turning about more than one direction.
+            mechanism("rssr.mech.ron", &[]),
         ]
+    }
+
+    #[test]
+    fn the_bodies_turning_about_one_fixed_direction_are_found() {
+        // Expected from the files: the Isoglide3's links turn about their leg's slider axis, its sliders
+        // only translate; the RSSR's crank and rocker turn about their own axes, its coupler
+        // (behind ball joints) about any; a double pendulum's second link turns about the parallel axes of
+        // two joints. J: the rod's m l²/12 = 1.0 × 0.5² / 12 (the robot's documented link) and the RSSR's
+        // diagonal moments about the joint axes.
+        let named = |m: &Mechanism, name: &str| {
+            let b = m.bodies.iter().position(|b| b.name == name).unwrap();
+            m.fixed_axis[b]
+        };
+        let ig3 = mechanism("isoglide3.mech.ron", &[]);
+        for (leg, axis) in [(1, V3::x()), (2, V3::y()), (3, V3::z())] {
+            assert_eq!(named(&ig3, &format!("slider{leg}")), None);
+            for link in ["1", "2"] {
+                let (e, j) = named(&ig3, &format!("link{leg}{link}")).unwrap();
+                assert!((e.dot(&axis).abs() - 1.0).abs() < 1e-15, "{e}");
+                assert!((j - 1.0 * 0.25 / 12.0).abs() < 1e-15, "{j}");
+            }
+        }
+        // The platform hangs on leg 1 in the tree: it turns about x there (the loops then hold it still).
+        assert_eq!(named(&ig3, "platform"), Some((V3::x(), 0.0025)));
+        let rssr = mechanism("rssr.mech.ron", &[]);
+        let (e, j) = named(&rssr, "crank").unwrap();
+        assert_eq!((e, j), (V3::z(), 0.0007));
+        let (e, j) = named(&rssr, "rocker").unwrap();
+        assert_eq!((e, j), (V3::x(), 0.0031));
+        assert_eq!(named(&rssr, "coupler"), None);
+        let dp = mechanism("double_pendulum.mech.ron", &[]);
+        assert!(dp.fixed_axis[1..].iter().all(|a| a.is_some()));
     }
 
     #[test]

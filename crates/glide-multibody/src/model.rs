@@ -214,6 +214,16 @@ pub struct Mechanism {
     /// Whether each body's world inertia changes with the configuration: it rotates, and its inertia is not
     /// isotropic (a list made at build: comparing the kinds in the per-evaluation loop cost more).
     pub(crate) turns_inertia: Vec<bool>,
+    /// For each body that turns about one fixed world direction only, that direction `e` and the moment of
+    /// inertia about the parallel axis through its centre of mass, `eᵀ R I Rᵀ e`, which is constant: every
+    /// revolute coordinate on the body's path has its axis along `e` (planar motion, plus any translation,
+    /// as in a four-bar or the Isoglide3's legs). Its angular velocity and acceleration stay along `e`, so
+    /// its rotational share in the projected dynamics is scalar. `None` for bodies that do not rotate, or
+    /// rotate about more than one direction.
+    pub(crate) fixed_axis: Vec<Option<(V3, f64)>>,
+    /// `turns_inertia` without the bodies that turn about a fixed axis (the projected dynamics needs no
+    /// world inertia of theirs).
+    pub(crate) turns_inertia_freely: Vec<bool>,
     /// The coordinates whose joint has a spring, a damper or limit stops (the only ones with a passive
     /// force).
     pub(crate) passive: Vec<usize>,
