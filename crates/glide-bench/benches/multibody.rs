@@ -75,7 +75,36 @@ fn set_state(b: Bencher) {
     b.bench_local(|| m.set_state(&mut d, black_box(&u), &ud, &v).expect("ok"));
 }
 
-/// `set_state` and forward dynamics: one solver stage of the Mechanism block.
+/// What the Mechanism block does per evaluation between major times (the solver's stages 2 to 4 of rk4):
+/// positions at the state shifted by the last major time's correction, no correction of their own, the
+/// velocity map and body velocities.
+#[divan::bench]
+fn set_state_shifted(b: Bencher) {
+    let (m, u, ud, mut d, v) = off_constraints();
+    m.set_state(&mut d, &u, &ud, &v).expect("ok");
+    let shift = d.correction().to_vec();
+    b.bench_local(|| {
+        m.set_state_shifted(&mut d, black_box(&u), &ud, &v, &shift)
+            .expect("ok")
+    });
+}
+
+/// `set_state_shifted` and forward dynamics: one of rk4's stages 2 to 4.
+#[divan::bench]
+fn stage_shifted_and_dynamics(b: Bencher) {
+    let (m, u, ud, mut d, v) = off_constraints();
+    m.set_state(&mut d, &u, &ud, &v).expect("ok");
+    let shift = d.correction().to_vec();
+    let f = [1.0, -8.0, 74.0];
+    let mut udd = [0.0; 3];
+    b.bench_local(|| {
+        m.set_state_shifted(&mut d, black_box(&u), &ud, &v, &shift)
+            .expect("ok");
+        m.forward_dynamics(&mut d, &f, &[], &mut udd).expect("ok")
+    });
+}
+
+/// `set_state` and forward dynamics: the solver stage at a major time.
 #[divan::bench]
 fn stage_set_state_and_dynamics(b: Bencher) {
     let (m, u, ud, mut d, v) = off_constraints();

@@ -471,7 +471,7 @@ impl MechanismBlock {
                 )
                 .map_err(err)?;
             // A later stage at this state with this correction as its shift is the same evaluation.
-            slot.next[sh..].copy_from_slice(&slot.data.delta[..nd]);
+            slot.next[sh..].copy_from_slice(&slot.data.correction()[..nd]);
             slot.fresh = true;
         } else {
             next[sh..].copy_from_slice(&cx.work()[W_HEAD..W_HEAD + nd]);
@@ -635,7 +635,7 @@ impl Block for MechanismBlock {
             }
             m.set_state(d, &u[..ni], &ud[..ni], &v[..nd])
                 .map_err(|e| BlockError::new(e.to_string()))?;
-            s.work[W_HEAD..W_HEAD + nd].copy_from_slice(&d.delta[..nd]);
+            s.work[W_HEAD..W_HEAD + nd].copy_from_slice(&d.correction()[..nd]);
             let (t, pe) = m.energy(d);
             let c = m.conditioning(d);
             s.work[W_DIAG..W_DIAG + 5].copy_from_slice(&[t, pe, t + pe, m.residual(d), c]);
@@ -786,7 +786,7 @@ impl Block for MechanismBlock {
             work[W_DIAG..W_DIAG + 5].copy_from_slice(&[t, v, t + v, res, c]);
             // The correction made now, the shift of the stages up to the next major time.
             let nd = self.n_dep();
-            work[W_HEAD..W_HEAD + nd].copy_from_slice(&d.delta[..nd]);
+            work[W_HEAD..W_HEAD + nd].copy_from_slice(&d.correction()[..nd]);
             Ok(())
         })
     }

@@ -175,6 +175,13 @@ impl Data {
         }
     }
 
+    /// The correction of the dependent coordinates the last [`Mechanism::set_state`] made (in
+    /// [`Mechanism::dependent`] order), or the shift [`Mechanism::set_state_shifted`] used: the shift of the
+    /// stages up to the next major time.
+    pub fn correction(&self) -> &[f64] {
+        &self.delta
+    }
+
     /// Velocity of the body point at world position `r`.
     #[inline(always)]
     pub fn point_velocity(&self, b: usize, r: &V3) -> V3 {
