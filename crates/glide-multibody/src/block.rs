@@ -177,6 +177,16 @@ pub fn port_docs() -> (Vec<PortDoc>, Vec<PortDoc>) {
                           (1 well determined, 0 singular), as of the last major step",
             },
             PortDoc {
+                name: "q_actuated",
+                width: "actuated joints",
+                meaning: "positions of the `Force`-actuated joints, in the order of `force` (present if any)",
+            },
+            PortDoc {
+                name: "qd_actuated",
+                width: "actuated joints",
+                meaning: "rates of the `Force`-actuated joints (present if any)",
+            },
+            PortDoc {
                 name: "<body>",
                 width: "7",
                 meaning: "pose of each body listed in `poses`: position (m) and unit quaternion (w, x, y, z)",
@@ -557,6 +567,11 @@ impl Block for MechanismBlock {
             PortDecl::output("residual", Width::Fixed(1)),
             PortDecl::output("condition", Width::Fixed(1)),
         ];
+        let na = self.mech.actuated().len();
+        if na > 0 {
+            outputs.push(PortDecl::output("q_actuated", Width::Fixed(na)));
+            outputs.push(PortDecl::output("qd_actuated", Width::Fixed(na)));
+        }
         for &b in &self.opts.poses {
             outputs.push(PortDecl::output(
                 &self.mech.bodies()[b].name,
@@ -672,6 +687,17 @@ impl Block for MechanismBlock {
                 y.port(4)[0] = w[4];
             }
             let mut port = 5;
+            let na = m.actuated().len();
+            if na > 0 {
+                // The two ports follow q, qd, energy, residual and condition in the output buffer.
+                if y.needed(port) {
+                    let (q, rest) = y.all()[2 * nj + 5..].split_at_mut(na);
+                    m.actuated_states(d, q, &mut rest[..na]);
+                } else if y.needed(port + 1) {
+                    m.actuated_rates(d, y.port(port + 1));
+                }
+                port += 2;
+            }
             for &b in &self.opts.poses {
                 if y.needed(port) {
                     write_pose(d, b, y.port(port));

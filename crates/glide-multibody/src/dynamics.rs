@@ -862,14 +862,7 @@ impl Mechanism {
     /// does not need it).
     pub fn joint_rates(&self, d: &Data, qd: &mut [f64]) {
         for (slot, &j) in self.file_order.iter().enumerate() {
-            let jt = &self.joints[j];
-            qd[slot] = if let Some(k) = jt.coord {
-                d.qd[k]
-            } else if let Some(row) = jt.cut.and_then(|c| self.cut_coord[c]) {
-                self.row_rate(d, &row)
-            } else {
-                0.0
-            };
+            qd[slot] = self.joint_rate(d, j);
         }
     }
 
@@ -877,16 +870,48 @@ impl Mechanism {
     /// or displacement across them; fixed joints: 0), after positions and velocities.
     pub fn joint_states(&self, d: &mut Data, q: &mut [f64], qd: &mut [f64]) {
         for (slot, &j) in self.file_order.iter().enumerate() {
-            let jt = &self.joints[j];
-            let (a, b) = if let Some(k) = jt.coord {
-                (d.q[k], d.qd[k])
-            } else if let Some(row) = jt.cut.and_then(|c| self.cut_coord[c]) {
-                self.cut_coord_state(d, &row)
-            } else {
-                (0.0, 0.0)
-            };
-            q[slot] = a;
-            qd[slot] = b;
+            (q[slot], qd[slot]) = self.joint_state(d, j);
+        }
+    }
+
+    /// [`Mechanism::joint_states`] of the force-actuated joints only, in [`Mechanism::actuated`] order
+    /// (the order of the forces).
+    pub fn actuated_states(&self, d: &mut Data, q: &mut [f64], qd: &mut [f64]) {
+        for (i, &j) in self.actuated.iter().enumerate() {
+            (q[i], qd[i]) = self.joint_state(d, j);
+        }
+    }
+
+    /// [`Mechanism::joint_rates`] of the force-actuated joints only.
+    pub fn actuated_rates(&self, d: &Data, qd: &mut [f64]) {
+        for (i, &j) in self.actuated.iter().enumerate() {
+            qd[i] = self.joint_rate(d, j);
+        }
+    }
+
+    /// Position and rate of joint `j` (storage index).
+    #[inline]
+    fn joint_state(&self, d: &mut Data, j: usize) -> (f64, f64) {
+        let jt = &self.joints[j];
+        if let Some(k) = jt.coord {
+            (d.q[k], d.qd[k])
+        } else if let Some(row) = jt.cut.and_then(|c| self.cut_coord[c]) {
+            self.cut_coord_state(d, &row)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// Rate of joint `j` (storage index).
+    #[inline]
+    fn joint_rate(&self, d: &Data, j: usize) -> f64 {
+        let jt = &self.joints[j];
+        if let Some(k) = jt.coord {
+            d.qd[k]
+        } else if let Some(row) = jt.cut.and_then(|c| self.cut_coord[c]) {
+            self.row_rate(d, &row)
+        } else {
+            0.0
         }
     }
 }
@@ -1072,6 +1097,37 @@ mod tests {
             }
         }
         assert!(cut_rates > 0, "some case has a cut joint with a coordinate");
+    }
+
+    #[test]
+    fn the_actuated_joints_outputs_are_their_entries_of_the_joint_outputs() {
+        // Second method: the full joint outputs at the actuated joints' file slots, bit for bit, in the
+        // order of the force input (the Isoglide3's three sliders: file slots 0, 4 and 8).
+        for m in cases() {
+            let na = m.actuated().len();
+            if na == 0 {
+                continue;
+            }
+            let mut d = Data::new(&m);
+            let nj = m.n_joints();
+            for s in [-1.0, 0.5, 2.0] {
+                state(&m, &mut d, s);
+                let (mut q, mut qd) = (vec![0.0; nj], vec![0.0; nj]);
+                m.joint_states(&mut d, &mut q, &mut qd);
+                let (mut qa, mut qda, mut ra) = (vec![9.0; na], vec![9.0; na], vec![9.0; na]);
+                m.actuated_states(&mut d, &mut qa, &mut qda);
+                m.actuated_rates(&d, &mut ra);
+                let slots: Vec<usize> = m.actuated().iter().map(|&j| m.file_slot(j)).collect();
+                for (i, &slot) in slots.iter().enumerate() {
+                    assert_eq!(qa[i].to_bits(), q[slot].to_bits(), "{}", m.name);
+                    assert_eq!(qda[i].to_bits(), qd[slot].to_bits(), "{}", m.name);
+                    assert_eq!(ra[i].to_bits(), qd[slot].to_bits(), "{}", m.name);
+                }
+                if m.name.starts_with("Isoglide3") {
+                    assert_eq!(slots, [0, 4, 8]);
+                }
+            }
+        }
     }
 
     /// A state near the assembly: independent coordinates moved a little, with rates.
