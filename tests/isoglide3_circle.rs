@@ -177,7 +177,7 @@ fn the_actuators_energy_balance_closes() {
     let mut blocks = String::from("\"pw\": Mux(inputs: 5),\n");
     let mut conns = String::from(
         "(\"motors.voltage\", \"pw.in1\"), (\"motors.current\", \"pw.in2\"), (\"motors.force\", \"pw.in3\"),\n\
-         (\"rates\", \"pw.in4\"), (\"motors.speed\", \"pw.in5\"),\n",
+         (\"robot.qd_actuated\", \"pw.in4\"), (\"motors.speed\", \"pw.in5\"),\n",
     );
     for (name, expr) in [
         ("elec", &p_elec),

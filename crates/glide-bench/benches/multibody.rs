@@ -146,6 +146,17 @@ fn rhs_solve_and_dynamics(b: Bencher) {
 /// 10 s of Isoglide3 motion at a 1 ms rk4 step through the engine (`glide_bench::IG3_MOTION`).
 #[divan::bench(sample_count = 10)]
 fn ig3_10s_rk4_1ms(b: Bencher) {
+    motion(b, glide_bench::IG3_MOTION);
+}
+
+/// The same with the sliders read from every joint's outputs through two `Selector`s
+/// (`glide_bench::ig3_motion_all_joints`, the model of `ig3_10s_rk4_1ms` before the actuated-joint outputs).
+#[divan::bench(sample_count = 10)]
+fn ig3_10s_rk4_1ms_all_joints(b: Bencher) {
+    motion(b, &glide_bench::ig3_motion_all_joints());
+}
+
+fn motion(b: Bencher, text: &str) {
     let mut reg = glide_core::Registry::new();
     glide_blocks::register(&mut reg).expect("register");
     glide_multibody::block::register(&mut reg).expect("register");
@@ -153,7 +164,7 @@ fn ig3_10s_rk4_1ms(b: Bencher) {
 
     let l = glide_diagram::load_str(
         "ig3_motion.ron",
-        glide_bench::IG3_MOTION,
+        text,
         std::path::Path::new("."),
         &reg,
         &glide_diagram::LoadOptions::default(),

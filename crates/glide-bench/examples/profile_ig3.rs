@@ -1,7 +1,9 @@
 //! Runs the Isoglide3 for profilers (`valgrind --tool=callgrind`, `perf`): by default 1 s of the
 //! `ig3_10s_rk4_1ms` benchmark's model (the mechanism in motion, 1 ms rk4); `--seconds T` changes the
 //! simulated time, `--diagram FILE` runs a diagram file instead (e.g. `diagrams/isoglide3_circle.ron`), and
-//! `--method NAME` changes the fixed-step method (`euler` for a one-evaluation step, as in MuJoCo's default).
+//! `--method NAME` changes the fixed-step method (`euler` for a one-evaluation step, as in MuJoCo's default), and
+//! `--all-joints` runs the benchmark's model that reads the sliders from every joint's outputs
+//! (`ig3_10s_rk4_1ms_all_joints`).
 
 use glide_core::{Context, Method, SimOptions, SolverOptions, simulate};
 
@@ -26,9 +28,15 @@ fn main() {
             (l, o)
         }
         None => {
+            let all = std::env::args().any(|a| a == "--all-joints");
+            let text = if all {
+                glide_bench::ig3_motion_all_joints()
+            } else {
+                glide_bench::IG3_MOTION.to_string()
+            };
             let l = glide_diagram::load_str(
                 "ig3_motion.ron",
-                glide_bench::IG3_MOTION,
+                &text,
                 std::path::Path::new("."),
                 &reg,
                 &opts,

@@ -170,7 +170,8 @@ pub fn mixed_100() -> Model {
 
 /// Ten seconds of Isoglide3 motion: the slider forces are the static ones at the home pose plus 20 N sines at
 /// 0.5 Hz (three phases) and a spring-damper about home (400 N/m, 40 N·s/m, through Gain and Sum blocks), so
-/// the platform keeps moving, about ±6 cm at up to 0.2 m/s, without leaving the workspace. The model of the
+/// the platform keeps moving, about ±6 cm at up to 0.2 m/s, without leaving the workspace. The spring-damper
+/// reads the sliders from the mechanism's `q_actuated` and `qd_actuated` outputs. The model of the
 /// `ig3_10s_rk4_1ms` benchmark and the `profile_ig3` example.
 ///
 /// (A robot merely holding its pose is no benchmark: its state changes by less than an ulp per stage, so the
@@ -182,8 +183,6 @@ pub const IG3_MOTION: &str = r#"Diagram(
                       phase: [0.0, 1.5707963267948966, 0.7],
                       bias: [0.5437582576711963, -7.862518814273431, 74.2274163085558]),
         "robot": Ig3Mechanism(),
-        "d": Selector(indices: [0, 4, 8]),
-        "v": Selector(indices: [0, 4, 8]),
         "offset": Sum(signs: "+-"),
         "home": Constant(value: [0.5, 0.25, 0.35]),
         "spring": Gain(k: -400.0),
@@ -191,9 +190,33 @@ pub const IG3_MOTION: &str = r#"Diagram(
         "force": Sum(signs: "+++"),
     },
     connections: [
-        ("robot.q", "d"), ("robot.qd", "v"),
-        ("d", "offset.in1"), ("home", "offset.in2"), ("offset", "spring"), ("v", "damper"),
+        ("robot.q_actuated", "offset.in1"), ("home", "offset.in2"), ("offset", "spring"),
+        ("robot.qd_actuated", "damper"),
         ("drive", "force.in1"), ("spring", "force.in2"), ("damper", "force.in3"),
         ("force", "robot.force"),
     ],
 )"#;
+
+/// [`IG3_MOTION`] with the sliders picked out of every joint's position and rate (`q`, `qd`, all twelve
+/// joints, the two cut joints' angles included) by two `Selector`s: the model the `ig3_10s_rk4_1ms`
+/// benchmark ran until the mechanism had the actuated joints' outputs (`ig3_10s_rk4_1ms_all_joints`).
+pub fn ig3_motion_all_joints() -> String {
+    IG3_MOTION
+        .replacen(
+            r#""robot": Ig3Mechanism(),"#,
+            r#""robot": Ig3Mechanism(),
+        "d": Selector(indices: [0, 4, 8]),
+        "v": Selector(indices: [0, 4, 8]),"#,
+            1,
+        )
+        .replacen(
+            r#"("robot.q_actuated", "offset.in1")"#,
+            r#"("robot.q", "d"), ("d", "offset.in1")"#,
+            1,
+        )
+        .replacen(
+            r#"("robot.qd_actuated", "damper")"#,
+            r#"("robot.qd", "v"), ("v", "damper")"#,
+            1,
+        )
+}
