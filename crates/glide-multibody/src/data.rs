@@ -752,21 +752,9 @@ impl Mechanism {
         let ni = self.ind.len();
         let m = ni + 1;
         // One solve for the correction and the velocity map: J_V [Δ | N_V] = [−Φ | −J_U], row-major in t1.
-        let mut err: f64 = 0.0;
-        let sel = |i: usize| &self.rows[self.sel_rows[i]];
-        for run in self.sel_runs.iter().cloned() {
-            let (rp, rc) = self.row_points(d, sel(run.start));
-            for i in run {
-                let p = self.row_phi_at(d, sel(i), rp, rc);
-                d.t1[i * m] = -p;
-                err = max_abs(err, p);
-            }
-        }
-        if !err.is_finite() {
+        if let Err(e) = self.selected_phi(d, m) {
             d.sc_valid = false;
-            return Err(MechError::Solve(
-                "the joint coordinates are not finite".into(),
-            ));
+            return Err(e);
         }
         let n = self.n_coords();
         let mut map_ready = false;
@@ -816,8 +804,9 @@ impl Mechanism {
     /// state: `shift` is kept for [`Mechanism::stabilized_dependent_rates`], as a correction would be.
     ///
     /// Returns `Ok(false)`, with the poses but not the velocities evaluated, when the shifted point is off
-    /// the constraints by more than 1e-6 (scaled by the characteristic length): the caller then corrects
-    /// with [`Mechanism::set_state`].
+    /// the constraints by more than 1e-3 (times the characteristic length): the caller then corrects with
+    /// [`Mechanism::set_state`]. Stage points lie off them by the constraint manifold's curvature, about
+    /// `h² |u̇|² / L`, far below that.
     pub fn set_state_shifted(
         &self,
         d: &mut Data,
@@ -834,26 +823,35 @@ impl Mechanism {
         }
         d.sc_valid = false;
         self.fk(d);
-        let mut err: f64 = 0.0;
-        let sel = |i: usize| &self.rows[self.sel_rows[i]];
-        for run in self.sel_runs.iter().cloned() {
-            let (rp, rc) = self.row_points(d, sel(run.start));
-            for i in run {
-                err = max_abs(err, self.row_phi_at(d, sel(i), rp, rc));
-            }
-        }
-        if !err.is_finite() {
-            return Err(MechError::Solve(
-                "the joint coordinates are not finite".into(),
-            ));
-        }
-        if err > 1e-3 * self.char_len.max(1.0) {
+        if self.selected_phi(d, 1)? > 1e-3 * self.char_len.max(1.0) {
             return Ok(false);
         }
         self.factor_dependent(d)?;
         d.delta[..shift.len()].copy_from_slice(shift);
         self.velocity_map(d, ud);
         Ok(true)
+    }
+
+    /// The selected rows' values negated into `d.t1` (row `i` at `i * stride`), returning the largest
+    /// magnitude; an error if a value is not finite (after [`Mechanism::fk`]).
+    fn selected_phi(&self, d: &mut Data, stride: usize) -> Result<f64, MechError> {
+        let mut err: f64 = 0.0;
+        let sel = |i: usize| &self.rows[self.sel_rows[i]];
+        for run in self.sel_runs.iter().cloned() {
+            let (rp, rc) = self.row_points(d, sel(run.start));
+            for i in run {
+                let p = self.row_phi_at(d, sel(i), rp, rc);
+                d.t1[i * stride] = -p;
+                err = max_abs(err, p);
+            }
+        }
+        if err.is_finite() {
+            Ok(err)
+        } else {
+            Err(MechError::Solve(
+                "the joint coordinates are not finite".into(),
+            ))
+        }
     }
 
     /// Moves the body poses and joint axes by the small dependent-coordinate increments in `d.t2` (a twist
