@@ -278,24 +278,19 @@ impl Slot {
     /// Whether the evaluation in `data` was made for exactly the key in `next` (bitwise). If not, the slot is
     /// marked stale until [`Slot::commit`].
     fn reuse(&mut self) -> bool {
-        if self.valid
-            && self
-                .key
-                .iter()
-                .zip(&self.next)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
-        {
-            return true;
-        }
-        self.valid = false;
-        self.diag = None;
-        false
+        self.reuse_upto(self.key.len(), false)
     }
 
     /// [`Slot::reuse`] on the key's first `n` values, for an evaluation that made its own correction.
     fn reuse_fresh(&mut self, n: usize) -> bool {
+        self.reuse_upto(n, true)
+    }
+
+    /// Whether the evaluation in `data` matches the key's first `n` values bitwise (and, with `fresh`,
+    /// made its own correction); if not, the slot is marked stale until [`Slot::commit`].
+    fn reuse_upto(&mut self, n: usize, fresh: bool) -> bool {
         if self.valid
-            && self.fresh
+            && (self.fresh || !fresh)
             && self.key[..n]
                 .iter()
                 .zip(&self.next[..n])
