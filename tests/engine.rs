@@ -51,14 +51,18 @@ fn oscillator_error(l: &Loaded, method: Method, h: f64) -> f64 {
 #[test]
 fn fixed_step_orders_of_accuracy_on_the_harmonic_oscillator() {
     // The order p follows from the errors at h and h/2: p = log2(e(h) / e(h/2)). Theory: euler 1, heun 2,
-    // rk4 4.
+    // ode3 and kutta3 3, rk4 4.
     let l = load("harmonic_oscillator.ron");
     let p = |m, h: f64| (oscillator_error(&l, m, h) / oscillator_error(&l, m, h / 2.0)).log2();
     let euler = p(Method::Euler, 1e-4);
     let heun = p(Method::Heun, 1e-3);
+    let ode3 = p(Method::Ode3, 4e-3);
+    let kutta3 = p(Method::Kutta3, 4e-3);
     let rk4 = p(Method::Rk4, 2e-2);
     assert!((euler - 1.0).abs() < 0.2, "euler order {euler}");
     assert!((heun - 2.0).abs() < 0.2, "heun order {heun}");
+    assert!((ode3 - 3.0).abs() < 0.2, "ode3 order {ode3}");
+    assert!((kutta3 - 3.0).abs() < 0.2, "kutta3 order {kutta3}");
     assert!((rk4 - 4.0).abs() < 0.2, "rk4 order {rk4}");
 }
 

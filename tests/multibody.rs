@@ -94,7 +94,7 @@ fn the_mechanism_keeps_each_solvers_order_through_its_loop_closure() {
     // solver's stages up to the next major time add that same correction to their states and make no new
     // one. So within a step the derivative is one smooth function of the state, and each method keeps its
     // order: p = log2(e(h) / e(h/2)) for the platform's position after 0.5 s, against rk4 at 1/16 ms.
-    // Theory: heun 2, rk4 4. Measured with the drift stabilisation off, which otherwise leaves rk4 a floor
+    // Theory: heun 2, kutta3 3, rk4 4. Measured with the drift stabilisation off, which otherwise leaves rk4 a floor
     // of about 1e-9 m at these steps (far below anything the runs report). The test fails when the stages
     // are a different function from the major time's: with the stages falling back to their own correction
     // once their points are 1e-6 off the constraints (at 8 ms steps the stage points are that far off, by
@@ -122,8 +122,10 @@ fn the_mechanism_keeps_each_solvers_order_through_its_loop_closure() {
     };
     let order = |method: Method, h: f64| (err(method, h) / err(method, h / 2.0)).log2();
     let (heun, rk4_order) = (order(Method::Heun, 2e-3), order(Method::Rk4, 8e-3));
-    eprintln!("heun order {heun:.3}, rk4 order {rk4_order:.3}");
+    let kutta3 = order(Method::Kutta3, 2e-3);
+    eprintln!("heun order {heun:.3}, kutta3 order {kutta3:.3}, rk4 order {rk4_order:.3}");
     assert!((heun - 2.0).abs() < 0.2, "heun order {heun}");
+    assert!((kutta3 - 3.0).abs() < 0.2, "kutta3 order {kutta3}");
     assert!((rk4_order - 4.0).abs() < 0.3, "rk4 order {rk4_order}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1,4 +1,4 @@
-//! ODE solvers: fixed-step `euler`, `heun` and `rk4`, variable-step `ode23` (Bogacki–Shampine 3(2)) and `ode45`
+//! ODE solvers: fixed-step `euler`, `heun`, `ode3`, `kutta3` and `rk4`, variable-step `ode23` (Bogacki–Shampine 3(2)) and `ode45`
 //! (Dormand–Prince 5(4)), each with dense output so results can be sampled between steps.
 //!
 //! A solver here is an explicit Runge–Kutta tableau plus an interpolant; the engine ([`crate::simulate`])
@@ -14,6 +14,12 @@ pub enum Method {
     Euler,
     /// Heun's method (explicit trapezoidal rule), fixed step, order 2 (Simulink `ode2`).
     Heun,
+    /// Bogacki–Shampine's third-order formula at a fixed step, without its error estimate, order 3
+    /// (Simulink `ode3`, its default fixed-step solver): three evaluations, at 0, h/2 and 3h/4.
+    Ode3,
+    /// Kutta's third-order rule, fixed step, order 3: three evaluations, at 0, h/2 and h, weighted as in
+    /// Simpson's rule (1/6, 4/6, 1/6), so an input that varies within the step is averaged as by `rk4`.
+    Kutta3,
     /// Classical Runge–Kutta, fixed step, order 4.
     Rk4,
     /// Bogacki–Shampine 3(2), variable step (MATLAB `ode23`).
@@ -24,9 +30,11 @@ pub enum Method {
 
 impl Method {
     /// All methods with their names.
-    pub const ALL: [(&'static str, Method); 5] = [
+    pub const ALL: [(&'static str, Method); 7] = [
         ("euler", Method::Euler),
         ("heun", Method::Heun),
+        ("ode3", Method::Ode3),
+        ("kutta3", Method::Kutta3),
         ("rk4", Method::Rk4),
         ("ode23", Method::Ode23),
         ("ode45", Method::Ode45),
@@ -42,6 +50,7 @@ impl Method {
         match self {
             Method::Euler => 1,
             Method::Heun => 2,
+            Method::Ode3 | Method::Kutta3 => 3,
             Method::Rk4 => 4,
             Method::Ode23 => 3,
             Method::Ode45 => 5,
@@ -52,6 +61,8 @@ impl Method {
         match self {
             Method::Euler => &EULER,
             Method::Heun => &HEUN,
+            Method::Ode3 => &BS3,
+            Method::Kutta3 => &KUTTA3,
             Method::Rk4 => &RK4,
             Method::Ode23 => &BS23,
             Method::Ode45 => &DP45,
@@ -175,6 +186,27 @@ const HEUN: Tableau = Tableau {
     b: &[0.5, 0.5],
     e: None,
     err_order: 2,
+};
+
+// The propagating formula of Bogacki & Shampine (1989) (see BS23 below) on its own.
+const BS3: Tableau = Tableau {
+    stages: 3,
+    c: &[0.0, 0.5, 0.75],
+    a: &[&[], &[0.5], &[0.0, 0.75]],
+    b: &[2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0],
+    e: None,
+    err_order: 3,
+};
+
+// Kutta (1901), "Beitrag zur näherungsweisen Integration totaler Differentialgleichungen"; Hairer, Nørsett &
+// Wanner, Solving ODEs I, Table II.1.1.
+const KUTTA3: Tableau = Tableau {
+    stages: 3,
+    c: &[0.0, 0.5, 1.0],
+    a: &[&[], &[0.5], &[-1.0, 2.0]],
+    b: &[1.0 / 6.0, 2.0 / 3.0, 1.0 / 6.0],
+    e: None,
+    err_order: 3,
 };
 
 const RK4: Tableau = Tableau {
@@ -394,6 +426,16 @@ pub(crate) fn interpolate(
                 out[i] = x0[i] + h * (b1 * k[0][i] + b2 * k[1][i]);
             }
         }
+        Method::Ode3 | Method::Kutta3 => {
+            // A continuous extension of order 2 (Σ bᵢ(s) = s, Σ bᵢ(s) cᵢ = s²/2, bᵢ(1) = bᵢ): b₁ = s − (1 − b₁) s²,
+            // bᵢ = bᵢ s² for the later stages.
+            let tab = method.tableau();
+            let s2 = s * s;
+            let (b1, b2, b3) = (s - (1.0 - tab.b[0]) * s2, tab.b[1] * s2, tab.b[2] * s2);
+            for i in 0..out.len() {
+                out[i] = x0[i] + h * (b1 * k[0][i] + b2 * k[1][i] + b3 * k[2][i]);
+            }
+        }
         Method::Rk4 => {
             // Continuous extension of classical RK4 (order 3), e.g. Hairer, Nørsett & Wanner, Sec. II.6.
             let s2 = s * s;
@@ -455,7 +497,7 @@ mod tests {
 
     #[test]
     fn tableaus_are_consistent() {
-        for t in [&EULER, &HEUN, &RK4, &BS23, &DP45] {
+        for t in [&EULER, &HEUN, &BS3, &KUTTA3, &RK4, &BS23, &DP45] {
             consistent(t);
         }
     }
@@ -480,6 +522,37 @@ mod tests {
                 "θ = {s}: {} vs {}",
                 out[0],
                 t * t / 2.0
+            );
+        }
+    }
+
+    #[test]
+    fn third_order_rules_integrate_a_quadratic_rate_exactly_and_their_extensions_a_linear_one() {
+        // Order 3 means the weights integrate polynomials of degree 2 exactly: for x' = t² (no state), one
+        // step from t0 gives x0 + ((t0 + h)³ − t0³)/3. Their order-2 continuous extensions are exact for
+        // x' = t at every θ and end at the step's solution at θ = 1.
+        let (t0, h) = (0.3, 0.1);
+        for m in [Method::Ode3, Method::Kutta3] {
+            let tab = m.tableau();
+            let k2: Vec<Vec<f64>> = tab.c.iter().map(|c| vec![(t0 + c * h).powi(2)]).collect();
+            let step: f64 = tab.b.iter().zip(&k2).map(|(b, k)| b * k[0]).sum::<f64>() * h;
+            let exact = ((t0 + h).powi(3) - t0.powi(3)) / 3.0;
+            assert!((step - exact).abs() < 1e-17, "{m}: {step} vs {exact}");
+            let k1: Vec<Vec<f64>> = tab.c.iter().map(|c| vec![t0 + c * h]).collect();
+            let x0 = [t0 * t0 / 2.0];
+            let x1 = [(t0 + h) * (t0 + h) / 2.0];
+            for i in 0..=10 {
+                let s = i as f64 / 10.0;
+                let mut out = [0.0];
+                interpolate(m, s, h, &x0, &x1, &k1, &mut out);
+                let t = t0 + s * h;
+                assert!((out[0] - t * t / 2.0).abs() < 1e-16, "{m} θ = {s}");
+            }
+            let mut end = [0.0];
+            interpolate(m, 1.0, h, &x0, &x1, &k2, &mut end);
+            assert!(
+                (end[0] - x0[0] - step).abs() < 1e-17,
+                "{m}: ends at the step"
             );
         }
     }
