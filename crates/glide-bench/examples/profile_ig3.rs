@@ -57,7 +57,9 @@ fn main() {
     };
     sim.stop_time = sim.start_time + secs;
     if let Some(m) = arg("--method") {
-        sim.solver.method = m.parse().expect("--method euler|heun|ode3|kutta3|rk4|ode23|ode45");
+        sim.solver.method = m
+            .parse()
+            .expect("--method euler|heun|ode3|kutta3|rk4|ode23|ode45");
     }
     let mut ctx = Context::new(&l.model);
     let t = std::time::Instant::now();

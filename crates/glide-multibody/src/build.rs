@@ -1222,7 +1222,19 @@ fn partition(
             }
         }
     }
-    dep.sort_unstable();
+    // Columns that one cut joint's rows reach come first, cut by cut (the rows' order), then the ones several
+    // reach: an arrowhead. Partial pivoting then keeps the zeros of each cut's rows in the other cuts'
+    // columns, and the LU skips the rows they leave untouched.
+    let reached = |k: usize| {
+        let mut cuts = sel
+            .iter()
+            .map(|&r| &m.rows[r])
+            .filter(|row| m.path[row.parent].contains(&k) || m.path[row.child].contains(&k))
+            .map(|row| row.cut);
+        let first = cuts.next();
+        (cuts.any(|c| Some(c) != first), first)
+    };
+    dep.sort_unstable_by_key(|&k| (reached(k), k));
     let mut ind: Vec<usize> = (0..n)
         .filter(|k| !dep.contains(k) && class(*k) != 2)
         .collect();

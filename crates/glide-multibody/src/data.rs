@@ -489,14 +489,11 @@ impl Mechanism {
                 // columns' nonzero part: the same numbers as the general dot products below (their other
                 // terms are exact zeros).
                 match row.kind {
-                    RowKind::Point(c) => {
-                        for &(k, l, _) in &cc {
-                            o[k] += l[c];
-                        }
-                        for &(k, l, _) in &pc {
-                            o[k] -= l[c];
-                        }
-                    }
+                    // The component as a constant: indexing a column by a run-time one copied it to the
+                    // stack first, and read it back through a store-to-load forward, per entry.
+                    RowKind::Point(0) => point_row::<0>(o, &cc, &pc),
+                    RowKind::Point(1) => point_row::<1>(o, &cc, &pc),
+                    RowKind::Point(_) => point_row::<2>(o, &cc, &pc),
                     RowKind::Dot { .. } | RowKind::Angle { .. } => {
                         let m = self.row_map_at(d, row, rp, rc);
                         for &(k, _, a) in &cc {
@@ -632,9 +629,11 @@ impl Mechanism {
         let r = self.sel_rows.len();
         let mut js = std::mem::take(&mut d.jsel);
         self.selected_jacobian(d, &mut js);
-        for i in 0..r {
-            for (c, &k) in self.dep.iter().enumerate() {
-                d.lu[i * r + c] = js[i * n + k];
+        // (No rows, no chunks: a chunk size of 1 over the empty slice keeps `chunks_exact` from panicking.)
+        let rows = d.lu[..r * r].chunks_exact_mut(r.max(1));
+        for (lu_row, js_row) in rows.zip(js.chunks_exact(n.max(1))) {
+            for (x, &k) in lu_row.iter_mut().zip(&self.dep) {
+                *x = js_row[k];
             }
         }
         d.jsel = js;
@@ -1038,6 +1037,18 @@ impl Mechanism {
             RowKind::Point(_) | RowKind::Perp { .. } => 1.0 / self.char_len,
             _ => 1.0,
         }
+    }
+}
+
+/// A `Point` row (component `C` of the child's frame point velocity less the parent's) from the cut
+/// joint's two paths' velocity columns.
+#[inline(always)]
+fn point_row<const C: usize>(o: &mut [f64], cc: &[(usize, V3, V3)], pc: &[(usize, V3, V3)]) {
+    for col in cc {
+        o[col.0] += col.1[C];
+    }
+    for col in pc {
+        o[col.0] -= col.1[C];
     }
 }
 
