@@ -380,7 +380,7 @@ impl Mechanism {
     #[inline(always)]
     fn row_phi_at(&self, d: &Data, r: &Row, rp: V3, rc: V3) -> f64 {
         match r.kind {
-            RowKind::Point(i) => rc[i] - rp[i],
+            RowKind::Point(i) => comp(&rc, i) - comp(&rp, i),
             RowKind::Dot { u, w } => (d.rot[r.parent] * u).dot(&(d.rot[r.child] * w)),
             RowKind::Perp { u } => (d.rot[r.parent] * u).dot(&(rc - rp)),
             RowKind::Angle { e, x, xc } => {
@@ -573,7 +573,7 @@ impl Mechanism {
         let (p, c) = (r.parent, r.child);
         let (wp, wc) = (d.w[p], d.w[c]);
         match r.kind {
-            RowKind::Point(i) => (k.ac - k.ap)[i],
+            RowKind::Point(i) => comp(&k.ac, i) - comp(&k.ap, i),
             RowKind::Dot { u, w } => {
                 let (uw, ww) = (d.rot[p] * u, d.rot[c] * w);
                 (d.al[c] - d.al[p]).dot(&ww.cross(&uw))
@@ -1037,6 +1037,17 @@ impl Mechanism {
             RowKind::Point(_) | RowKind::Perp { .. } => 1.0 / self.char_len,
             _ => 1.0,
         }
+    }
+}
+
+/// Component `i` of `v` by a branch, not by indexing: an index known only at run time made the vector go
+/// through the stack.
+#[inline(always)]
+fn comp(v: &V3, i: usize) -> f64 {
+    match i {
+        0 => v.x,
+        1 => v.y,
+        _ => v.z,
     }
 }
 
