@@ -76,16 +76,20 @@ fn pid_meets_two_millimetres_and_computed_torque_is_five_times_better() {
 }
 
 #[test]
-fn rk4_at_the_controllers_period_gives_the_figures_of_a_twenty_times_finer_step() {
-    // The circle diagrams run rk4 at 1 ms, the controllers' period. The reference is the same diagram at
-    // 0.05 ms. The encoders' quantisation is taken out (2·10⁹ counts per revolution): with it, the figures
-    // jump between neighbouring count sequences by more than any solver error (docs/isoglide3.md,
-    // "Choosing the solver"). Measured over these 3 s: the maximum error within 3e-6 and the RMS error
-    // within 5e-6 of the reference, the peak forces within 2 % (the z peak, in the start transient,
-    // within 0.4 %). Heun's method at 1 ms is 9 % off in the z peak force: after each voltage step the
-    // current settles with τ = 0.27 ms, and its two samples per step miss that transient's impulse.
+fn the_diagrams_solver_at_the_controllers_period_gives_the_figures_of_a_twenty_times_finer_rk4_step()
+ {
+    // The circle diagrams run Kutta's third-order rule at 1 ms, the controllers' period. The reference is
+    // the same diagram under rk4 at 0.05 ms. The encoders' quantisation is taken out (2·10⁹ counts per
+    // revolution): with it, the figures jump between neighbouring count sequences by more than any solver
+    // error (docs/isoglide3.md, "Choosing the solver"). Measured over these 3 s: the maximum and RMS errors
+    // within 3.2e-6 and 4.4e-6 of the reference, the peak forces within 1.7 % (the z peak, in the start
+    // transient, within 0.45 %; rk4 at 1 ms: 0.36 %). rk4 at 1 ms, the second method, gives the same errors
+    // to 1.3e-7 and the same peak forces to 8.3e-4. Heun's method at 1 ms is 9 %
+    // off in the z peak force: after each voltage step the current settles with τ = 0.27 ms, and its two
+    // samples per step (weights 1/2, 1/2) miss that transient's impulse; kutta3 and rk4 weight the step's
+    // start, middle and end 1/6, 4/6, 1/6.
     let l0 = load("isoglide3_circle.ron");
-    assert_eq!(l0.options.solver.method, Method::Rk4);
+    assert_eq!(l0.options.solver.method, Method::Kutta3);
     assert_eq!(l0.options.solver.step, Some(1e-3));
     let text = std::fs::read_to_string(diagrams().join("isoglide3_circle.ron"))
         .unwrap()
@@ -94,8 +98,9 @@ fn rk4_at_the_controllers_period_gives_the_figures_of_a_twenty_times_finer_step(
             "Encoder(counts_per_rev: 2e9,",
             1,
         );
-    let figures = |step: f64| {
+    let figures = |method: Method, step: f64| {
         let mut l = load_text("fine.ron", &text);
+        l.options.solver.method = method;
         l.options.solver.step = Some(step);
         let (_, m) = run(&l, 3.0);
         let peaks = match m.iter().find(|(n, _)| n == "peak_force_n") {
@@ -104,27 +109,34 @@ fn rk4_at_the_controllers_period_gives_the_figures_of_a_twenty_times_finer_step(
         };
         (number(&m, "max_error_m"), number(&m, "rms_error_m"), peaks)
     };
-    let (coarse, fine) = (figures(1e-3), figures(5e-5));
-    eprintln!("rk4 1 ms {coarse:?}\nrk4 0.05 ms {fine:?}");
+    let coarse = figures(Method::Kutta3, 1e-3);
+    let rk4 = figures(Method::Rk4, 1e-3);
+    let fine = figures(Method::Rk4, 5e-5);
+    eprintln!("kutta3 1 ms {coarse:?}\nrk4 1 ms {rk4:?}\nrk4 0.05 ms {fine:?}");
     let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
     assert!(
-        rel(coarse.0, fine.0) < 5e-5,
+        rel(coarse.0, fine.0) < 1e-5,
         "max error {coarse:?} vs {fine:?}"
     );
     assert!(
-        rel(coarse.1, fine.1) < 2e-5,
+        rel(coarse.1, fine.1) < 1e-5,
         "RMS error {coarse:?} vs {fine:?}"
     );
     for k in 0..3 {
         assert!(
-            rel(coarse.2[k], fine.2[k]) < 3e-2,
+            rel(coarse.2[k], fine.2[k]) < 2e-2,
             "peak force {k}: {coarse:?} vs {fine:?}"
+        );
+        assert!(
+            rel(coarse.2[k], rk4.2[k]) < 2e-3,
+            "peak force {k}: kutta3 {coarse:?} vs rk4 {rk4:?}"
         );
     }
     assert!(
         rel(coarse.2[2], fine.2[2]) < 1e-2,
         "z peak force: {coarse:?} vs {fine:?}"
     );
+    assert!(rel(coarse.0, rk4.0) < 1e-4 && rel(coarse.1, rk4.1) < 1e-4);
 }
 
 #[test]
@@ -201,9 +213,9 @@ fn the_actuators_energy_balance_closes() {
         );
     let l = load_text("energy.ron", &text);
     // At 0.2 ms. After each 1 ms voltage step the current settles with τ = 0.27 ms, and the diagram's 1 ms
-    // step integrates the powers across that transient only roughly: the balance closes to 4.5e-3 there,
-    // 6e-4 at 0.5 ms, 1.9e-5 at 0.2 ms and 1.2e-6 at 0.1 ms (the model conserves energy; the quadrature
-    // does not resolve the transient).
+    // step integrates the powers across that transient only roughly: with the diagram's kutta3 the balance
+    // closes to 4.2e-3 there, 5.8e-4 at 0.5 ms, 2.4e-5 at 0.2 ms and 2.1e-6 at 0.1 ms (the model conserves
+    // energy; the quadrature does not resolve the transient).
     let mut l = l;
     l.options.solver.step = Some(2e-4);
     let (ctx, _) = run(&l, 3.0);
