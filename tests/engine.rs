@@ -760,3 +760,71 @@ fn solver_stages_evaluate_only_the_blocks_that_feed_the_derivatives() {
         assert!((x - t.sin()).abs() < 1e-9, "t = {t}: {x} against sin t");
     }
 }
+
+/// A continuous source with three ports, counting the evaluations at which each is needed.
+#[derive(Debug)]
+struct NeedCounter(Arc<Mutex<[usize; 3]>>);
+
+impl Block for NeedCounter {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            vec![],
+            vec![
+                PortDecl::output("read", Width::Fixed(1)),
+                PortDecl::output("logged", Width::Fixed(1)),
+                PortDecl::output("unused", Width::Fixed(1)),
+            ],
+        )
+        .sample_time(SampleTime::Continuous)
+    }
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![1, 1, 1]))
+    }
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let mut n = self.0.lock().unwrap();
+        for (i, count) in n.iter_mut().enumerate() {
+            if y.needed(i) {
+                *count += 1;
+                y.port(i)[0] = cx.t() + i as f64;
+            }
+        }
+        Ok(())
+    }
+}
+
+#[test]
+fn an_output_port_nobody_reads_or_logs_is_never_computed() {
+    // Port `read` feeds an integrator, `logged` is logged, `unused` does neither: the engine asks for the
+    // first two at every major time (plus the stages, for `read`), never for the third, and
+    // `Context::output` reports the third as not computed. Counts: rk4 at 0.1 s over 1 s is 10 steps, 11
+    // major times (t = 0 included) and 3 further stage evaluations per step for `read`.
+    let counts = Arc::new(Mutex::new([0usize; 3]));
+    let mut b = DiagramBuilder::new();
+    b.add("src", Box::new(NeedCounter(counts.clone())));
+    b.add(
+        "x",
+        Box::new(glide::blocks::continuous::Integrator::new(0.0)),
+    );
+    b.connect_str("src.read", "x").unwrap();
+    b.log(glide::core::Endpoint::parse("src.logged").unwrap());
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let out = simulate(&m, &mut ctx, &fixed(Method::Rk4, 0.1, 1.0), &mut ());
+    assert!(out.is_ok(), "{:?}", out.error);
+    let [read, logged, unused] = *counts.lock().unwrap();
+    assert_eq!(unused, 0, "the unused port is never computed");
+    assert!(
+        logged >= 11,
+        "the logged port at every major time: {logged}"
+    );
+    assert_eq!(
+        read,
+        logged + 30,
+        "and the read one at the 3 later stages of each of 10 steps too"
+    );
+    assert_eq!(ctx.output(&m, "src", "logged"), Some(&[1.0 + 1.0][..]));
+    assert_eq!(ctx.output(&m, "src", "read"), Some(&[1.0][..]));
+    assert_eq!(ctx.output(&m, "src", "unused"), None);
+    let x = ctx.recording().column("src.logged[0]").unwrap();
+    assert_eq!(x.first(), Some(&1.0));
+}

@@ -366,15 +366,17 @@ impl<'a> Cx<'a> {
 pub struct Outputs<'a> {
     pub(crate) y: &'a mut [f64],
     pub(crate) r: &'a [(usize, usize)],
-    /// At a solver stage, which ports a block evaluated there reads (`None`: all are read).
+    /// Which ports are read: at a solver stage those a block evaluated there reads, at a major time those
+    /// any block reads or the recording logs (`None`: all are read).
     pub(crate) need: Option<&'a [bool]>,
 }
 
 impl Outputs<'_> {
-    /// Whether output port `i` is read before the block's next evaluation. It is `false` only at a solver
-    /// stage, for a port that reaches no derivative or zero crossing (it feeds sinks or discrete blocks):
-    /// a block may then skip computing that port, whose values nobody reads until the block is evaluated
-    /// again at a major time, where every port is needed.
+    /// Whether output port `i` is read before the block's next evaluation. At a solver stage it is `false`
+    /// for a port that reaches no derivative or zero crossing (it feeds sinks or discrete blocks, which
+    /// read it at major times); at any time it is `false` for a port no block reads and the recording does
+    /// not log, whose values nobody ever reads (`Context::output` reports it as not computed). A block may
+    /// skip computing such a port.
     #[inline(always)]
     pub fn needed(&self, i: usize) -> bool {
         self.need.is_none_or(|n| n[i])

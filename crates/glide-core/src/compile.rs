@@ -710,8 +710,9 @@ impl DiagramBuilder {
                 u: u_start..nu,
                 u_off: u_off_start..y_off_start,
                 pouts: y_offs[b].windows(2).map(|w| (w[0], w[1])).collect(),
-                // Set once every block's inputs are known (`stage_blocks`).
+                // Set once every block's inputs are known (`stage_blocks`, `read_signals`).
                 stage_ports: Box::default(),
+                read_ports: Box::default(),
                 pins: (u_off_start..y_off_start - 1)
                     .zip(&direct)
                     .map(|(k, d)| match d {
@@ -874,13 +875,17 @@ impl DiagramBuilder {
             params.extend_from_slice(&lits.values);
         }
         let (need, read) = stage_blocks(&slots, &copies);
+        let read_any = read_signals(&slots, &copies, &log_src);
         for s in &mut slots {
             let base = s.y.start;
-            s.stage_ports = s
-                .pouts
-                .iter()
-                .map(|&(a, e)| read[base + a..base + e].iter().any(|&r| r))
-                .collect();
+            let ports = |read: &[bool]| {
+                s.pouts
+                    .iter()
+                    .map(|&(a, e)| read[base + a..base + e].iter().any(|&r| r))
+                    .collect()
+            };
+            s.stage_ports = ports(&read);
+            s.read_ports = ports(&read_any);
         }
         let by_order = |f: &dyn Fn(&Slot) -> bool| {
             order
@@ -1399,6 +1404,31 @@ fn stage_blocks(slots: &[Slot], copies: &[Copy]) -> (Vec<bool>, Vec<bool>) {
         }
     }
     (need, read)
+}
+
+/// Which signal values any block reads (an input, direct or gathered, of a block of any rate) or the
+/// recording logs. An output port with none of its values read is not computed, at any time: as Drake
+/// evaluates an output port only when something asks for it.
+fn read_signals(slots: &[Slot], copies: &[Copy], logged: &[usize]) -> Vec<bool> {
+    let n_sig = slots.iter().map(|s| s.y.end).max().unwrap_or(0);
+    let mut read = vec![false; n_sig];
+    for s in slots {
+        let direct = s.pins.iter().filter(|p| p.direct).map(|p| p.a..p.b);
+        let gathered = copies[s.gather.clone()]
+            .iter()
+            .map(|c| c.src..c.src + c.len);
+        for i in direct.chain(gathered).flatten() {
+            if let Some(r) = read.get_mut(i) {
+                *r = true;
+            }
+        }
+    }
+    for &i in logged {
+        if let Some(r) = read.get_mut(i) {
+            *r = true;
+        }
+    }
+    read
 }
 
 #[cfg(test)]

@@ -154,11 +154,16 @@ impl Context {
         &self.sig.b.xd
     }
 
-    /// The value of every output at the end of the last run, by `block.port`.
+    /// The value of an output at the end of the last run, by `block.port`; `None` for an unknown block or
+    /// port, and for a port that no block reads and the recording does not log (it is not computed; log
+    /// it to read it).
     pub fn output(&self, model: &Model, block: &str, port: &str) -> Option<&[f64]> {
         let b = model.block_index(block)?;
         let s = &model.slots[b];
         let p = s.iface.outputs.iter().position(|d| d.name == port)?;
+        if !s.read_ports.get(p).copied().unwrap_or(true) {
+            return None;
+        }
         let offs = &model.offsets[s.y_off.clone()];
         Some(&self.sig.y[s.y.start + offs[p]..s.y.start + offs[p + 1]])
     }

@@ -35,6 +35,8 @@ pub(crate) struct Slot {
     pub(crate) pouts: Box<[(usize, usize)]>,
     /// Per output port, whether a block evaluated at the solver's stages reads it.
     pub(crate) stage_ports: Box<[bool]>,
+    /// Per output port, whether any block reads it or it is logged: the others are never computed.
+    pub(crate) read_ports: Box<[bool]>,
     /// Absolute range in the parameter buffer of each parameter.
     pub(crate) pars: Box<[(usize, usize)]>,
     pub(crate) y: Range<usize>,

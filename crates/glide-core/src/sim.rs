@@ -179,7 +179,11 @@ fn eval_outputs(
     let mut out = Outputs {
         y: mine,
         r: &s.pouts,
-        need: stage.then_some(&*s.stage_ports),
+        need: Some(if stage {
+            &*s.stage_ports
+        } else {
+            &*s.read_ports
+        }),
     };
     s.block
         .outputs(&cx, &mut out)

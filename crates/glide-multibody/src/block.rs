@@ -269,9 +269,12 @@ struct Slot {
     valid: bool,
     /// Whether the evaluation in `data` made its own correction (a major time's), not the last one's shift.
     fresh: bool,
-    /// Kinetic and potential energy and the loop-closure residual at the state of `key`, once computed
-    /// (the major step's outputs and `major_step` share them).
-    diag: Option<(f64, f64, f64)>,
+    /// Kinetic and potential energy at the state of `key`, once computed (at a major time, when the
+    /// `energy` port is read).
+    energy: Option<(f64, f64)>,
+    /// The largest loop-closure residual at the state of `key`, once computed (the major step's outputs
+    /// and `major_step` share it).
+    residual: Option<f64>,
 }
 
 impl Slot {
@@ -299,7 +302,8 @@ impl Slot {
             return true;
         }
         self.valid = false;
-        self.diag = None;
+        self.energy = None;
+        self.residual = None;
         false
     }
 
@@ -308,12 +312,6 @@ impl Slot {
         std::mem::swap(&mut self.key, &mut self.next);
         self.valid = true;
     }
-}
-
-/// Kinetic energy, potential energy and the largest loop-closure residual at the state in `d`.
-fn diagnostics(m: &Mechanism, d: &mut Data) -> (f64, f64, f64) {
-    let (t, v) = m.energy(d);
-    (t, v, m.residual(d))
 }
 
 /// Runs `f` on this thread's buffers for block `id` (made on first use, with keys of `len` values).
@@ -334,7 +332,8 @@ fn with_slot<R>(id: u64, mech: &Mechanism, len: usize, f: impl FnOnce(&mut Slot)
                     next: vec![0.0; len],
                     valid: false,
                     fresh: false,
-                    diag: None,
+                    energy: None,
+                    residual: None,
                 });
                 v.len() - 1
             }
@@ -667,17 +666,23 @@ impl Block for MechanismBlock {
             } else if y.needed(1) {
                 m.joint_rates(d, y.port(1));
             }
-            // Diagnostics are computed at major steps and held in between (they feed scopes and
-            // assertions; the solver's stages do not need them).
-            // The conditioning is the one of the last major step (it costs a dozen small solves).
+            // Diagnostics are computed at major steps, where read, and held in between (they feed scopes
+            // and assertions; the solver's stages do not need them). The conditioning is the one of the
+            // last major step (it costs a dozen small solves).
             if cx.is_major() {
-                let (t, v, res) = *slot.diag.get_or_insert_with(|| diagnostics(m, d));
-                y.port(2).copy_from_slice(&[t, v, t + v]);
-                y.port(3)[0] = res;
+                if y.needed(2) {
+                    let (t, v) = *slot.energy.get_or_insert_with(|| m.energy(d));
+                    y.port(2).copy_from_slice(&[t, v, t + v]);
+                }
+                if y.needed(3) {
+                    y.port(3)[0] = *slot.residual.get_or_insert_with(|| m.residual(d));
+                }
                 y.port(4)[0] = cx.work()[W_DIAG + 4];
             } else {
                 let w = &cx.work()[W_DIAG..W_DIAG + 5];
-                y.port(2).copy_from_slice(&w[..3]);
+                if y.needed(2) {
+                    y.port(2).copy_from_slice(&w[..3]);
+                }
                 y.port(3)[0] = w[3];
                 y.port(4)[0] = w[4];
             }
@@ -797,13 +802,16 @@ impl Block for MechanismBlock {
                 work[W_MINCOND] = c;
                 work[W_TMINCOND] = cx.t();
             }
-            let (t, v, res) = *slot.diag.get_or_insert_with(|| diagnostics(m, d));
+            let res = *slot.residual.get_or_insert_with(|| m.residual(d));
             if !res.is_finite() || res > 1e-6 * m.char_len.max(1.0) {
                 return Err(BlockError::new(format!(
                     "the loops opened by {res:.3e} (m or rad): the mechanism went through a singular configuration"
                 )));
             }
             work[W_MAXRES] = work[W_MAXRES].max(res);
+            // The energies are held for the stages only if this major time's outputs computed them (the
+            // port is read); else NaN, which no one reads.
+            let (t, v) = slot.energy.unwrap_or((f64::NAN, f64::NAN));
             work[W_DIAG..W_DIAG + 5].copy_from_slice(&[t, v, t + v, res, c]);
             // The correction made now, the shift of the stages up to the next major time.
             let nd = self.n_dep();
