@@ -1000,29 +1000,35 @@ impl Mechanism {
             return 1.0;
         }
         let n = self.n_coords();
-        // The scaled block is D J_V (D: 1/L on position rows). Its norm from the Jacobian; its inverse
-        // (D J_V)⁻¹ = J_V⁻¹ D⁻¹ from the factors the solve left, all columns in one solve.
-        let mut anorm: f64 = 0.0;
-        for &k in &self.dep {
-            let mut col = 0.0;
-            for (i, &row) in self.sel_rows.iter().enumerate() {
-                col += (d.jsel[i * n + k] * self.row_scale(row)).abs();
+        // The scaled block is D J_V (D: 1/L on position rows). Its norm from the Jacobian, row by row (the
+        // dependent columns' sums in `d.t2`); its inverse (D J_V)⁻¹ = J_V⁻¹ D⁻¹ from the factors the solve
+        // left, four columns per solve (the unrolled multi-right-hand-side path).
+        let (sums, b) = d.t2.split_at_mut(r);
+        sums.fill(0.0);
+        for (i, &row) in self.sel_rows.iter().enumerate() {
+            let sc = self.row_scale(row);
+            let js = &d.jsel[i * n..(i + 1) * n];
+            for (x, &k) in sums.iter_mut().zip(&self.dep) {
+                *x += (js[k] * sc).abs();
             }
-            anorm = anorm.max(col);
         }
-        // Four columns per solve (the unrolled multi-right-hand-side path).
+        let anorm = sums.iter().fold(0.0f64, |a, &x| a.max(x));
         let mut inv_norm: f64 = 0.0;
         for g in (0..r).step_by(4) {
             let w = (r - g).min(4);
-            let b = &mut d.t2[..r * w];
+            let b = &mut b[..r * w];
             b.fill(0.0);
             for c in 0..w {
                 b[(g + c) * w + c] = 1.0 / self.row_scale(self.sel_rows[g + c]);
             }
             linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], b, w);
-            for c in 0..w {
-                inv_norm = inv_norm.max((0..r).map(|i| b[i * w + c].abs()).sum());
+            let mut col = [0.0f64; 4];
+            for row in b.chunks_exact(w) {
+                for (s, x) in col.iter_mut().zip(row) {
+                    *s += x.abs();
+                }
             }
+            inv_norm = col[..w].iter().fold(inv_norm, |a, &x| a.max(x));
         }
         if anorm == 0.0 || !inv_norm.is_finite() {
             0.0

@@ -793,12 +793,21 @@ impl Mechanism {
         let mut t = 0.0;
         let mut v = 0.0;
         for (b, body) in self.bodies.iter().enumerate().skip(1) {
-            let r = d.rot[b];
+            let r = &d.rot[b];
             let c = d.pos[b] + r * body.com;
             let vc = d.point_velocity(b, &c);
-            // ωᵀ (R I Rᵀ) ω with the angular velocity in body axes.
-            let wb = r.tr_mul(&d.w[b]);
-            t += 0.5 * (body.mass * vc.norm_squared() + wb.dot(&(body.inertia * wb)));
+            // ωᵀ (R I Rᵀ) ω: zero for a body that does not rotate, ω_e² J for one turning about a fixed
+            // direction e (ω = ω_e e, J = eᵀ R I Rᵀ e), else with the angular velocity in body axes.
+            let rot = if !self.rotates[b] {
+                0.0
+            } else if let Some((e, je)) = self.fixed_axis[b] {
+                let we = d.w[b].dot(&e);
+                je * we * we
+            } else {
+                let wb = r.tr_mul(&d.w[b]);
+                wb.dot(&(body.inertia * wb))
+            };
+            t += 0.5 * (body.mass * vc.norm_squared() + rot);
             v -= body.mass * self.gravity.dot(&c);
         }
         let pe = |jt: &crate::model::Joint, q: f64| {
@@ -818,7 +827,10 @@ impl Mechanism {
         for (k, &j) in self.coord_joint.iter().enumerate() {
             let jt = &self.joints[j];
             t += 0.5 * jt.armature * d.qd[k] * d.qd[k];
-            v += pe(jt, d.q[k]);
+        }
+        // Springs and stops store energy only in the joints that have them.
+        for &k in &self.passive {
+            v += pe(&self.joints[self.coord_joint[k]], d.q[k]);
         }
         for (ci, &j) in self.cuts.iter().enumerate() {
             let jt = &self.joints[j];
@@ -1171,6 +1183,36 @@ mod tests {
                     assert!(close(*a, *b, scale), "{}: {a} vs {b}", m.name());
                 }
                 assert!(scale > 1e-3, "{}: a nontrivial acceleration", m.name());
+            }
+        }
+    }
+
+    #[test]
+    fn the_kinetic_energy_is_half_the_mass_matrix_quadratic_form() {
+        // Second method: T = ½ q̇ᵀ M q̇ with M the composite-rigid-body mass matrix (armature on its diagonal),
+        // against `energy`'s sum over bodies (particles, bodies turning about a fixed axis with the scalar
+        // moment, and freely turning ones: the RSSR's coupler).
+        for m in cases() {
+            for s in [-1.0, 0.5, 2.0] {
+                let mut d = Data::new(&m);
+                state(&m, &mut d, s);
+                let (t, _) = m.energy(&mut d);
+                m.mass_matrix(&mut d);
+                let n = m.n_coords();
+                let expected: f64 = 0.5
+                    * (0..n)
+                        .map(|i| {
+                            (0..n)
+                                .map(|k| d.qd[i] * d.mass[i * n + k] * d.qd[k])
+                                .sum::<f64>()
+                        })
+                        .sum::<f64>();
+                assert!(expected > 0.0, "{}: a moving state", m.name());
+                assert!(
+                    (t - expected).abs() <= 1e-12 * expected,
+                    "{}: {t} vs {expected}",
+                    m.name()
+                );
             }
         }
     }
