@@ -387,13 +387,20 @@ impl Block for DcMotorScrew {
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
         let n = cx.input(0).len();
         let decay = self.decay(cx, n);
+        // At a solver stage the mechanism reads the force only; current, voltage, speed and saturation
+        // feed scopes and metrics at major times.
+        let rest = (1..5).any(|p| y.needed(p));
         for k in 0..n {
             let e = self.electrical(cx, k, decay);
-            y.port(0)[k] = self.motor.force_at_current_ln(e.i, e.w, self.ln_eff);
-            y.port(1)[k] = e.i;
-            y.port(2)[k] = e.v;
-            y.port(3)[k] = e.w;
-            y.port(4)[k] = f64::from(u8::from(e.sat));
+            if y.needed(0) {
+                y.port(0)[k] = self.motor.force_at_current_ln(e.i, e.w, self.ln_eff);
+            }
+            if rest {
+                y.port(1)[k] = e.i;
+                y.port(2)[k] = e.v;
+                y.port(3)[k] = e.w;
+                y.port(4)[k] = f64::from(u8::from(e.sat));
+            }
         }
         Ok(())
     }

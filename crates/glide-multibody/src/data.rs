@@ -94,6 +94,11 @@ pub struct Data {
     /// Per body, the spatial acceleration the known part of q̈ adds to the velocity-product one.
     pub(crate) dal: Vec<V3>,
     pub(crate) da0: Vec<V3>,
+    /// The selected rows' frame points per cut joint (run of `sel_runs`), parent's and child's, and whether
+    /// they are those of the current poses ([`Mechanism::fk`] and the pose update clear it; the constraint
+    /// values set it, and the Jacobian and the velocity-product terms read them).
+    pub(crate) run_pts: Vec<(V3, V3)>,
+    pub(crate) pts_ok: bool,
     /// Whether `al`, `a0` hold the velocity-product (q̈ = 0) accelerations of the current velocities
     /// ([`Mechanism::velocities`] computes them; accelerations with q̈ replace them).
     pub(crate) acc0: bool,
@@ -165,6 +170,8 @@ impl Data {
             kap: vec![0.0; r],
             nullb: vec![0.0; nr * nr],
             delta: vec![0.0; m.dep.len()],
+            run_pts: vec![(V3::zeros(), V3::zeros()); m.sel_runs.len()],
+            pts_ok: false,
             jw: vec![V3::zeros(); nb * nd],
             jv: vec![V3::zeros(); nb * nd],
             dal: vec![V3::zeros(); nb],
@@ -222,6 +229,7 @@ impl Mechanism {
     /// Body poses and joint axes from `d.q`.
     pub fn fk(&self, d: &mut Data) {
         d.acc0 = false;
+        d.pts_ok = false;
         for &j in &self.tree {
             let jt = &self.joints[j];
             let (p, c) = (jt.parent, jt.child);
@@ -463,9 +471,9 @@ impl Mechanism {
         let n = self.n_coords();
         out[..self.sel_rows.len() * n].fill(0.0);
         let sel = |i: usize| &self.rows[self.sel_rows[i]];
-        for run in self.sel_runs.iter().cloned() {
+        for (ri, run) in self.sel_runs.iter().cloned().enumerate() {
             let r0 = sel(run.start);
-            let (rp, rc) = self.row_points(d, r0);
+            let (rp, rc) = self.run_points(d, ri, r0);
             // Linear velocity (at the frame point) and angular velocity columns of each path coordinate.
             let cols = |d: &Data, b: usize, pt: &V3, buf: &mut Vec<(usize, V3, V3)>| {
                 buf.clear();
@@ -547,10 +555,25 @@ impl Mechanism {
             + m.ap.dot(&d.w[p])
     }
 
+    /// The frame points of selected run `ri` (its first row `r0`), from the cache when it is current.
+    #[inline(always)]
+    fn run_points(&self, d: &Data, ri: usize, r0: &Row) -> (V3, V3) {
+        if d.pts_ok {
+            d.run_pts[ri]
+        } else {
+            self.row_points(d, r0)
+        }
+    }
+
     /// Velocities and accelerations (q̈ = 0) of a row's two frame points.
     #[inline(always)]
     fn point_kinematics(&self, d: &Data, r: &Row) -> PointKin {
-        let (rp, rc) = self.row_points(d, r);
+        self.point_kinematics_at(d, r, self.row_points(d, r))
+    }
+
+    /// [`Mechanism::point_kinematics`] with the frame points known.
+    #[inline(always)]
+    fn point_kinematics_at(&self, d: &Data, r: &Row, (rp, rc): (V3, V3)) -> PointKin {
         let (p, c) = (r.parent, r.child);
         PointKin {
             rp,
@@ -836,14 +859,16 @@ impl Mechanism {
     fn selected_phi(&self, d: &mut Data, stride: usize) -> Result<f64, MechError> {
         let mut err: f64 = 0.0;
         let sel = |i: usize| &self.rows[self.sel_rows[i]];
-        for run in self.sel_runs.iter().cloned() {
+        for (ri, run) in self.sel_runs.iter().cloned().enumerate() {
             let (rp, rc) = self.row_points(d, sel(run.start));
+            d.run_pts[ri] = (rp, rc);
             for i in run {
                 let p = self.row_phi_at(d, sel(i), rp, rc);
                 d.t1[i * stride] = -p;
                 err = max_abs(err, p);
             }
         }
+        d.pts_ok = true;
         if err.is_finite() {
             Ok(err)
         } else {
@@ -856,6 +881,7 @@ impl Mechanism {
     /// Moves the body poses and joint axes by the small dependent-coordinate increments in `d.t2` (a twist
     /// pass down the tree, applied to first order), in place of a second forward kinematics.
     fn nudge_poses(&self, d: &mut Data) {
+        d.pts_ok = false;
         // Twists (rotation, translation at the world origin) accumulate down the tree in d.ch / d.fs.
         d.ch[0] = V3::zeros();
         d.fs[0] = V3::zeros();
@@ -966,8 +992,10 @@ impl Mechanism {
         }
         // The frame points' velocities and accelerations once per cut joint.
         let sel = |i: usize| &self.rows[self.sel_rows[i]];
-        for run in self.sel_runs.iter().cloned() {
-            let kin = self.point_kinematics(d, sel(run.start));
+        for (ri, run) in self.sel_runs.iter().cloned().enumerate() {
+            let r0 = sel(run.start);
+            let pts = self.run_points(d, ri, r0);
+            let kin = self.point_kinematics_at(d, r0, pts);
             for i in run {
                 d.t1[i] = -self.gamma_at(d, sel(i), &kin);
             }
@@ -1000,35 +1028,36 @@ impl Mechanism {
             return 1.0;
         }
         let n = self.n_coords();
-        // The scaled block is D J_V (D: 1/L on position rows). Its norm from the Jacobian, row by row (the
-        // dependent columns' sums in `d.t2`); its inverse (D J_V)⁻¹ = J_V⁻¹ D⁻¹ from the factors the solve
-        // left, four columns per solve (the unrolled multi-right-hand-side path).
-        let (sums, b) = d.t2.split_at_mut(r);
-        sums.fill(0.0);
-        for (i, &row) in self.sel_rows.iter().enumerate() {
-            let sc = self.row_scale(row);
-            let js = &d.jsel[i * n..(i + 1) * n];
-            for (x, &k) in sums.iter_mut().zip(&self.dep) {
-                *x += (js[k] * sc).abs();
-            }
+        // The scaled block is D J_V (D: 1/L on position rows). Its norm from the Jacobian, column by column
+        // (each sum in a register: accumulating all columns row by row went through memory); its inverse
+        // (D J_V)⁻¹ = J_V⁻¹ D⁻¹ from the factors the solve left, four columns per solve (the unrolled
+        // multi-right-hand-side path).
+        let (scale, b) = d.t2.split_at_mut(r);
+        for (x, &row) in scale.iter_mut().zip(&self.sel_rows) {
+            *x = self.row_scale(row);
         }
-        let anorm = sums.iter().fold(0.0f64, |a, &x| a.max(x));
+        let mut anorm: f64 = 0.0;
+        for &k in &self.dep {
+            let col: f64 = scale
+                .iter()
+                .zip(d.jsel.chunks_exact(n))
+                .map(|(sc, js)| (js[k] * sc).abs())
+                .sum();
+            anorm = anorm.max(col);
+        }
         let mut inv_norm: f64 = 0.0;
         for g in (0..r).step_by(4) {
             let w = (r - g).min(4);
             let b = &mut b[..r * w];
             b.fill(0.0);
             for c in 0..w {
-                b[(g + c) * w + c] = 1.0 / self.row_scale(self.sel_rows[g + c]);
+                b[(g + c) * w + c] = 1.0 / scale[g + c];
             }
             linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], b, w);
-            let mut col = [0.0f64; 4];
-            for row in b.chunks_exact(w) {
-                for (s, x) in col.iter_mut().zip(row) {
-                    *s += x.abs();
-                }
+            for c in 0..w {
+                let col: f64 = b.chunks_exact(w).map(|row| row[c].abs()).sum();
+                inv_norm = inv_norm.max(col);
             }
-            inv_norm = col[..w].iter().fold(inv_norm, |a, &x| a.max(x));
         }
         if anorm == 0.0 || !inv_norm.is_finite() {
             0.0
