@@ -822,6 +822,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         dep: Vec::new(),
         dep_slot: vec![usize::MAX; n],
         rotates,
+        unit_col: Vec::new(),
         inertia_kind,
         turns_inertia,
         passive,
@@ -1253,6 +1254,12 @@ fn partition(
     for (i, &k) in dep.iter().enumerate() {
         m.dep_slot[k] = i;
     }
+    m.unit_col = (0..m.bodies.len())
+        .map(|b| match m.path[b][..] {
+            [k] if !m.revolute[k] => ind[..n_free].iter().position(|&i| i == k),
+            _ => None,
+        })
+        .collect();
     m.dep = dep;
     m.ind = ind;
     m.n_free = n_free;

@@ -418,6 +418,13 @@ impl Mechanism {
             if !self.rotates[b] {
                 // No angular velocity, acceleration or columns: a particle's share.
                 let f = (d.a0[b] + da0 - self.gravity) * m;
+                if let Some(a) = self.unit_col[b] {
+                    // Moved by free coordinate `a` alone: only its column is nonzero.
+                    let v = cv[a];
+                    rhs[a] -= v.dot(&f);
+                    red[a][a] += m * v.dot(&v);
+                    continue;
+                }
                 for a in 0..nf {
                     rhs[a] -= cv[a].dot(&f);
                     for bb in 0..=a {

@@ -209,6 +209,10 @@ pub struct Mechanism {
     /// Whether each body's path from the ground has a revolute coordinate (else its orientation, and its
     /// world inertia, never change, and its angular velocity and acceleration are zero).
     pub(crate) rotates: Vec<bool>,
+    /// For each body moved by a single free independent coordinate from the ground (an actuated slider on
+    /// the frame), that coordinate's index among the free ones: its velocity columns are that coordinate's
+    /// unit column only, so its share in the projected dynamics is one entry. Set with the coordinates.
+    pub(crate) unit_col: Vec<Option<usize>>,
     /// The form of each body's inertia in its own axes, which sets how its world inertia is computed.
     pub(crate) inertia_kind: Vec<InertiaKind>,
     /// Whether each body's world inertia changes with the configuration: it rotates, and its inertia is not
