@@ -821,6 +821,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         sel_runs: Vec::new(),
         dep: Vec::new(),
         dep_slot: vec![usize::MAX; n],
+        jcol: (0..n).collect(),
         rotates,
         unit_col: Vec::new(),
         inertia_kind,
@@ -1253,6 +1254,10 @@ fn partition(
     m.dep_slot = vec![usize::MAX; n];
     for (i, &k) in dep.iter().enumerate() {
         m.dep_slot[k] = i;
+    }
+    m.jcol = vec![0; n];
+    for (c, &k) in dep.iter().chain(&ind).enumerate() {
+        m.jcol[k] = c;
     }
     m.unit_col = (0..m.bodies.len())
         .map(|b| match m.path[b][..] {

@@ -37,7 +37,8 @@ pub struct Data {
     pub phi: Vec<f64>,
     /// Constraint Jacobian, all rows × coordinates (row-major), when computed.
     pub jac: Vec<f64>,
-    /// Selected rows' Jacobian (rank × coordinates).
+    /// Selected rows' Jacobian (rank × coordinates), its columns in `Mechanism::jcol` order: `J_V`, then
+    /// `J_U`.
     pub(crate) jsel: Vec<f64>,
     /// LU factors of the selected rows' dependent columns.
     pub(crate) lu: Vec<f64>,
@@ -475,14 +476,16 @@ impl Mechanism {
             let r0 = sel(run.start);
             let (rp, rc) = self.run_points(d, ri, r0);
             // Linear velocity (at the frame point) and angular velocity columns of each path coordinate.
+            // Each with its column in `jsel` (a prismatic coordinate's angular part is zero, so the rows that
+            // take only angular parts add an exact zero for it).
             let cols = |d: &Data, b: usize, pt: &V3, buf: &mut Vec<(usize, V3, V3)>| {
                 buf.clear();
                 for &k in &self.path[b] {
                     let z = d.z[k];
                     buf.push(if self.revolute[k] {
-                        (k, z.cross(&(pt - d.o[k])), z)
+                        (self.jcol[k], z.cross(&(pt - d.o[k])), z)
                     } else {
-                        (k, z, V3::zeros())
+                        (self.jcol[k], z, V3::zeros())
                     });
                 }
             };
@@ -505,14 +508,10 @@ impl Mechanism {
                     RowKind::Dot { .. } | RowKind::Angle { .. } => {
                         let m = self.row_map_at(d, row, rp, rc);
                         for &(k, _, a) in &cc {
-                            if self.revolute[k] {
-                                o[k] += m.ac.dot(&a);
-                            }
+                            o[k] += m.ac.dot(&a);
                         }
                         for &(k, _, a) in &pc {
-                            if self.revolute[k] {
-                                o[k] -= m.ac.dot(&a);
-                            }
+                            o[k] -= m.ac.dot(&a);
                         }
                     }
                     RowKind::Perp { .. } => {
@@ -652,12 +651,11 @@ impl Mechanism {
         let r = self.sel_rows.len();
         let mut js = std::mem::take(&mut d.jsel);
         self.selected_jacobian(d, &mut js);
-        // (No rows, no chunks: a chunk size of 1 over the empty slice keeps `chunks_exact` from panicking.)
+        // The dependent columns lead each row. (No rows, no chunks: a chunk size of 1 over the empty slice
+        // keeps `chunks_exact` from panicking.)
         let rows = d.lu[..r * r].chunks_exact_mut(r.max(1));
         for (lu_row, js_row) in rows.zip(js.chunks_exact(n.max(1))) {
-            for (x, &k) in lu_row.iter_mut().zip(&self.dep) {
-                *x = js_row[k];
-            }
+            lu_row.copy_from_slice(&js_row[..r]);
         }
         d.jsel = js;
         if linalg::lu(&mut d.lu[..r * r], r, &mut d.piv[..r]) {
@@ -782,8 +780,8 @@ impl Mechanism {
         let mut map_ready = false;
         let out = self.factor_dependent(d).and_then(|()| {
             for i in 0..r {
-                for (c, &k) in self.ind.iter().enumerate() {
-                    d.t1[i * m + 1 + c] = -d.jsel[i * n + k];
+                for c in 0..ni {
+                    d.t1[i * m + 1 + c] = -d.jsel[i * n + r + c];
                 }
             }
             linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], &mut d.t1[..r * m], m);
@@ -939,8 +937,8 @@ impl Mechanism {
         // N = [I; -J_V⁻¹ J_U], all independent columns in one solve.
         if r > 0 {
             for i in 0..r {
-                for (c, &k) in self.ind.iter().enumerate() {
-                    d.t1[i * ni + c] = -d.jsel[i * n + k];
+                for c in 0..ni {
+                    d.t1[i * ni + c] = -d.jsel[i * n + r + c];
                 }
             }
             linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], &mut d.t1[..r * ni], ni);
@@ -1037,11 +1035,11 @@ impl Mechanism {
             *x = self.row_scale(row);
         }
         let mut anorm: f64 = 0.0;
-        for &k in &self.dep {
+        for c in 0..r {
             let col: f64 = scale
                 .iter()
                 .zip(d.jsel.chunks_exact(n))
-                .map(|(sc, js)| (js[k] * sc).abs())
+                .map(|(sc, js)| (js[c] * sc).abs())
                 .sum();
             anorm = anorm.max(col);
         }
@@ -1349,7 +1347,7 @@ mod tests {
                 assert!(row.iter().any(|&x| x != 0.0), "{name}: row {r}");
                 for k in 0..n {
                     assert!(
-                        js[i * n + k] == row[k],
+                        js[i * n + m.jcol[k]] == row[k],
                         "{name}: row {r} ({kind:?}), coordinate {k}"
                     );
                 }

@@ -652,7 +652,7 @@ impl Mechanism {
         for (p, &k) in self.ind[self.n_free..].iter().enumerate() {
             let mut s = d.t1[k];
             for (i, &row) in self.sel_rows.iter().enumerate() {
-                s -= d.jsel[i * n + k] * d.lambda[row];
+                s -= d.jsel[i * n + self.jcol[k]] * d.lambda[row];
             }
             drive[p] = s;
         }

@@ -206,6 +206,10 @@ pub struct Mechanism {
     pub(crate) dep: Vec<usize>,
     /// Each coordinate's index in `dep`, or `usize::MAX` if independent.
     pub(crate) dep_slot: Vec<usize>,
+    /// Each coordinate's column in the selected rows' Jacobian (`Data::jsel`), whose columns are the
+    /// dependent coordinates in `dep` order, then the independent ones in `ind` order: the dependent block
+    /// `J_V` and `J_U` are then contiguous in each row.
+    pub(crate) jcol: Vec<usize>,
     /// Whether each body's path from the ground has a revolute coordinate (else its orientation, and its
     /// world inertia, never change, and its angular velocity and acceleration are zero).
     pub(crate) rotates: Vec<bool>,
