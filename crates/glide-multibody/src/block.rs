@@ -14,6 +14,7 @@ use glide_core::{
 use nalgebra::{Rotation3, UnitQuaternion};
 
 use crate::data::Data;
+use crate::linalg::copy_short;
 use crate::model::Mechanism;
 
 /// Registers the `Mechanism` block.
@@ -445,8 +446,8 @@ impl MechanismBlock {
         // The candidate key [t, u, u̇, v, shift] is built in the slot's second buffer: no stack arrays.
         let next = &mut slot.next;
         next[0] = cx.t();
-        next[1..1 + nf].copy_from_slice(&x[..nf]);
-        next[1 + ni..1 + ni + nf].copy_from_slice(&x[nf..2 * nf]);
+        copy_short(&mut next[1..1 + nf], &x[..nf]);
+        copy_short(&mut next[1 + ni..1 + ni + nf], &x[nf..2 * nf]);
         if ni > nf {
             let mo = cx.input(self.motion_port());
             for p in 0..ni - nf {
@@ -456,7 +457,7 @@ impl MechanismBlock {
         }
         // The dependent coordinates are states too (after the free coordinates and their rates).
         let at = 1 + 2 * ni;
-        next[at..at + nd].copy_from_slice(&x[2 * nf..2 * nf + nd]);
+        copy_short(&mut next[at..at + nd], &x[2 * nf..2 * nf + nd]);
         let sh = at + nd;
         let err = |e: crate::MechError| BlockError::new(e.to_string());
         // The evaluation is a pure function of (t, state, inputs, work): reuse it when they are bitwise the
@@ -475,10 +476,10 @@ impl MechanismBlock {
                 )
                 .map_err(err)?;
             // A later stage at this state with this correction as its shift is the same evaluation.
-            slot.next[sh..].copy_from_slice(&slot.data.correction()[..nd]);
+            copy_short(&mut slot.next[sh..], &slot.data.correction()[..nd]);
             slot.fresh = true;
         } else {
-            next[sh..].copy_from_slice(&cx.work()[W_HEAD..W_HEAD + nd]);
+            copy_short(&mut next[sh..], &cx.work()[W_HEAD..W_HEAD + nd]);
             if slot.reuse() {
                 return Ok(());
             }
@@ -747,7 +748,7 @@ impl Block for MechanismBlock {
             let nf = m.n_free();
             let nd = m.dependent().len();
             let x = cx.x();
-            dx[..nf].copy_from_slice(&x[nf..2 * nf]);
+            copy_short(&mut dx[..nf], &x[nf..2 * nf]);
             m.stabilized_dependent_rates(d, self.opts.stabilization, &mut dx[2 * nf..2 * nf + nd]);
             let mut acc = [0.0f64; 64];
             self.driven_acc(cx, &mut acc);
@@ -815,7 +816,7 @@ impl Block for MechanismBlock {
             work[W_DIAG..W_DIAG + 5].copy_from_slice(&[t, v, t + v, res, c]);
             // The correction made now, the shift of the stages up to the next major time.
             let nd = self.n_dep();
-            work[W_HEAD..W_HEAD + nd].copy_from_slice(&d.correction()[..nd]);
+            copy_short(&mut work[W_HEAD..W_HEAD + nd], &d.correction()[..nd]);
             Ok(())
         })
     }

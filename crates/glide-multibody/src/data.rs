@@ -655,7 +655,7 @@ impl Mechanism {
         // keeps `chunks_exact` from panicking.)
         let rows = d.lu[..r * r].chunks_exact_mut(r.max(1));
         for (lu_row, js_row) in rows.zip(js.chunks_exact(n.max(1))) {
-            lu_row.copy_from_slice(&js_row[..r]);
+            linalg::copy_short(lu_row, &js_row[..r]);
         }
         d.jsel = js;
         if linalg::lu(&mut d.lu[..r * r], r, &mut d.piv[..r]) {
@@ -847,7 +847,7 @@ impl Mechanism {
             return Ok(false);
         }
         self.factor_dependent(d)?;
-        d.delta[..shift.len()].copy_from_slice(shift);
+        linalg::copy_short(&mut d.delta[..shift.len()], shift);
         self.velocity_map(d, ud);
         Ok(true)
     }
@@ -957,7 +957,7 @@ impl Mechanism {
         for (i, &kd) in self.dep.iter().enumerate() {
             let src = i * stride + offset;
             let row = &d.t1[src..src + ni];
-            d.nmat[kd * ni..(kd + 1) * ni].copy_from_slice(row);
+            linalg::copy_short(&mut d.nmat[kd * ni..(kd + 1) * ni], row);
             d.qd[kd] = row.iter().zip(ud).map(|(a, b)| a * b).sum();
         }
         self.velocities(d);

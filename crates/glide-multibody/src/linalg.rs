@@ -92,6 +92,26 @@ fn lu_fixed<const N: usize>(a: &mut [f64], piv: &mut [usize]) -> bool {
     true
 }
 
+/// `dst.copy_from_slice(src)` for the short rows and keys of a mechanism: up to 8 values as a fixed-size
+/// array move, inline (`copy_from_slice` of a length known only at run time calls `memcpy`, and the call
+/// spills the caller's vector registers).
+#[inline(always)]
+pub(crate) fn copy_short(dst: &mut [f64], src: &[f64]) {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match dst.len() {
+                $($n => {
+                    let d: &mut [f64; $n] = dst.try_into().expect("same length");
+                    let s: &[f64; $n] = src.try_into().expect("same length");
+                    *d = *s;
+                })*
+                _ => dst.copy_from_slice(src),
+            }
+        };
+    }
+    fixed!(0 1 2 3 4 5 6 7 8)
+}
+
 /// Solves `A x = b` in place with the factors from [`lu`].
 pub fn lu_solve(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
     lu_solve_rows::<1>(a, n, piv, b[..n].as_chunks_mut().0);
