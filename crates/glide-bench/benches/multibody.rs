@@ -212,7 +212,7 @@ fn lu_7x7(b: Bencher) {
 
 /// The paper's experiment: diagrams/isoglide3_circle.ron (circle, IK, three 1 kHz PIDs, three DcMotorScrew
 /// actuators, the Isoglide3 mechanism, encoders, FK, metrics, scopes logging every 1 ms), 10 s simulated with
-/// the diagram's solver (rk4 at 1 ms).
+/// the diagram's solver (kutta3 at 1 ms; rk4 until the eleventh session).
 #[divan::bench(sample_count = 10)]
 fn circle_pid_10s(b: Bencher) {
     circle(b, "isoglide3_circle.ron");
@@ -224,7 +224,7 @@ fn circle_ctc_10s(b: Bencher) {
     circle(b, "isoglide3_circle_ctc.ron");
 }
 
-/// The PID circle with Heun's method at the same 1 ms step: two evaluations per step instead of rk4's four.
+/// The PID circle with Heun's method at the same 1 ms step: two evaluations per step instead of kutta3's three.
 /// Not the diagram's solver: its peak forces are 9 % off (docs/isoglide3.md, "Choosing the solver").
 #[divan::bench(sample_count = 10)]
 fn circle_pid_10s_heun(b: Bencher) {
