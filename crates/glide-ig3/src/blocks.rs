@@ -117,12 +117,25 @@ fn kin_err(e: KinError) -> BlockError {
 
 fn write_pose(pose: &Pose, first: [f64; 3], y: &mut Outputs<'_>) {
     y.port(0).copy_from_slice(&first);
-    let th = y.port(1);
-    for i in 0..3 {
-        th[2 * i] = pose.theta[i][0];
-        th[2 * i + 1] = pose.theta[i][1];
+    if y.needed(1) {
+        let th = y.port(1);
+        for i in 0..3 {
+            th[2 * i] = pose.theta[i][0];
+            th[2 * i + 1] = pose.theta[i][1];
+        }
     }
     y.port(2).copy_from_slice(&pose.margin);
+}
+
+/// The pose for a block's outputs: the passive angles only if their port is read (the checks and errors
+/// are the same either way).
+fn solve_pose(r: &Robot, p: [f64; 3], y: &Outputs<'_>) -> Result<Pose, BlockError> {
+    if y.needed(1) {
+        kinematics::ik(r, p)
+    } else {
+        kinematics::ik_without_angles(r, p)
+    }
+    .map_err(kin_err)
 }
 
 fn v3(u: &[f64]) -> [f64; 3] {
@@ -150,7 +163,7 @@ impl Block for Ig3Ik {
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        let pose = kinematics::ik(&self.0, v3(cx.input(0))).map_err(kin_err)?;
+        let pose = solve_pose(&self.0, v3(cx.input(0)), y)?;
         write_pose(&pose, pose.d, y);
         Ok(())
     }
@@ -166,7 +179,8 @@ impl Block for Ig3Fk {
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        let pose = kinematics::fk(&self.0, v3(cx.input(0))).map_err(kin_err)?;
+        // FK is the IK of the slider positions (eq. 10: P = d).
+        let pose = solve_pose(&self.0, v3(cx.input(0)), y)?;
         write_pose(&pose, pose.p, y);
         Ok(())
     }

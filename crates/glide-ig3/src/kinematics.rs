@@ -161,6 +161,17 @@ pub fn ik(r: &Robot, p: [f64; 3]) -> Result<Pose, KinError> {
 
 /// Inverse kinematics on the given branches.
 pub fn ik_branches(r: &Robot, p: [f64; 3], branch: [i8; 3]) -> Result<Pose, KinError> {
+    ik_solve(r, p, branch, true)
+}
+
+/// [`ik`] without the passive angles (`theta` left NaN): the same checks and errors, the slider
+/// positions, margins and reaches, with no arctangent (for the robot with equal links; otherwise the
+/// angles come with the solution anyway).
+pub fn ik_without_angles(r: &Robot, p: [f64; 3]) -> Result<Pose, KinError> {
+    ik_solve(r, p, r.branch, false)
+}
+
+fn ik_solve(r: &Robot, p: [f64; 3], branch: [i8; 3], angles: bool) -> Result<Pose, KinError> {
     if p.iter().any(|v| !v.is_finite()) {
         return Err(KinError::NotFinite(p));
     }
@@ -192,6 +203,10 @@ pub fn ik_branches(r: &Robot, p: [f64; 3], branch: [i8; 3]) -> Result<Pose, KinE
             (c[i], s[i], rr) = leg_triangle(r, i, a[i], b[i], branch[i])?;
             pose.margin[i] = s[i].abs();
             pose.reach[i] = rr.sqrt();
+        }
+        if !angles {
+            pose.theta = [[f64::NAN; 2]; 3];
+            return Ok(pose);
         }
         if c.iter().all(|&ci| ci > -1.0) {
             let t = atan2_n(

@@ -2,8 +2,8 @@
 //! differences, reach limits, the paper's circle, and workspace convergence against a semi-analytic volume.
 
 use glide_ig3::kinematics::{
-    fk_branches, ik_branches, joint_accels, joint_rates, leg_ab, margins, paper_residuals,
-    solve_leg,
+    fk_branches, ik_branches, ik_without_angles, joint_accels, joint_rates, leg_ab, margins,
+    paper_residuals, solve_leg,
 };
 use glide_ig3::trajectory::Circle;
 use glide_ig3::workspace::{Workspace, volume_semi_analytic};
@@ -287,4 +287,46 @@ fn the_shipped_robot_file_is_the_default_design_and_bad_files_are_located() {
     assert_eq!(r.l1, 0.6);
     assert!(r.set("branch", &[1.0, 0.0, 1.0]).is_err());
     assert!(r.set("nope", &[1.0]).is_err());
+}
+
+#[test]
+fn ik_without_angles_is_ik_less_the_angles_with_the_same_errors() {
+    // Second method: the full IK. Over a grid of the workspace and beyond it (out of stroke, out of reach,
+    // not finite), the slider positions, margins and reaches are bitwise the full IK's, the angles NaN, and
+    // every error the same.
+    let r = Robot::default();
+    let mut solved = 0;
+    let mut failed = 0;
+    for i in 0..=12 {
+        for j in 0..=12 {
+            for k in 0..=12 {
+                let p = [
+                    -0.2 + 0.1 * i as f64,
+                    -0.2 + 0.1 * j as f64,
+                    -0.2 + 0.1 * k as f64,
+                ];
+                match (ik(&r, p), ik_without_angles(&r, p)) {
+                    (Ok(a), Ok(b)) => {
+                        assert_eq!((a.d, a.p, a.margin, a.reach), (b.d, b.p, b.margin, b.reach));
+                        assert!(b.theta.iter().flatten().all(|t| t.is_nan()));
+                        solved += 1;
+                    }
+                    (Err(a), Err(b)) => {
+                        assert_eq!(a.to_string(), b.to_string());
+                        failed += 1;
+                    }
+                    (a, b) => panic!("{p:?}: {a:?} against {b:?}"),
+                }
+            }
+        }
+    }
+    assert!(
+        solved > 100 && failed > 100,
+        "{solved} solved, {failed} failed"
+    );
+    let nan = [f64::NAN, 0.5, 0.3];
+    assert_eq!(
+        ik(&r, nan).unwrap_err().to_string(),
+        ik_without_angles(&r, nan).unwrap_err().to_string()
+    );
 }
