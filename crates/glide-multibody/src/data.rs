@@ -1044,16 +1044,20 @@ impl Mechanism {
             anorm = anorm.max(col);
         }
         let mut inv_norm: f64 = 0.0;
-        for g in (0..r).step_by(4) {
-            let w = (r - g).min(4);
-            let b = &mut b[..r * w];
+        // All the inverse's columns in one solve when they fit eight lanes (padded with zero columns),
+        // else four per solve (the unrolled multi-right-hand-side paths).
+        let lanes = if r <= 8 { 8 } else { 4 };
+        for g in (0..r).step_by(lanes) {
+            let w = (r - g).min(lanes);
+            let stride = if lanes == 8 { 8 } else { w };
+            let b = &mut b[..r * stride];
             b.fill(0.0);
             for c in 0..w {
-                b[(g + c) * w + c] = 1.0 / scale[g + c];
+                b[(g + c) * stride + c] = 1.0 / scale[g + c];
             }
-            linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], b, w);
+            linalg::lu_solve_multi(&d.lu[..r * r], r, &d.piv[..r], b, stride);
             for c in 0..w {
-                let col: f64 = b.chunks_exact(w).map(|row| row[c].abs()).sum();
+                let col: f64 = b.chunks_exact(stride).map(|row| row[c].abs()).sum();
                 inv_norm = inv_norm.max(col);
             }
         }

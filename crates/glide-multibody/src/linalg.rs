@@ -149,6 +149,8 @@ pub fn lu_solve_multi(a: &[f64], n: usize, piv: &[usize], b: &mut [f64], m: usiz
         2 => return lu_solve_rows::<2>(a, n, piv, b.as_chunks_mut().0),
         3 => return lu_solve_rows::<3>(a, n, piv, b.as_chunks_mut().0),
         4 => return lu_solve_rows::<4>(a, n, piv, b.as_chunks_mut().0),
+        // The columns of an inverse of order up to 8 (the conditioning), padded to 8.
+        8 => return lu_solve_rows::<8>(a, n, piv, b.as_chunks_mut().0),
         _ => {}
     }
     let b = &mut b[..n * m];
