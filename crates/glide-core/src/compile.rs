@@ -1388,13 +1388,8 @@ fn stage_blocks(slots: &[Slot], copies: &[Copy]) -> (Vec<bool>, Vec<bool>) {
         need[b] = true;
     }
     while let Some(b) = stack.pop() {
-        let s = &slots[b];
         // Every input, direct or gathered (a block's derivatives may read any of them).
-        let direct = s.pins.iter().filter(|p| p.direct).map(|p| p.a..p.b);
-        let gathered = copies[s.gather.clone()]
-            .iter()
-            .map(|c| c.src..c.src + c.len);
-        for i in direct.chain(gathered).flatten() {
+        for i in input_signals(&slots[b], copies) {
             let Some(&src) = owner.get(i) else { continue };
             read[i] = true;
             if src != usize::MAX && !need[src] && slots[src].rate == Rate::Continuous {
@@ -1406,6 +1401,15 @@ fn stage_blocks(slots: &[Slot], copies: &[Copy]) -> (Vec<bool>, Vec<bool>) {
     (need, read)
 }
 
+/// The signal values block `s` reads: its direct inputs in place and its gathered ones.
+fn input_signals<'a>(s: &'a Slot, copies: &'a [Copy]) -> impl Iterator<Item = usize> + 'a {
+    let direct = s.pins.iter().filter(|p| p.direct).map(|p| p.a..p.b);
+    let gathered = copies[s.gather.clone()]
+        .iter()
+        .map(|c| c.src..c.src + c.len);
+    direct.chain(gathered).flatten()
+}
+
 /// Which signal values any block reads (an input, direct or gathered, of a block of any rate) or the
 /// recording logs. An output port with none of its values read is not computed, at any time: as Drake
 /// evaluates an output port only when something asks for it.
@@ -1413,11 +1417,7 @@ fn read_signals(slots: &[Slot], copies: &[Copy], logged: &[usize]) -> Vec<bool> 
     let n_sig = slots.iter().map(|s| s.y.end).max().unwrap_or(0);
     let mut read = vec![false; n_sig];
     for s in slots {
-        let direct = s.pins.iter().filter(|p| p.direct).map(|p| p.a..p.b);
-        let gathered = copies[s.gather.clone()]
-            .iter()
-            .map(|c| c.src..c.src + c.len);
-        for i in direct.chain(gathered).flatten() {
+        for i in input_signals(s, copies) {
             if let Some(r) = read.get_mut(i) {
                 *r = true;
             }

@@ -1028,8 +1028,7 @@ impl Mechanism {
         let n = self.n_coords();
         // The scaled block is D J_V (D: 1/L on position rows). Its norm from the Jacobian, column by column
         // (each sum in a register: accumulating all columns row by row went through memory); its inverse
-        // (D J_V)⁻¹ = J_V⁻¹ D⁻¹ from the factors the solve left, four columns per solve (the unrolled
-        // multi-right-hand-side path).
+        // (D J_V)⁻¹ = J_V⁻¹ D⁻¹ from the factors the solve left.
         let (scale, b) = d.t2.split_at_mut(r);
         for (x, &row) in scale.iter_mut().zip(&self.sel_rows) {
             *x = self.row_scale(row);
