@@ -90,8 +90,11 @@ pub struct Data {
     pub(crate) delta: Vec<f64>,
     /// Per body, the angular and linear (at the world origin) velocity columns of the free independent
     /// coordinates, `nf` per body (the body Jacobians `J_b N` of the projected dynamics).
+    /// (Bodies that turn about a fixed axis `e` keep their angular columns as the scalars `o` of
+    /// `e o` in `jo` instead; bodies that do not rotate have none.)
     pub(crate) jw: Vec<V3>,
     pub(crate) jv: Vec<V3>,
+    pub(crate) jo: Vec<f64>,
     /// Per body, the spatial acceleration the known part of q̈ adds to the velocity-product one.
     pub(crate) dal: Vec<V3>,
     pub(crate) da0: Vec<V3>,
@@ -175,6 +178,7 @@ impl Data {
             pts_ok: false,
             jw: vec![V3::zeros(); nb * nd],
             jv: vec![V3::zeros(); nb * nd],
+            jo: vec![0.0; nb * nd],
             dal: vec![V3::zeros(); nb],
             da0: vec![V3::zeros(); nb],
             acc0: false,

@@ -352,7 +352,8 @@ impl Mechanism {
     /// the applied forces and `d.qdd = q̈₀`).
     ///
     /// Per tree joint, the child body's velocity columns of the free coordinates `J_b N` (kept in `d.jw`,
-    /// `d.jv` for the descendants) and the spatial acceleration `q̈₀` adds to the velocity-product one (in
+    /// `d.jv` for the descendants; the angular ones of a body turning about a fixed axis as scalars in
+    /// `d.jo`, and none for a body that does not rotate) and the spatial acceleration `q̈₀` adds to the velocity-product one (in
     /// `d.dal`, `d.da0`); then the body's share: `(J_b N)ᵀ M_b (J_b N)` and `−(J_b N)ᵀ W_b(q̈₀)`.
     ///
     /// `F` is the number of free coordinates for `F ≤ 4` (loops of known length, unrolled); above, `F` is
@@ -383,46 +384,47 @@ impl Mechanism {
                 }
             }
         }
+        // The ground's columns (only its linear ones are read: it does not rotate).
         for a in 0..nf {
-            d.jw[a] = V3::zeros();
             d.jv[a] = V3::zeros();
         }
         d.dal[0] = V3::zeros();
         d.da0[0] = V3::zeros();
-        let mut cw = [V3::zeros(); F];
         let mut cv = [V3::zeros(); F];
         for &j in &self.tree {
             let jt = &self.joints[j];
             let (p, b) = (jt.parent, jt.child);
-            cw[..nf].copy_from_slice(&d.jw[p * ni..p * ni + nf]);
             cv[..nf].copy_from_slice(&d.jv[p * ni..p * ni + nf]);
             let (mut dal, mut da0) = (d.dal[p], d.da0[p]);
-            if let Some(k) = jt.coord {
+            let axis = jt.coord.map(|k| (k, self.motion_axis(d, k)));
+            if let Some((k, (_, sv))) = axis {
                 let nk = &d.nmat[k * ni..k * ni + nf];
-                let (sw, sv) = self.motion_axis(d, k);
                 for a in 0..nf {
-                    cw[a] += sw * nk[a];
                     cv[a] += sv * nk[a];
                 }
-                dal += sw * d.qdd[k];
                 da0 += sv * d.qdd[k];
             }
-            d.jw[b * ni..b * ni + nf].copy_from_slice(&cw[..nf]);
             d.jv[b * ni..b * ni + nf].copy_from_slice(&cv[..nf]);
-            d.dal[b] = dal;
-            d.da0[b] = da0;
             // The body's share, about its centre of mass c: the column's velocity of c is v_a + ω_a × c,
             // and (J_b N)ᵀ W = ω_a · n_c + v_c,a · f.
             let c = d.cw[b];
             let m = self.bodies[b].mass;
             if !self.rotates[b] {
-                // No angular velocity, acceleration or columns: a particle's share.
+                // No angular velocity, acceleration or columns (its joint, if any, is prismatic): a
+                // particle's share.
+                d.dal[b] = dal;
+                d.da0[b] = da0;
                 let f = (d.a0[b] + da0 - self.gravity) * m;
                 if let Some(a) = self.unit_col[b] {
-                    // Moved by free coordinate `a` alone: only its column is nonzero.
-                    let v = cv[a];
-                    rhs[a] -= v.dot(&f);
-                    red[a][a] += m * v.dot(&v);
+                    // Moved by free coordinate `a` alone: only its column is nonzero. (Each array entry
+                    // by a constant index: one by the run-time `a` would keep the arrays in memory.)
+                    for aa in 0..nf {
+                        if aa == a {
+                            let v = cv[aa];
+                            rhs[aa] -= v.dot(&f);
+                            red[aa][aa] += m * v.dot(&v);
+                        }
+                    }
                     continue;
                 }
                 for a in 0..nf {
@@ -433,19 +435,35 @@ impl Mechanism {
                 }
                 continue;
             }
+            if let Some((k, (sw, _))) = axis {
+                dal += sw * d.qdd[k];
+            }
+            d.dal[b] = dal;
+            d.da0[b] = da0;
             let w = d.w[b];
             let al = d.al[b] + dal;
             let ac = d.a0[b] + da0 + al.cross(&c) + w.cross(&(d.v0[b] + w.cross(&c)));
             let f = (ac - self.gravity) * m;
             if let Some((e, je)) = self.fixed_axis[b] {
-                // Turning about the fixed direction e only: ω_a = ω_a e, ω and α along e, so
-                // ω_a · (I α + ω × I ω) = ω_a J α and ω_a · I ω_b = ω_a ω_b J, with J = eᵀ I e.
+                // Turning about the fixed direction e only: the angular columns are e o_a (their scalars
+                // kept in `d.jo`; the parent turns about e too, or not at all), ω and α are along e, so
+                // ω_a · (I α + ω × I ω) = o_a J α and ω_a · I ω_b = o_a o_b J, with J = eᵀ I e.
+                let mut om = [0.0f64; F];
+                if self.fixed_axis[p].is_some() {
+                    om[..nf].copy_from_slice(&d.jo[p * ni..p * ni + nf]);
+                }
+                if let Some((k, (sw, _))) = axis {
+                    let s = sw.dot(&e);
+                    let nk = &d.nmat[k * ni..k * ni + nf];
+                    for a in 0..nf {
+                        om[a] += s * nk[a];
+                    }
+                }
+                d.jo[b * ni..b * ni + nf].copy_from_slice(&om[..nf]);
                 let ja = je * al.dot(&e);
                 let ec = e.cross(&c);
-                let mut om = [0.0f64; F];
                 for a in 0..nf {
-                    let o = cw[a].dot(&e);
-                    om[a] = o;
+                    let o = om[a];
                     cv[a] += ec * o;
                     rhs[a] -= o * ja + cv[a].dot(&f);
                     for bb in 0..=a {
@@ -454,6 +472,23 @@ impl Mechanism {
                 }
                 continue;
             }
+            // Turning freely: the angular columns are the parent's (none if it does not rotate, e o_a if
+            // it turns about e) plus this joint's.
+            let mut cw = [V3::zeros(); F];
+            if let Some((e, _)) = self.fixed_axis[p] {
+                for a in 0..nf {
+                    cw[a] = e * d.jo[p * ni + a];
+                }
+            } else if self.rotates[p] {
+                cw[..nf].copy_from_slice(&d.jw[p * ni..p * ni + nf]);
+            }
+            if let Some((k, (sw, _))) = axis {
+                let nk = &d.nmat[k * ni..k * ni + nf];
+                for a in 0..nf {
+                    cw[a] += sw * nk[a];
+                }
+            }
+            d.jw[b * ni..b * ni + nf].copy_from_slice(&cw[..nf]);
             let iw = &d.iw[b];
             let nc = iw * al + w.cross(&(iw * w));
             let mut ia = [V3::zeros(); F];
