@@ -6,16 +6,14 @@
 /// swapped into row `i`; the diagonal holds the reciprocals `1/u_ii` (the solves multiply instead of
 /// dividing). Returns `false` if a pivot is exactly zero or not finite.
 pub fn lu(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
-    // Up to 8 × 8, the order is a constant: the loops unroll and a row is a fixed-size array.
+    // Up to 4 × 4, the order is a constant: the loops unroll and a row is a fixed-size array. Above, the
+    // unrolled factorisation is slower than the loop one (7 × 7: 290 ns against 167; its whole-row moves
+    // load rows the last step stored in narrower pieces, which the processor cannot forward).
     match n {
         1 => return lu_fixed::<1>(a, piv),
         2 => return lu_fixed::<2>(a, piv),
         3 => return lu_fixed::<3>(a, piv),
         4 => return lu_fixed::<4>(a, piv),
-        5 => return lu_fixed::<5>(a, piv),
-        6 => return lu_fixed::<6>(a, piv),
-        7 => return lu_fixed::<7>(a, piv),
-        8 => return lu_fixed::<8>(a, piv),
         _ => {}
     }
     lu_general(a, n, piv)
@@ -359,9 +357,9 @@ mod tests {
 
     #[test]
     fn fixed_order_lu_gives_bitwise_the_general_one() {
-        // Matrices with zeros (skipped updates), row swaps and a mix of signs, orders 1 to 8: the unrolled
+        // Matrices with zeros (skipped updates), row swaps and a mix of signs, orders 1 to 4: the unrolled
         // factorisation must make the same operations as the loop one.
-        for n in 1..=8 {
+        for n in 1..=4 {
             let a0: Vec<f64> = (0..n * n)
                 .map(|i| {
                     let (r, c) = (i / n, i % n);
