@@ -160,3 +160,67 @@ fn isoglide3_pd_settles_exactly_at_home_under_the_analytic_static_forces() {
         );
     }
 }
+
+#[test]
+fn the_singularity_warning_is_the_same_whether_or_not_the_conditioning_is_logged() {
+    // The block computes the exact conditioning indicator at a major step only where the `condition` port
+    // is read, or where a cheap lower bound does not keep it above the warning level. Pushed up at 150 N
+    // from z = 0.80, the Isoglide3 runs through leg 2's stretch near z = 0.90: it starts where the bound
+    // alone clears the warning level (bound 7.6e-3, indicator 2.7e-2), then falls far below the level
+    // (1.89e-5 at t = 0.151 s).
+    // The warning, its smallest value and its time must be those the exact indicator gives when logged.
+    let r = Robot {
+        stroke: [0.5, 0.5, 0.7],
+        ..Robot::default()
+    };
+    let start = [0.5, 0.25, 0.80];
+    let m = glide::multibody::Mechanism::new(&mechanism_spec(&r, start).unwrap()).unwrap();
+    let mut d = glide::multibody::Data::new(&m);
+    let v: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
+    let u: Vec<f64> = m.independent().iter().map(|&k| m.q0()[k]).collect();
+    m.solve_state(&mut d, &u, &[0.0; 3], &v).unwrap();
+    let (lb, exact) = (m.conditioning_lower_bound(&mut d), m.conditioning(&mut d));
+    assert!(
+        lb >= 1.01 * 5e-3 && lb <= exact,
+        "bound {lb}, indicator {exact}"
+    );
+    let dir = std::env::temp_dir().join(format!("glide-condlog-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let notes = |log: &str| {
+        let diagram = format!(
+            r#"Diagram(
+                name: "near",
+                stop_time: 0.2,
+                solver: (method: "rk4", step: 0.001),
+                blocks: {{
+                    "f": Constant(value: [0.0, 0.0, 150.0]),
+                    "robot": Ig3Mechanism(initial: (0.5, 0.25, 0.80), stroke: [0.5, 0.5, 0.7]),
+                }},
+                connections: [("f", "robot.force")],
+                log: [{log}],
+            )"#
+        );
+        let reg = glide::cli::registry();
+        let l = load_str("near.ron", &diagram, &dir, &reg, &LoadOptions::default())
+            .unwrap_or_else(|e| panic!("{}", e.render()));
+        let mut ctx = Context::new(&l.model);
+        let out = simulate(&l.model, &mut ctx, &l.options, &mut ());
+        assert!(out.is_ok(), "{:?}", out.error);
+        ctx.notes(&l.model)
+            .into_iter()
+            .map(|(b, n)| format!("{b}: {} {}", n.warning, n.message))
+            .collect::<Vec<_>>()
+    };
+    let logged = notes(r#""robot.condition", "robot.q_actuated""#);
+    let unlogged = notes(r#""robot.q_actuated""#);
+    assert!(
+        logged
+            .iter()
+            .any(|n| n.contains("true approached a singular configuration")
+                && n.contains("fell to 1.89e-5")
+                && n.contains("at t = 0.151000 s")),
+        "{logged:?}"
+    );
+    assert_eq!(logged, unlogged);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -303,6 +303,14 @@ impl<'a> Cx<'a> {
         self.hit
     }
 
+    /// Whether output port `i` is ever read: by a block, or by the recording (a logged port). Fixed when the
+    /// model is compiled. A block may skip, at its major steps too, work whose only use is an unread port
+    /// (its values there are never seen; [`Outputs::needed`] says the same during `outputs`).
+    #[inline(always)]
+    pub fn output_read(&self, i: usize) -> bool {
+        self.s.read_ports.get(i).copied().unwrap_or(true)
+    }
+
     /// Input port `i`.
     #[inline(always)]
     pub fn input(&self, i: usize) -> &'a [f64] {

@@ -360,6 +360,8 @@ const W_TMINCOND: usize = 2;
 const W_MAXRES: usize = 3;
 /// Energies, residual and conditioning at the last major step (held between major steps).
 const W_DIAG: usize = 4;
+/// The `condition` output port.
+const PORT_CONDITION: usize = 4;
 /// Size of the work memory's head; the last major time's correction of the dependent states follows.
 const W_HEAD: usize = 9;
 
@@ -678,14 +680,18 @@ impl Block for MechanismBlock {
                 if y.needed(3) {
                     y.port(3)[0] = *slot.residual.get_or_insert_with(|| m.residual(d));
                 }
-                y.port(4)[0] = cx.work()[W_DIAG + 4];
+                if y.needed(PORT_CONDITION) {
+                    y.port(PORT_CONDITION)[0] = cx.work()[W_DIAG + 4];
+                }
             } else {
                 let w = &cx.work()[W_DIAG..W_DIAG + 5];
                 if y.needed(2) {
                     y.port(2).copy_from_slice(&w[..3]);
                 }
                 y.port(3)[0] = w[3];
-                y.port(4)[0] = w[4];
+                if y.needed(PORT_CONDITION) {
+                    y.port(PORT_CONDITION)[0] = w[4];
+                }
             }
             let mut port = 5;
             let na = m.actuated().len();
@@ -797,7 +803,16 @@ impl Block for MechanismBlock {
             self.solve(cx, slot)?;
             let d = &mut slot.data;
             let m = &self.mech;
-            let c = m.conditioning(d);
+            // The conditioning indicator: exact where the `condition` port is read; else only where its
+            // lower bound does not keep it above the warning threshold (with a margin far above rounding),
+            // so the warning, its smallest value and its time are those of the exact indicator.
+            let c = if cx.output_read(PORT_CONDITION)
+                || m.conditioning_lower_bound(d) < 1.01 * self.opts.singular_warn
+            {
+                m.conditioning(d)
+            } else {
+                f64::NAN
+            };
             work[W_T] = cx.t();
             if c < work[W_MINCOND] {
                 work[W_MINCOND] = c;

@@ -1023,29 +1023,95 @@ impl Mechanism {
         gimbal.min(self.loop_conditioning(d))
     }
 
+    /// A lower bound on [`Mechanism::conditioning`] (after a position solve), for far less than the value:
+    /// the gimbal part exactly, and for the loop-closure part the exact norm of the scaled block `D J_V`
+    /// with a bound on that of its inverse from the factors `P J_V = L U` in two triangular solves. For
+    /// triangular `T`, `|T⁻¹| ≤ M(T)⁻¹` entry by entry, with `M(T)` the comparison matrix (`|tᵢᵢ|` on the
+    /// diagonal, `−|tᵢⱼ|` off it; Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed.,
+    /// §8.3), so `‖(D J_V)⁻¹‖₁ = ‖U⁻¹ L⁻¹ P D⁻¹‖₁ ≤ maxⱼ (Pᵀ M(L)⁻ᵀ M(U)⁻ᵀ e)ⱼ / |dⱼ|`.
+    pub fn conditioning_lower_bound(&self, d: &mut Data) -> f64 {
+        let gimbal = self
+            .gimbals
+            .iter()
+            .map(|&k| d.q[k].cos().abs())
+            .fold(1.0, f64::min);
+        let r = self.sel_rows.len();
+        if r == 0 {
+            return gimbal;
+        }
+        let (scale, y) = d.t2.split_at_mut(r);
+        let anorm = self.scaled_norm(&d.jsel, scale);
+        let y = &mut y[..r];
+        match r {
+            1 => comparison_solves::<1>(&d.lu, y),
+            2 => comparison_solves::<2>(&d.lu, y),
+            3 => comparison_solves::<3>(&d.lu, y),
+            4 => comparison_solves::<4>(&d.lu, y),
+            5 => comparison_solves::<5>(&d.lu, y),
+            6 => comparison_solves::<6>(&d.lu, y),
+            7 => comparison_solves::<7>(&d.lu, y),
+            8 => comparison_solves::<8>(&d.lu, y),
+            _ => comparison_solves_general(&d.lu[..r * r], y),
+        }
+        for k in (0..r).rev() {
+            y.swap(k, d.piv[k]);
+        }
+        let inv_bound = y
+            .iter()
+            .zip(scale.iter())
+            .map(|(w, sc)| w / sc.abs())
+            .fold(0.0, f64::max);
+        let lb = if anorm == 0.0 || !inv_bound.is_finite() {
+            0.0
+        } else {
+            1.0 / (anorm * inv_bound)
+        };
+        gimbal.min(lb)
+    }
+
+    /// The 1-norm of the scaled dependent block `D J_V` of the selected rows' Jacobian `jsel`, with the row
+    /// scales `D` left in `scale` (one per selected row).
+    fn scaled_norm(&self, jsel: &[f64], scale: &mut [f64]) -> f64 {
+        let n = self.n_coords();
+        for (x, &row) in scale.iter_mut().zip(&self.sel_rows) {
+            *x = self.row_scale(row);
+        }
+        match self.sel_rows.len() {
+            1 => scaled_norm_fixed::<1>(jsel, n, scale),
+            2 => scaled_norm_fixed::<2>(jsel, n, scale),
+            3 => scaled_norm_fixed::<3>(jsel, n, scale),
+            4 => scaled_norm_fixed::<4>(jsel, n, scale),
+            5 => scaled_norm_fixed::<5>(jsel, n, scale),
+            6 => scaled_norm_fixed::<6>(jsel, n, scale),
+            7 => scaled_norm_fixed::<7>(jsel, n, scale),
+            8 => scaled_norm_fixed::<8>(jsel, n, scale),
+            r => {
+                // Column by column, each sum in a register (accumulating all columns row by row went
+                // through memory).
+                let mut anorm: f64 = 0.0;
+                for c in 0..r {
+                    let col: f64 = scale
+                        .iter()
+                        .zip(jsel.chunks_exact(n))
+                        .map(|(sc, js)| (js[c] * sc).abs())
+                        .sum();
+                    anorm = anorm.max(col);
+                }
+                anorm
+            }
+        }
+    }
+
     /// The loop-closure part of [`Mechanism::conditioning`].
     fn loop_conditioning(&self, d: &mut Data) -> f64 {
         let r = self.sel_rows.len();
         if r == 0 {
             return 1.0;
         }
-        let n = self.n_coords();
-        // The scaled block is D J_V (D: 1/L on position rows). Its norm from the Jacobian, column by column
-        // (each sum in a register: accumulating all columns row by row went through memory); its inverse
+        // The scaled block is D J_V (D: 1/L on position rows). Its norm from the Jacobian; its inverse
         // (D J_V)⁻¹ = J_V⁻¹ D⁻¹ from the factors the solve left.
         let (scale, b) = d.t2.split_at_mut(r);
-        for (x, &row) in scale.iter_mut().zip(&self.sel_rows) {
-            *x = self.row_scale(row);
-        }
-        let mut anorm: f64 = 0.0;
-        for c in 0..r {
-            let col: f64 = scale
-                .iter()
-                .zip(d.jsel.chunks_exact(n))
-                .map(|(sc, js)| (js[c] * sc).abs())
-                .sum();
-            anorm = anorm.max(col);
-        }
+        let anorm = self.scaled_norm(&d.jsel, scale);
         let mut inv_norm: f64 = 0.0;
         // All the inverse's columns in one solve when they fit eight lanes (padded with zero columns),
         // else four per solve (the unrolled multi-right-hand-side paths).
@@ -1083,6 +1149,58 @@ impl Mechanism {
 /// Component `i` of `v` by a branch, not by indexing: an index known only at run time made the vector go
 /// through the stack.
 #[inline(always)]
+/// [`Mechanism::scaled_norm`] for `N` selected rows: the column sums of `|D J_V|` accumulated row by row in
+/// an array of `N` (in registers, the order a constant).
+fn scaled_norm_fixed<const N: usize>(jsel: &[f64], n: usize, scale: &[f64]) -> f64 {
+    let mut col = [0.0f64; N];
+    for (row, &sc) in jsel.chunks_exact(n).zip(&scale[..N]) {
+        let row: &[f64; N] = row[..N].try_into().expect("N columns");
+        for c in 0..N {
+            col[c] += (row[c] * sc).abs();
+        }
+    }
+    col.iter().copied().fold(0.0, f64::max)
+}
+
+/// The two triangular solves of [`Mechanism::conditioning_lower_bound`] for order `N`, on `y = e` (ones):
+/// `M(U)ᵀ z = e`, then `M(L)ᵀ y = z`, with `a` the factors from [`linalg::lu`] (`1/uᵢᵢ` on the diagonal,
+/// `L` unit). By rows of the factors: each `zⱼ` is final once the rows above added to it.
+fn comparison_solves<const N: usize>(a: &[f64], y: &mut [f64]) {
+    let a = &a[..N * N].as_chunks::<N>().0[..N];
+    let mut z = [1.0f64; N];
+    for j in 0..N {
+        z[j] *= a[j][j].abs();
+        for i in j + 1..N {
+            z[i] += a[j][i].abs() * z[j];
+        }
+    }
+    for j in (0..N).rev() {
+        for i in 0..j {
+            z[i] += a[j][i].abs() * z[j];
+        }
+    }
+    y[..N].copy_from_slice(&z);
+}
+
+/// [`comparison_solves`] for any order.
+fn comparison_solves_general(a: &[f64], y: &mut [f64]) {
+    let r = y.len();
+    y.fill(1.0);
+    for (j, row) in a.chunks_exact(r).enumerate() {
+        let zj = y[j] * row[j].abs();
+        y[j] = zj;
+        for (acc, u) in y[j + 1..].iter_mut().zip(&row[j + 1..]) {
+            *acc += u.abs() * zj;
+        }
+    }
+    for (j, row) in a.chunks_exact(r).enumerate().rev() {
+        let yj = y[j];
+        for (acc, l) in y[..j].iter_mut().zip(&row[..j]) {
+            *acc += l.abs() * yj;
+        }
+    }
+}
+
 fn comp(v: &V3, i: usize) -> f64 {
     match i {
         0 => v.x,
@@ -1191,6 +1309,102 @@ mod tests {
             (got - expected).abs() < 1e-12 * expected,
             "{got} vs {expected}"
         );
+    }
+
+    #[test]
+    fn the_comparison_matrix_solves_bound_every_column_of_the_inverse() {
+        // Independent: nalgebra's inverse. For P A = L U, |A⁻¹| ≤ M(U)⁻¹ M(L)⁻¹ P entry by entry (Higham,
+        // Thm. 8.12, for each triangular factor), so each column sum of |A⁻¹| is at most the matching entry
+        // of Pᵀ M(L)⁻ᵀ M(U)⁻ᵀ e; the unrolled solves are the loop ones bit for bit.
+        for n in 1..=10 {
+            let a0: Vec<f64> = (0..n * n)
+                .map(|i| {
+                    let (r, c) = (i / n, i % n);
+                    (((r * 7 + c * 3 + r * c) % 13) as f64 - 6.0) * 0.3
+                        + if r == c { 0.5 } else { 0.0 }
+                })
+                .collect();
+            let inv = nalgebra::DMatrix::from_row_slice(n, n, &a0)
+                .try_inverse()
+                .expect("invertible");
+            let mut a = a0.clone();
+            let mut piv = vec![0; n];
+            assert!(linalg::lu(&mut a, n, &mut piv), "order {n}");
+            let mut y = vec![0.0; n];
+            comparison_solves_general(&a, &mut y);
+            if n <= 8 {
+                let mut z = vec![0.0; n];
+                match n {
+                    1 => comparison_solves::<1>(&a, &mut z),
+                    2 => comparison_solves::<2>(&a, &mut z),
+                    3 => comparison_solves::<3>(&a, &mut z),
+                    4 => comparison_solves::<4>(&a, &mut z),
+                    5 => comparison_solves::<5>(&a, &mut z),
+                    6 => comparison_solves::<6>(&a, &mut z),
+                    7 => comparison_solves::<7>(&a, &mut z),
+                    _ => comparison_solves::<8>(&a, &mut z),
+                }
+                for (p, q) in y.iter().zip(&z) {
+                    assert_eq!(p.to_bits(), q.to_bits(), "order {n}");
+                }
+            }
+            for k in (0..n).rev() {
+                y.swap(k, piv[k]);
+            }
+            for c in 0..n {
+                let col: f64 = inv.column(c).iter().map(|v| v.abs()).sum();
+                assert!(
+                    col <= y[c] * (1.0 + 1e-12),
+                    "order {n}, column {c}: {col} > {}",
+                    y[c]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_conditioning_lower_bound_stays_below_the_indicator_and_near_it_on_the_isoglide3() {
+        // Second method: the exact indicator (itself checked against nalgebra above). Over the Isoglide3's
+        // workspace the bound is within a factor 10 of it (the block relies on that to skip the exact
+        // indicator at most major steps); on the other mechanisms it is a bound too.
+        let m = mech("isoglide3.mech.ron");
+        let mut d = Data::new(&m);
+        let g: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
+        let mut checked = 0;
+        for i in 0..5 {
+            for j in 0..5 {
+                for k in 0..5 {
+                    let u = [
+                        0.3 + 0.1 * i as f64,
+                        0.1 + 0.075 * j as f64,
+                        0.2 + 0.1 * k as f64,
+                    ];
+                    if m.solve_state(&mut d, &u, &[0.0; 3], &g).is_err() {
+                        continue;
+                    }
+                    let (lb, c) = (m.conditioning_lower_bound(&mut d), m.conditioning(&mut d));
+                    assert!(
+                        lb <= c * (1.0 + 1e-12) && lb >= c / 10.0,
+                        "{u:?}: {lb} vs {c}"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked > 100, "{checked} poses");
+        for file in [
+            "four_bar.mech.ron",
+            "slider_crank.mech.ron",
+            "rssr.mech.ron",
+        ] {
+            let m = mech(file);
+            let mut d = Data::new(&m);
+            let u: Vec<f64> = m.independent().iter().map(|&k| m.q0()[k]).collect();
+            let v: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
+            m.solve_state(&mut d, &u, &vec![0.0; u.len()], &v).unwrap();
+            let (lb, c) = (m.conditioning_lower_bound(&mut d), m.conditioning(&mut d));
+            assert!(lb > 0.0 && lb <= c * (1.0 + 1e-12), "{file}: {lb} vs {c}");
+        }
     }
 
     #[test]
