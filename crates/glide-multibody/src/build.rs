@@ -838,12 +838,32 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         gimbals,
         fixed_axis: Vec::new(),
         turns_inertia_freely: Vec::new(),
+        pivots: None,
     };
     assemble(&mut mech)?;
     partition(&mut mech, &|i, f, m| joint_err(i, f, m))?;
     initial_rates(&mut mech)?;
     fixed_axes(&mut mech);
+    pivot_order(&mut mech);
     Ok(mech)
+}
+
+/// The pivot order of the dependent block at the assembled configuration ([`Mechanism`]'s `pivots`): that
+/// of partial pivoting there, found with the order unset.
+fn pivot_order(m: &mut Mechanism) {
+    let r = m.sel_rows.len();
+    if r == 0 {
+        return;
+    }
+    let mut d = Data::new(m);
+    let (u, v): (Vec<f64>, Vec<f64>) = (
+        m.ind.iter().map(|&k| m.q0[k]).collect(),
+        m.dep.iter().map(|&k| m.q0[k]).collect(),
+    );
+    if m.solve_positions(&mut d, &u, &v).is_ok() {
+        let piv = d.piv[..r].to_vec();
+        m.pivots = Some((crate::linalg::pivot_order(&piv), piv));
+    }
 }
 
 /// Finds the bodies that turn about one fixed world direction ([`Mechanism`]'s `fixed_axis`), at the

@@ -230,6 +230,12 @@ struct PointKin {
     ac: V3,
 }
 
+/// The threshold of the kept pivot order ([`linalg::lu_ordered`]): each pivot at least a quarter of the
+/// largest magnitude in its column (multipliers within 4; partial pivoting's are within 1). Sparse direct
+/// solvers use 0.1 (UMFPACK's default) to 0.01; on the circle diagram the Isoglide3 keeps its assembled
+/// order all the way round at 0.25, and falls back to partial pivoting at a fifth of its evaluations at 0.5.
+const PIVOT_THRESHOLD: f64 = 0.25;
+
 impl Mechanism {
     /// Body poses and joint axes from `d.q`.
     pub fn fk(&self, d: &mut Data) {
@@ -656,7 +662,19 @@ impl Mechanism {
         let mut js = std::mem::take(&mut d.jsel);
         self.selected_jacobian(d, &mut js);
         // The dependent columns lead each row. (No rows, no chunks: a chunk size of 1 over the empty slice
-        // keeps `chunks_exact` from panicking.)
+        // keeps `chunks_exact` from panicking.) First in the pivot order of the assembled configuration,
+        // kept while its pivots pass the threshold test; else by partial pivoting.
+        if let Some((perm, piv)) = &self.pivots {
+            let rows = d.lu[..r * r].chunks_exact_mut(r.max(1));
+            for (lu_row, &src) in rows.zip(perm) {
+                linalg::copy_short(lu_row, &js[src * n..src * n + r]);
+            }
+            if linalg::lu_ordered(&mut d.lu[..r * r], r, PIVOT_THRESHOLD) {
+                linalg::copy_short_usize(&mut d.piv[..r], piv);
+                d.jsel = js;
+                return Ok(());
+            }
+        }
         let rows = d.lu[..r * r].chunks_exact_mut(r.max(1));
         for (lu_row, js_row) in rows.zip(js.chunks_exact(n.max(1))) {
             linalg::copy_short(lu_row, &js_row[..r]);
@@ -1309,6 +1327,48 @@ mod tests {
             (got - expected).abs() < 1e-12 * expected,
             "{got} vs {expected}"
         );
+    }
+
+    #[test]
+    fn the_kept_pivot_order_gives_the_partial_pivoting_solution_and_falls_back_when_it_fails() {
+        // Second method: the same mechanism without a kept order (partial pivoting at every evaluation).
+        // The Isoglide3's assembled order holds at another pose: the dependent rates agree to rounding. An
+        // order that fails the threshold there falls back: partial pivoting's interchanges and bits.
+        let plain = {
+            let mut m = mech("isoglide3.mech.ron");
+            m.pivots = None;
+            m
+        };
+        let kept = mech("isoglide3.mech.ron");
+        assert!(kept.pivots.is_some());
+        let mut bad = mech("isoglide3.mech.ron");
+        let r = bad.sel_rows.len();
+        // Each step takes the last row.
+        let bad_piv = vec![r - 1; r];
+        bad.pivots = Some((linalg::pivot_order(&bad_piv), bad_piv.clone()));
+        let (u, ud) = ([0.62, 0.31, 0.43], [0.2, -0.1, 0.3]);
+        let g: Vec<f64> = plain.dependent().iter().map(|&k| plain.q0()[k]).collect();
+        let run = |m: &Mechanism| {
+            let mut d = Data::new(m);
+            m.solve_state(&mut d, &u, &ud, &g).unwrap();
+            let mut rates = vec![0.0; r];
+            m.dependent_rates(&d, &mut rates);
+            (rates, d.piv[..r].to_vec())
+        };
+        let (want, want_piv) = run(&plain);
+        let (got, _) = run(&kept);
+        for (a, b) in got.iter().zip(&want) {
+            assert!(
+                (a - b).abs() <= 1e-13 * (1.0 + b.abs()),
+                "{got:?} vs {want:?}"
+            );
+        }
+        let (fell, fell_piv) = run(&bad);
+        assert_ne!(bad_piv, want_piv);
+        assert_eq!(fell_piv, want_piv);
+        for (a, b) in fell.iter().zip(&want) {
+            assert_eq!(a.to_bits(), b.to_bits());
+        }
     }
 
     #[test]

@@ -35,6 +35,94 @@ fn pivot_row(k: usize, mut col: impl Iterator<Item = f64>) -> Option<usize> {
     (best != 0.0 && best.is_finite()).then_some(p)
 }
 
+/// The LU factorisation of a matrix whose rows are already in a pivot order chosen beforehand (`P A`,
+/// with `P` the order [`lu`] picked for a nearby matrix): the elimination without row search or swaps,
+/// which [`lu`] leaves in the same form. Returns `false`, with `a` partly eliminated, when a pivot falls
+/// below `tau` times the largest magnitude in its column at that step (threshold pivoting: the
+/// multipliers stay within `1/tau`), or is zero or not finite: the caller then factors the matrix anew
+/// with [`lu`]. When the order is the one partial pivoting picks for this matrix, the factors are those
+/// of [`lu`] bit for bit (the same operations on the same rows).
+pub fn lu_ordered(a: &mut [f64], n: usize, tau: f64) -> bool {
+    match n {
+        1 => return lu_ordered_fixed::<1>(a, tau),
+        2 => return lu_ordered_fixed::<2>(a, tau),
+        3 => return lu_ordered_fixed::<3>(a, tau),
+        4 => return lu_ordered_fixed::<4>(a, tau),
+        5 => return lu_ordered_fixed::<5>(a, tau),
+        6 => return lu_ordered_fixed::<6>(a, tau),
+        7 => return lu_ordered_fixed::<7>(a, tau),
+        8 => return lu_ordered_fixed::<8>(a, tau),
+        _ => {}
+    }
+    lu_ordered_general(a, n, tau)
+}
+
+/// [`lu_ordered`] for an order `N` known at compile time: the same operations in the same order, each
+/// entry read and written in place (no row moves).
+fn lu_ordered_fixed<const N: usize>(a: &mut [f64], tau: f64) -> bool {
+    let a = &mut a[..N * N].as_chunks_mut::<N>().0[..N];
+    for k in 0..N {
+        let p = a[k][k];
+        let big = a[k + 1..].iter().fold(0.0f64, |m, row| m.max(row[k].abs()));
+        if !(p.abs() >= tau * big && p != 0.0 && p.is_finite()) {
+            return false;
+        }
+        let d = 1.0 / p;
+        a[k][k] = d;
+        let (head, tail) = a.split_at_mut(k + 1);
+        let pivot_row = &head[k];
+        for row in tail.iter_mut() {
+            let f = row[k] * d;
+            row[k] = f;
+            if f != 0.0 {
+                for j in k + 1..N {
+                    row[j] -= f * pivot_row[j];
+                }
+            }
+        }
+    }
+    true
+}
+
+/// [`lu_ordered`] for any order.
+fn lu_ordered_general(a: &mut [f64], n: usize, tau: f64) -> bool {
+    let a = &mut a[..n * n];
+    for k in 0..n {
+        let (head, tail) = a.split_at_mut((k + 1) * n);
+        let p = head[k * n + k];
+        // The check is off the elimination's dependency chain: only its outcome waits for it.
+        let big = tail
+            .chunks_exact(n)
+            .fold(0.0f64, |m, row| m.max(row[k].abs()));
+        if !(p.abs() >= tau * big && p != 0.0 && p.is_finite()) {
+            return false;
+        }
+        let d = 1.0 / p;
+        head[k * n + k] = d;
+        let pivot_row = &head[k * n..k * n + n];
+        for row in tail.chunks_exact_mut(n) {
+            let f = row[k] * d;
+            row[k] = f;
+            if f != 0.0 {
+                for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                    *x -= f * y;
+                }
+            }
+        }
+    }
+    true
+}
+
+/// The row order `perm` that the interchanges `piv` of [`lu`] make (row `i` of `P A` is row `perm[i]` of
+/// `A`).
+pub fn pivot_order(piv: &[usize]) -> Vec<usize> {
+    let mut perm: Vec<usize> = (0..piv.len()).collect();
+    for (k, &p) in piv.iter().enumerate() {
+        perm.swap(k, p);
+    }
+    perm
+}
+
 /// [`lu`] for any order.
 fn lu_general(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
     let a = &mut a[..n * n];
@@ -101,6 +189,24 @@ pub(crate) fn copy_short(dst: &mut [f64], src: &[f64]) {
                 $($n => {
                     let d: &mut [f64; $n] = dst.try_into().expect("same length");
                     let s: &[f64; $n] = src.try_into().expect("same length");
+                    *d = *s;
+                })*
+                _ => dst.copy_from_slice(src),
+            }
+        };
+    }
+    fixed!(0 1 2 3 4 5 6 7 8)
+}
+
+/// [`copy_short`] for indices.
+#[inline(always)]
+pub(crate) fn copy_short_usize(dst: &mut [usize], src: &[usize]) {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match dst.len() {
+                $($n => {
+                    let d: &mut [usize; $n] = dst.try_into().expect("same length");
+                    let s: &[usize; $n] = src.try_into().expect("same length");
                     *d = *s;
                 })*
                 _ => dst.copy_from_slice(src),
@@ -398,6 +504,38 @@ mod tests {
         // A singular one is refused by both.
         let mut z = [1.0, 2.0, 2.0, 4.0];
         assert!(!lu(&mut z, 2, &mut [0; 2]));
+    }
+
+    #[test]
+    fn a_kept_pivot_order_gives_the_factors_of_partial_pivoting_or_is_refused() {
+        // Second method: `lu` (partial pivoting). Rows put in its order beforehand and eliminated without
+        // search give its factors bit for bit, for the unrolled orders and the loop one; a pivot below the
+        // threshold (here the order of a different matrix) is refused.
+        for n in 1..=10 {
+            let a0: Vec<f64> = (0..n * n)
+                .map(|i| {
+                    let (r, c) = (i / n, i % n);
+                    if (r + 2 * c) % 5 == 0 && r != c {
+                        0.0
+                    } else {
+                        ((r * 7 + c * 3) % 11) as f64 * 0.37 - 1.9 + 1.0 / (1.0 + (r + c) as f64)
+                    }
+                })
+                .collect();
+            let mut a = a0.clone();
+            let mut piv = vec![0; n];
+            assert!(lu(&mut a, n, &mut piv), "order {n}");
+            let perm = pivot_order(&piv);
+            let mut b: Vec<f64> = (0..n * n).map(|i| a0[perm[i / n] * n + i % n]).collect();
+            assert!(lu_ordered(&mut b, n, 1.0), "order {n}");
+            for (x, y) in a.iter().zip(&b) {
+                assert_eq!(x.to_bits(), y.to_bits(), "order {n}");
+            }
+        }
+        // [[1, 4], [4, 1]] in its own row order: the pivot 1 is a quarter of 4, refused above that.
+        assert!(lu_ordered(&mut [1.0, 4.0, 4.0, 1.0], 2, 0.25));
+        assert!(!lu_ordered(&mut [1.0, 4.0, 4.0, 1.0], 2, 0.3));
+        assert!(!lu_ordered(&mut [0.0, 1.0, 1.0, 0.0], 2, 0.0));
     }
 
     #[test]

@@ -235,6 +235,10 @@ pub struct Mechanism {
     /// The coordinates whose joint has a spring, a damper or limit stops (the only ones with a passive
     /// force).
     pub(crate) passive: Vec<usize>,
+    /// The row order partial pivoting picks for the dependent block `J_V` at the assembled configuration
+    /// (`perm`, and as [`crate::linalg::lu`]'s interchanges): the factorisation keeps it while its pivots
+    /// pass a threshold test, and needs no row search then. `None` without loops.
+    pub(crate) pivots: Option<(Vec<usize>, Vec<usize>)>,
     /// Independent coordinates: free ones first, then prescribed.
     pub(crate) ind: Vec<usize>,
     /// Number of free independent coordinates (the state of the block is `ind[..n_free]` and their rates).
