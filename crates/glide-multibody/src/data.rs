@@ -70,8 +70,8 @@ pub struct Data {
     pub(crate) cj: Vec<M3>,
     pub(crate) fs: Vec<V3>,
     pub(crate) ns: Vec<V3>,
-    /// Body inertias about their centres of mass in world axes, and the centres (after
-    /// [`Mechanism::world_inertias`]).
+    /// Body inertias about their centres of mass in world axes (after [`Mechanism::world_inertias`]), and
+    /// the centres (with the poses).
     pub(crate) iw: Vec<M3>,
     pub(crate) cw: Vec<V3>,
     /// Whether `iw` holds every body's world inertia once (the non-rotating bodies' never change).
@@ -295,12 +295,15 @@ impl Mechanism {
                 }
                 _ => fixed(rp),
             };
-            d.pos[c] = if jt.cf.p == V3::zeros() {
+            let pc = if jt.cf.p == V3::zeros() {
                 op
             } else {
                 op - rc * jt.cf.p
             };
+            d.pos[c] = pc;
             d.rot[c] = rc;
+            // The centre of mass, from the pose in registers.
+            d.cw[c] = pc + rc * self.bodies[c].com;
         }
     }
 
@@ -938,7 +941,9 @@ impl Mechanism {
                 d.rot[b] =
                     M3::from_columns(&[c0 + w.cross(&c0), c1 + w.cross(&c1), c2 + w.cross(&c2)]);
             }
-            d.pos[b] = pb + v + w.cross(&pb);
+            let pn = pb + v + w.cross(&pb);
+            d.pos[b] = pn;
+            d.cw[b] = pn + d.rot[b] * self.bodies[b].com;
         }
     }
 

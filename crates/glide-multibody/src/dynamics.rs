@@ -58,7 +58,8 @@ fn rotated_inertia(r: &M3, i: &M3, kind: InertiaKind) -> M3 {
 }
 
 impl Mechanism {
-    /// World-axes inertias and centres of mass of the bodies into `d` (after [`Mechanism::fk`]).
+    /// World-axes inertias of the bodies into `d` (after [`Mechanism::fk`], which leaves the centres of
+    /// mass).
     ///
     /// A body that cannot rotate (no revolute coordinate on its path), or whose inertia is isotropic, keeps
     /// the world inertia computed at the first call.
@@ -66,15 +67,13 @@ impl Mechanism {
         self.inertias_turning(d, &self.turns_inertia);
     }
 
-    /// The centres of mass of all bodies, and the world inertias of those marked in `turning` (all of them
-    /// at the first call).
+    /// The world inertias of the bodies marked in `turning` (all of them at the first call). The centres of
+    /// mass are the poses' ([`Mechanism::fk`] and the pose update keep them with the poses).
     #[inline]
     fn inertias_turning(&self, d: &mut Data, turning: &[bool]) {
         for (b, body) in self.bodies.iter().enumerate().skip(1) {
-            let r = &d.rot[b];
-            d.cw[b] = d.pos[b] + r * body.com;
             if turning[b] || !d.iw_ready {
-                d.iw[b] = rotated_inertia(r, &body.inertia, self.inertia_kind[b]);
+                d.iw[b] = rotated_inertia(&d.rot[b], &body.inertia, self.inertia_kind[b]);
             }
         }
         d.iw_ready = true;
