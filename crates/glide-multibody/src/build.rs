@@ -787,6 +787,10 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         .iter()
         .map(|b: &crate::model::Body| crate::model::InertiaKind::of(&b.inertia))
         .collect();
+    let com_axis: Vec<_> = bodies
+        .iter()
+        .map(|b: &crate::model::Body| crate::model::ComAxis::of(&b.com))
+        .collect();
     let turns_inertia = inertia_kind
         .iter()
         .zip(&rotates)
@@ -825,6 +829,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         rotates,
         unit_col: Vec::new(),
         inertia_kind,
+        com_axis,
         turns_inertia,
         passive,
         ind: (0..n).collect(),

@@ -303,7 +303,7 @@ impl Mechanism {
             d.pos[c] = pc;
             d.rot[c] = rc;
             // The centre of mass, from the pose in registers.
-            d.cw[c] = pc + rc * self.bodies[c].com;
+            d.cw[c] = self.com_axis[c].world(&pc, &rc, &self.bodies[c].com);
         }
     }
 
@@ -943,7 +943,7 @@ impl Mechanism {
             }
             let pn = pb + v + w.cross(&pb);
             d.pos[b] = pn;
-            d.cw[b] = pn + d.rot[b] * self.bodies[b].com;
+            d.cw[b] = self.com_axis[b].world(&pn, &d.rot[b], &self.bodies[b].com);
         }
     }
 
@@ -1373,6 +1373,47 @@ mod tests {
         assert_eq!(fell_piv, want_piv);
         for (a, b) in fell.iter().zip(&want) {
             assert_eq!(a.to_bits(), b.to_bits());
+        }
+    }
+
+    #[test]
+    fn the_centres_of_mass_kept_with_the_poses_are_the_full_transform_of_each_body() {
+        // Second method: `pos + rot · com` as a full matrix product, after forward kinematics and after a
+        // major time's corrected pose update (`set_state` off the constraints), for bodies with their
+        // centre at the origin and on one axis; and each form of `ComAxis` for a turned body.
+        for file in [
+            "isoglide3.mech.ron",
+            "rssr.mech.ron",
+            "slider_crank.mech.ron",
+            "four_bar.mech.ron",
+        ] {
+            let m = mech(file);
+            let mut d = Data::new(&m);
+            let u: Vec<f64> = m.independent().iter().map(|&k| m.q0()[k]).collect();
+            let ud = vec![0.3; u.len()];
+            let v: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k] + 1e-7).collect();
+            m.set_state(&mut d, &u, &ud, &v).unwrap();
+            for b in 1..m.bodies.len() {
+                let full = d.pos[b] + d.rot[b] * m.bodies[b].com;
+                assert!(
+                    (d.cw[b] - full).norm() <= 1e-15 * (1.0 + full.norm()),
+                    "{file} body {b}"
+                );
+            }
+        }
+        let (pos, rot) = (V3::new(0.4, -1.2, 0.7), crate::model::rpy([0.3, -0.7, 1.1]));
+        for (com, kind) in [
+            ([0.0, 0.0, 0.0], "Origin"),
+            ([0.3, 0.0, 0.0], "Axis"),
+            ([0.0, -0.2, 0.0], "Axis"),
+            ([0.0, 0.0, 0.7], "Axis"),
+            ([0.1, -0.2, 0.3], "General"),
+        ] {
+            let com = V3::from(com);
+            let form = crate::model::ComAxis::of(&com);
+            assert!(format!("{form:?}").starts_with(kind), "{form:?}");
+            let full = pos + rot * com;
+            assert!((form.world(&pos, &rot, &com) - full).norm() <= 1e-15 * full.norm());
         }
     }
 

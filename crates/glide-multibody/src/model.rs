@@ -92,6 +92,40 @@ pub struct Joint {
     pub(crate) ab_axis: Option<(usize, f64)>,
 }
 
+/// Where a body's centre of mass lies in its own axes: most bodies have it at their origin or on one of
+/// their axes (a uniform link), whose world position then takes no matrix product.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum ComAxis {
+    /// At the body's origin.
+    Origin,
+    /// At `c` along body axis `i`.
+    Axis { i: usize, c: f64 },
+    /// Anywhere else.
+    General,
+}
+
+impl ComAxis {
+    pub(crate) fn of(com: &V3) -> ComAxis {
+        let nonzero: Vec<usize> = (0..3).filter(|&i| com[i] != 0.0).collect();
+        match nonzero[..] {
+            [] => ComAxis::Origin,
+            [i] => ComAxis::Axis { i, c: com[i] },
+            _ => ComAxis::General,
+        }
+    }
+
+    /// The world position of the centre of mass `com` (this form's) of a body at `pos`, `rot`: the
+    /// matrix product's value (its other terms are products by zero).
+    #[inline(always)]
+    pub(crate) fn world(self, pos: &V3, rot: &M3, com: &V3) -> V3 {
+        match self {
+            ComAxis::Origin => *pos,
+            ComAxis::Axis { i, c } => pos + rot.column(i) * c,
+            ComAxis::General => pos + rot * com,
+        }
+    }
+}
+
 /// The form of a body's inertia about its centre of mass in body axes: what its world inertia `R I Rᵀ`
 /// costs. Uniform bodies are mostly of the first two kinds (cubes and spheres; rods, cylinders and discs).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -217,6 +251,8 @@ pub struct Mechanism {
     /// the frame), that coordinate's index among the free ones: its velocity columns are that coordinate's
     /// unit column only, so its share in the projected dynamics is one entry. Set with the coordinates.
     pub(crate) unit_col: Vec<Option<usize>>,
+    /// Where each body's centre of mass lies in its own axes, which sets how its world position is computed.
+    pub(crate) com_axis: Vec<ComAxis>,
     /// The form of each body's inertia in its own axes, which sets how its world inertia is computed.
     pub(crate) inertia_kind: Vec<InertiaKind>,
     /// Whether each body's world inertia changes with the configuration: it rotates, and its inertia is not
