@@ -483,7 +483,6 @@ impl Mechanism {
     /// columns once for all of its rows (the same numbers as [`Mechanism::row_jac`] row by row).
     fn selected_jacobian(&self, d: &mut Data, out: &mut [f64]) {
         let n = self.n_coords();
-        out[..self.sel_rows.len() * n].fill(0.0);
         let sel = |i: usize| &self.rows[self.sel_rows[i]];
         for (ri, run) in self.sel_runs.iter().cloned().enumerate() {
             let r0 = sel(run.start);
@@ -509,6 +508,8 @@ impl Mechanism {
             for i in run {
                 let row = sel(i);
                 let o = &mut out[i * n..(i + 1) * n];
+                // The runs cover every selected row: each is cleared here, inline.
+                linalg::zero_short(o);
                 // The row kinds whose rate vectors are a unit vector or purely angular take only the
                 // columns' nonzero part: the same numbers as the general dot products below (their other
                 // terms are exact zeros).
@@ -1011,7 +1012,8 @@ impl Mechanism {
         if !d.acc0 {
             self.accelerations(d, false);
         }
-        d.gv.fill(0.0);
+        // Only the dependent coordinates' entries are ever set: the others stay the zeros `Data` starts
+        // with.
         if r == 0 {
             return;
         }

@@ -204,7 +204,7 @@ impl Mechanism {
     /// springs, dampers and limit stops, on tree and cut joints (after positions and velocities).
     pub fn applied_forces(&self, d: &mut Data, force: &[f64]) {
         let n = self.n_coords();
-        d.applied[..n].fill(0.0);
+        linalg::zero_short(&mut d.applied[..n]);
         for &k in &self.passive {
             let jt = &self.joints[self.coord_joint[k]];
             d.applied[k] = Self::passive_force(jt, d.q[k], d.qd[k]);
@@ -316,7 +316,7 @@ impl Mechanism {
             ));
         }
         linalg::cholesky_solve(red, nf, &mut d.rhs[..nf]);
-        udd[..nf].copy_from_slice(&d.rhs[..nf]);
+        linalg::copy_short(&mut udd[..nf], &d.rhs[..nf]);
         for k in 0..n {
             let mut s = 0.0;
             for a in 0..nf {

@@ -198,6 +198,24 @@ pub(crate) fn copy_short(dst: &mut [f64], src: &[f64]) {
     fixed!(0 1 2 3 4 5 6 7 8)
 }
 
+/// `dst.fill(0.0)` for the short vectors of a mechanism: up to 16 values as a fixed-size array store,
+/// inline (a fill of a length known only at run time calls `memset`).
+#[inline(always)]
+pub(crate) fn zero_short(dst: &mut [f64]) {
+    macro_rules! fixed {
+        ($($n:literal)*) => {
+            match dst.len() {
+                $($n => {
+                    let d: &mut [f64; $n] = dst.try_into().expect("same length");
+                    *d = [0.0; $n];
+                })*
+                _ => dst.fill(0.0),
+            }
+        };
+    }
+    fixed!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+}
+
 /// [`copy_short`] for indices.
 #[inline(always)]
 pub(crate) fn copy_short_usize(dst: &mut [usize], src: &[usize]) {
