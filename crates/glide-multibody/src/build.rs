@@ -843,6 +843,7 @@ pub(crate) fn compile(spec: &MechanismSpec, sp: &Spans) -> Result<Mechanism, Mec
         gimbals,
         fixed_axis: Vec::new(),
         turns_inertia_freely: Vec::new(),
+        any_turns_inertia_freely: false,
         pivots: None,
     };
     assemble(&mut mech)?;
@@ -893,6 +894,7 @@ fn fixed_axes(m: &mut Mechanism) {
     m.turns_inertia_freely = (0..m.bodies.len())
         .map(|b| m.turns_inertia[b] && axes[b].is_none())
         .collect();
+    m.any_turns_inertia_freely = m.turns_inertia_freely.iter().any(|&t| t);
     m.fixed_axis = axes;
 }
 

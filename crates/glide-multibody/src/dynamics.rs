@@ -331,8 +331,11 @@ impl Mechanism {
     /// axis, which stay as they were), the q̈ = 0 accelerations and offset, the
     /// applied forces, and the known part of q̈, `q̈₀ = N_P ü_P + g`, in `d.qdd`.
     fn projection_inputs(&self, d: &mut Data, force: &[f64], driven_acc: &[f64]) {
-        // The bodies turning about a fixed axis need only their centre of mass: their moment is constant.
-        self.inertias_turning(d, &self.turns_inertia_freely);
+        // The bodies turning about a fixed axis need no world inertia (their moment about it is constant),
+        // and the ones that do not turn keep theirs: often none is left to update.
+        if !d.iw_ready || self.any_turns_inertia_freely {
+            self.inertias_turning(d, &self.turns_inertia_freely);
+        }
         self.accel_offset(d);
         self.applied_forces(d, force);
         let ni = self.ind.len();

@@ -268,6 +268,8 @@ pub struct Mechanism {
     /// `turns_inertia` without the bodies that turn about a fixed axis (the projected dynamics needs no
     /// world inertia of theirs).
     pub(crate) turns_inertia_freely: Vec<bool>,
+    /// Whether any body is marked in `turns_inertia_freely`.
+    pub(crate) any_turns_inertia_freely: bool,
     /// The coordinates whose joint has a spring, a damper or limit stops (the only ones with a passive
     /// force).
     pub(crate) passive: Vec<usize>,
