@@ -301,7 +301,12 @@ impl Mechanism {
                 op - rc * jt.cf.p
             };
             d.pos[c] = pc;
-            d.rot[c] = rc;
+            // Column by column: a whole-matrix move went through a stack copy, whose wide reloads
+            // straddled the narrower stores that built it (no store-to-load forwarding).
+            let dst = &mut d.rot[c];
+            for i in 0..3 {
+                dst.set_column(i, &rc.column(i));
+            }
             // The centre of mass, from the pose in registers.
             d.cw[c] = self.com_axis[c].world(&pc, &rc, &self.bodies[c].com);
         }
