@@ -258,63 +258,24 @@ fn circle_with(b: Bencher, name: &str, method: Option<glide_core::Method>) {
 }
 
 /// The Isoglide3's loop-closure block `J_V` (7×7, 25 nonzeros: the two cut joints' rows share three
-/// columns) at a state of the motion benchmark, factored by partial pivoting.
+/// columns) at a state of the motion benchmark, as the Mechanism block factors it (printed from a run).
+#[rustfmt::skip]
+const ISOGLIDE3_JV: [f64; 49] = [
+    -3.500200791215865e-1, 1.4923914208158595e-1, 0e0, 0e0, 0e0, 0e0, 0e0,
+    0e0, 0e0, 0e0, 0e0, -3.500200790783806e-1, -4.0204158087962677e-1, -5.551115123125783e-17,
+    4.500010439376882e-1, 4.7720821291209164e-1, 0e0, 0e0, 2.5002798143466165e-1, -2.4725841828922274e-1, 4.999999999999999e-2,
+    0e0, 0e0, 3.999720185986812e-1, 4.9989822114420995e-1, 0e0, 0e0, 0e0,
+    0e0, 0e0, 5.000010439234578e-1, 1.0088037314294585e-2, -3.500200790783807e-1, -4.020415808796268e-1, -1.1102230246251565e-16,
+    0e0, 0e0, 0e0, 0e0, 3.0002798143466164e-1, -1.9725841828922275e-1, 9.999999999999998e-2,
+    0e0, 0e0, 1.2319968429568332e-17, 1.2319968429568332e-17, 9.997964422884197e-1, 9.997964422884197e-1, 9.997964422884197e-1,
+];
+
+/// [`ISOGLIDE3_JV`] factored by partial pivoting.
 #[divan::bench]
 fn lu_7x7_isoglide3(b: Bencher) {
-    let a0: [f64; 49] = [
-        -3.500200791215865e-1,
-        1.4923914208158595e-1,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        -3.500200790783806e-1,
-        -4.0204158087962677e-1,
-        -5.551115123125783e-17,
-        4.500010439376882e-1,
-        4.7720821291209164e-1,
-        0e0,
-        0e0,
-        2.5002798143466165e-1,
-        -2.4725841828922274e-1,
-        4.999999999999999e-2,
-        0e0,
-        0e0,
-        3.999720185986812e-1,
-        4.9989822114420995e-1,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        5.000010439234578e-1,
-        1.0088037314294585e-2,
-        -3.500200790783807e-1,
-        -4.020415808796268e-1,
-        -1.1102230246251565e-16,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        3.0002798143466164e-1,
-        -1.9725841828922275e-1,
-        9.999999999999998e-2,
-        0e0,
-        0e0,
-        1.2319968429568332e-17,
-        1.2319968429568332e-17,
-        9.997964422884197e-1,
-        9.997964422884197e-1,
-        9.997964422884197e-1,
-    ];
     let mut piv = [0usize; 7];
     b.bench_local(|| {
-        let mut a = a0;
+        let mut a = ISOGLIDE3_JV;
         glide_multibody::linalg::lu(black_box(&mut a), 7, &mut piv);
         a
     });
@@ -324,70 +285,14 @@ fn lu_7x7_isoglide3(b: Bencher) {
 /// (`linalg::lu_ordered`, what the Mechanism does while the assembled configuration's order holds).
 #[divan::bench]
 fn lu_7x7_isoglide3_kept_order(b: Bencher) {
-    let a0: [f64; 49] = [
-        -3.500200791215865e-1,
-        1.4923914208158595e-1,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        -3.500200790783806e-1,
-        -4.0204158087962677e-1,
-        -5.551115123125783e-17,
-        4.500010439376882e-1,
-        4.7720821291209164e-1,
-        0e0,
-        0e0,
-        2.5002798143466165e-1,
-        -2.4725841828922274e-1,
-        4.999999999999999e-2,
-        0e0,
-        0e0,
-        3.999720185986812e-1,
-        4.9989822114420995e-1,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        5.000010439234578e-1,
-        1.0088037314294585e-2,
-        -3.500200790783807e-1,
-        -4.020415808796268e-1,
-        -1.1102230246251565e-16,
-        0e0,
-        0e0,
-        0e0,
-        0e0,
-        3.0002798143466164e-1,
-        -1.9725841828922275e-1,
-        9.999999999999998e-2,
-        0e0,
-        0e0,
-        1.2319968429568332e-17,
-        1.2319968429568332e-17,
-        9.997964422884197e-1,
-        9.997964422884197e-1,
-        9.997964422884197e-1,
-    ];
     let mut piv = [0usize; 7];
-    let mut a = a0;
+    let mut a = ISOGLIDE3_JV;
     glide_multibody::linalg::lu(&mut a, 7, &mut piv);
     let perm = glide_multibody::linalg::pivot_order(&piv);
-    let mut p0 = [0.0; 49];
-    for i in 0..7 {
-        for j in 0..7 {
-            p0[i * 7 + j] = a0[perm[i] * 7 + j];
-        }
-    }
+    let ordered: [f64; 49] = std::array::from_fn(|i| ISOGLIDE3_JV[perm[i / 7] * 7 + i % 7]);
     b.bench_local(|| {
-        let mut a = p0;
-        glide_multibody::linalg::lu_ordered(black_box(&mut a), 7, 0.5);
+        let mut a = ordered;
+        glide_multibody::linalg::lu_ordered(black_box(&mut a), 7, 0.25);
         a
     });
 }
