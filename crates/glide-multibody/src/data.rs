@@ -1427,7 +1427,7 @@ mod tests {
     #[test]
     fn the_comparison_matrix_solves_bound_every_column_of_the_inverse() {
         // Independent: nalgebra's inverse. For P A = L U, |A⁻¹| ≤ M(U)⁻¹ M(L)⁻¹ P entry by entry (Higham,
-        // Thm. 8.12, for each triangular factor), so each column sum of |A⁻¹| is at most the matching entry
+        // §8.3, for each triangular factor), so each column sum of |A⁻¹| is at most the matching entry
         // of Pᵀ M(L)⁻ᵀ M(U)⁻ᵀ e; the unrolled solves are the loop ones bit for bit.
         for n in 1..=10 {
             let a0: Vec<f64> = (0..n * n)

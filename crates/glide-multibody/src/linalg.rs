@@ -479,21 +479,26 @@ mod tests {
         }
     }
 
+    /// An `n × n` matrix with zeros (skipped updates), row swaps under partial pivoting and a mix of signs.
+    fn mixed(n: usize) -> Vec<f64> {
+        (0..n * n)
+            .map(|i| {
+                let (r, c) = (i / n, i % n);
+                if (r + 2 * c) % 5 == 0 && r != c {
+                    0.0
+                } else {
+                    ((r * 7 + c * 3) % 11) as f64 * 0.37 - 1.9 + 1.0 / (1.0 + (r + c) as f64)
+                }
+            })
+            .collect()
+    }
+
     #[test]
     fn fixed_order_lu_gives_bitwise_the_general_one() {
         // Matrices with zeros (skipped updates), row swaps and a mix of signs, orders 1 to 4: the unrolled
         // factorisation must make the same operations as the loop one.
         for n in 1..=4 {
-            let a0: Vec<f64> = (0..n * n)
-                .map(|i| {
-                    let (r, c) = (i / n, i % n);
-                    if (r + 2 * c) % 5 == 0 && r != c {
-                        0.0
-                    } else {
-                        ((r * 7 + c * 3) % 11) as f64 * 0.37 - 1.9 + 1.0 / (1.0 + (r + c) as f64)
-                    }
-                })
-                .collect();
+            let a0 = mixed(n);
             let (mut a, mut b) = (a0.clone(), a0.clone());
             let (mut pa, mut pb) = ([0; 8], [0; 8]);
             assert_eq!(lu(&mut a, n, &mut pa), lu_general(&mut b, n, &mut pb));
@@ -528,18 +533,9 @@ mod tests {
     fn a_kept_pivot_order_gives_the_factors_of_partial_pivoting_or_is_refused() {
         // Second method: `lu` (partial pivoting). Rows put in its order beforehand and eliminated without
         // search give its factors bit for bit, for the unrolled orders and the loop one; a pivot below the
-        // threshold (here the order of a different matrix) is refused.
+        // threshold, zero, is refused.
         for n in 1..=10 {
-            let a0: Vec<f64> = (0..n * n)
-                .map(|i| {
-                    let (r, c) = (i / n, i % n);
-                    if (r + 2 * c) % 5 == 0 && r != c {
-                        0.0
-                    } else {
-                        ((r * 7 + c * 3) % 11) as f64 * 0.37 - 1.9 + 1.0 / (1.0 + (r + c) as f64)
-                    }
-                })
-                .collect();
+            let a0 = mixed(n);
             let mut a = a0.clone();
             let mut piv = vec![0; n];
             assert!(lu(&mut a, n, &mut piv), "order {n}");
