@@ -679,7 +679,7 @@ impl Mechanism {
                 linalg::copy_short(lu_row, &js[src * n..src * n + r]);
             }
             if linalg::lu_ordered(&mut d.lu[..r * r], r, PIVOT_THRESHOLD) {
-                linalg::copy_short_usize(&mut d.piv[..r], piv);
+                linalg::copy_short(&mut d.piv[..r], piv);
                 d.jsel = js;
                 return Ok(());
             }

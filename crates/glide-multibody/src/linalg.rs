@@ -178,17 +178,17 @@ fn lu_fixed<const N: usize>(a: &mut [f64], piv: &mut [usize]) -> bool {
     true
 }
 
-/// `dst.copy_from_slice(src)` for the short rows and keys of a mechanism: up to 8 values as a fixed-size
-/// array move, inline (`copy_from_slice` of a length known only at run time calls `memcpy`, and the call
-/// spills the caller's vector registers).
+/// `dst.copy_from_slice(src)` for the short rows, keys and pivot lists of a mechanism: up to 8 values as a
+/// fixed-size array move, inline (`copy_from_slice` of a length known only at run time calls `memcpy`, and
+/// the call spills the caller's vector registers).
 #[inline(always)]
-pub(crate) fn copy_short(dst: &mut [f64], src: &[f64]) {
+pub(crate) fn copy_short<T: Copy>(dst: &mut [T], src: &[T]) {
     macro_rules! fixed {
         ($($n:literal)*) => {
             match dst.len() {
                 $($n => {
-                    let d: &mut [f64; $n] = dst.try_into().expect("same length");
-                    let s: &[f64; $n] = src.try_into().expect("same length");
+                    let d: &mut [T; $n] = dst.try_into().expect("same length");
+                    let s: &[T; $n] = src.try_into().expect("same length");
                     *d = *s;
                 })*
                 _ => dst.copy_from_slice(src),
@@ -214,24 +214,6 @@ pub(crate) fn zero_short(dst: &mut [f64]) {
         };
     }
     fixed!(0 1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
-}
-
-/// [`copy_short`] for indices.
-#[inline(always)]
-pub(crate) fn copy_short_usize(dst: &mut [usize], src: &[usize]) {
-    macro_rules! fixed {
-        ($($n:literal)*) => {
-            match dst.len() {
-                $($n => {
-                    let d: &mut [usize; $n] = dst.try_into().expect("same length");
-                    let s: &[usize; $n] = src.try_into().expect("same length");
-                    *d = *s;
-                })*
-                _ => dst.copy_from_slice(src),
-            }
-        };
-    }
-    fixed!(0 1 2 3 4 5 6 7 8)
 }
 
 /// Solves `A x = b` in place with the factors from [`lu`].
