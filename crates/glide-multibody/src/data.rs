@@ -1043,14 +1043,17 @@ impl Mechanism {
     /// independent coordinates stop determining the motion, or `|cos β|` of a tree ball joint's middle angle
     /// β where that is smaller (near 0 at its gimbal singularity).
     pub fn conditioning(&self, d: &mut Data) -> f64 {
-        // A ball joint in the tree is a gimbal: the map from its angle rates to the angular velocity has
-        // determinant cos β (β its middle angle), which vanishes where the first and third axes line up.
-        let gimbal = self
-            .gimbals
+        self.gimbal_conditioning(d).min(self.loop_conditioning(d))
+    }
+
+    /// The gimbal part of [`Mechanism::conditioning`]. A ball joint in the tree is a gimbal: the map from
+    /// its angle rates to the angular velocity has determinant cos β (β its middle angle), which vanishes
+    /// where the first and third axes line up.
+    fn gimbal_conditioning(&self, d: &Data) -> f64 {
+        self.gimbals
             .iter()
             .map(|&k| d.q[k].cos().abs())
-            .fold(1.0, f64::min);
-        gimbal.min(self.loop_conditioning(d))
+            .fold(1.0, f64::min)
     }
 
     /// A lower bound on [`Mechanism::conditioning`] (after a position solve), for far less than the value:
@@ -1060,11 +1063,7 @@ impl Mechanism {
     /// diagonal, `−|tᵢⱼ|` off it; Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed.,
     /// §8.3), so `‖(D J_V)⁻¹‖₁ = ‖U⁻¹ L⁻¹ P D⁻¹‖₁ ≤ maxⱼ (Pᵀ M(L)⁻ᵀ M(U)⁻ᵀ e)ⱼ / |dⱼ|`.
     pub fn conditioning_lower_bound(&self, d: &mut Data) -> f64 {
-        let gimbal = self
-            .gimbals
-            .iter()
-            .map(|&k| d.q[k].cos().abs())
-            .fold(1.0, f64::min);
+        let gimbal = self.gimbal_conditioning(d);
         let r = self.sel_rows.len();
         if r == 0 {
             return gimbal;

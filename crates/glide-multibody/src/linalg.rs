@@ -54,20 +54,36 @@ pub fn lu_ordered(a: &mut [f64], n: usize, tau: f64) -> bool {
         8 => return lu_ordered_fixed::<8>(a, tau),
         _ => {}
     }
-    lu_ordered_general(a, n, tau)
+    let a = &mut a[..n * n];
+    for k in 0..n {
+        let big = a[(k + 1) * n..]
+            .chunks_exact(n)
+            .fold(0.0f64, |m, row| m.max(row[k].abs()));
+        if !acceptable(a[k * n + k], big, tau) {
+            return false;
+        }
+        eliminate(a, n, k);
+    }
+    true
+}
+
+/// Whether `p` passes the threshold test of [`lu_ordered`] against the largest magnitude `big` below it.
+/// (The test is off the elimination's dependency chain: only its outcome waits for it.)
+#[inline(always)]
+fn acceptable(p: f64, big: f64, tau: f64) -> bool {
+    p.abs() >= tau * big && p != 0.0 && p.is_finite()
 }
 
 /// [`lu_ordered`] for an order `N` known at compile time: the same operations in the same order, each
-/// entry read and written in place (no row moves).
+/// entry read and written in place (no row moves; 7×7: 112 ns against the loop's 131).
 fn lu_ordered_fixed<const N: usize>(a: &mut [f64], tau: f64) -> bool {
     let a = &mut a[..N * N].as_chunks_mut::<N>().0[..N];
     for k in 0..N {
-        let p = a[k][k];
         let big = a[k + 1..].iter().fold(0.0f64, |m, row| m.max(row[k].abs()));
-        if !(p.abs() >= tau * big && p != 0.0 && p.is_finite()) {
+        if !acceptable(a[k][k], big, tau) {
             return false;
         }
-        let d = 1.0 / p;
+        let d = 1.0 / a[k][k];
         a[k][k] = d;
         let (head, tail) = a.split_at_mut(k + 1);
         let pivot_row = &head[k];
@@ -84,33 +100,24 @@ fn lu_ordered_fixed<const N: usize>(a: &mut [f64], tau: f64) -> bool {
     true
 }
 
-/// [`lu_ordered`] for any order.
-fn lu_ordered_general(a: &mut [f64], n: usize, tau: f64) -> bool {
-    let a = &mut a[..n * n];
-    for k in 0..n {
-        let (head, tail) = a.split_at_mut((k + 1) * n);
-        let p = head[k * n + k];
-        // The check is off the elimination's dependency chain: only its outcome waits for it.
-        let big = tail
-            .chunks_exact(n)
-            .fold(0.0f64, |m, row| m.max(row[k].abs()));
-        if !(p.abs() >= tau * big && p != 0.0 && p.is_finite()) {
-            return false;
-        }
-        let d = 1.0 / p;
-        head[k * n + k] = d;
-        let pivot_row = &head[k * n..k * n + n];
-        for row in tail.chunks_exact_mut(n) {
-            let f = row[k] * d;
-            row[k] = f;
-            if f != 0.0 {
-                for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
-                    *x -= f * y;
-                }
+/// Step `k` of the elimination of the `n × n` matrix `a`, its pivot row in place: the pivot replaced by
+/// its reciprocal, the multipliers stored below it, and the rows below updated (those with a zero
+/// multiplier skipped).
+#[inline(always)]
+fn eliminate(a: &mut [f64], n: usize, k: usize) {
+    let (head, tail) = a.split_at_mut((k + 1) * n);
+    let d = 1.0 / head[k * n + k];
+    head[k * n + k] = d;
+    let pivot_row = &head[k * n..k * n + n];
+    for row in tail.chunks_exact_mut(n) {
+        let f = row[k] * d;
+        row[k] = f;
+        if f != 0.0 {
+            for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
+                *x -= f * y;
             }
         }
     }
-    true
 }
 
 /// The row order `perm` that the interchanges `piv` of [`lu`] make (row `i` of `P A` is row `perm[i]` of
@@ -135,19 +142,7 @@ fn lu_general(a: &mut [f64], n: usize, piv: &mut [usize]) -> bool {
             let (top, bot) = a.split_at_mut(p * n);
             top[k * n..k * n + n].swap_with_slice(&mut bot[..n]);
         }
-        let (head, tail) = a.split_at_mut((k + 1) * n);
-        let d = 1.0 / head[k * n + k];
-        head[k * n + k] = d;
-        let pivot_row = &head[k * n..k * n + n];
-        for row in tail.chunks_exact_mut(n) {
-            let f = row[k] * d;
-            row[k] = f;
-            if f != 0.0 {
-                for (x, y) in row[k + 1..].iter_mut().zip(&pivot_row[k + 1..]) {
-                    *x -= f * y;
-                }
-            }
-        }
+        eliminate(a, n, k);
     }
     true
 }
