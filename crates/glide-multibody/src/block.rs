@@ -757,12 +757,12 @@ impl Block for MechanismBlock {
             copy_short(&mut dx[..nf], &x[nf..2 * nf]);
             m.stabilized_dependent_rates(d, self.opts.stabilization, &mut dx[2 * nf..2 * nf + nd]);
             let out = if m.driven().is_empty() {
-                m.forward_dynamics(d, self.forces(cx), &[], &mut dx[nf..2 * nf])
+                m.free_accelerations(d, self.forces(cx), &[], &mut dx[nf..2 * nf])
             } else {
                 // (Cleared only when needed: 64 zeros are a `memset` call per evaluation.)
                 let mut acc = [0.0f64; 64];
                 self.driven_acc(cx, &mut acc);
-                m.forward_dynamics(
+                m.free_accelerations(
                     d,
                     self.forces(cx),
                     &acc[..m.driven().len()],

@@ -282,6 +282,21 @@ impl Mechanism {
         driven_acc: &[f64],
         udd: &mut [f64],
     ) -> Result<(), MechError> {
+        self.free_accelerations(d, force, driven_acc, udd)?;
+        self.complete_accelerations(d);
+        Ok(())
+    }
+
+    /// [`Mechanism::forward_dynamics`]'s free accelerations `ü` alone, without every coordinate's `q̈`
+    /// (what a solver's derivative needs): `d.qdd` is left at `q̈₀`, the part the free accelerations do not
+    /// move.
+    pub fn free_accelerations(
+        &self,
+        d: &mut Data,
+        force: &[f64],
+        driven_acc: &[f64],
+        udd: &mut [f64],
+    ) -> Result<(), MechError> {
         self.projection_inputs(d, force, driven_acc);
         let nf = self.n_free;
         match nf {
@@ -302,21 +317,27 @@ impl Mechanism {
     }
 
     /// Solves the reduced system in `d.red`, `d.rhs` (`nf × nf`, symmetric) for the free accelerations `udd`
-    /// by Cholesky, and adds `N ü` to `d.qdd`.
+    /// by `L D Lᵀ` (`ü` left in `d.rhs` too).
     fn solve_reduced(&self, d: &mut Data, udd: &mut [f64]) -> Result<(), MechError> {
-        let n = self.n_coords();
-        let ni = self.ind.len();
         let nf = self.n_free;
         let red = &mut d.red[..nf * nf];
-        if !linalg::cholesky(red, nf) {
+        if !linalg::ldl(red, nf) {
             return Err(MechError::Solve(
                 "the reduced mass matrix is not positive definite (a body without inertia in some direction, \
                  or a singular configuration)"
                     .into(),
             ));
         }
-        linalg::cholesky_solve(red, nf, &mut d.rhs[..nf]);
+        linalg::ldl_solve(red, nf, &mut d.rhs[..nf]);
         linalg::copy_short(&mut udd[..nf], &d.rhs[..nf]);
+        Ok(())
+    }
+
+    /// Adds `N ü` (the free accelerations [`Mechanism::free_accelerations`] left in `d.rhs`) to `d.qdd`.
+    fn complete_accelerations(&self, d: &mut Data) {
+        let n = self.n_coords();
+        let ni = self.ind.len();
+        let nf = self.n_free;
         for k in 0..n {
             let mut s = 0.0;
             for a in 0..nf {
@@ -324,7 +345,6 @@ impl Mechanism {
             }
             d.qdd[k] += s;
         }
-        Ok(())
     }
 
     /// What [`Mechanism::project`] needs: the world inertias (but those of bodies turning about a fixed
@@ -558,7 +578,9 @@ impl Mechanism {
                 d.red[a * nf + b] = s;
             }
         }
-        self.solve_reduced(d, udd)
+        self.solve_reduced(d, udd)?;
+        self.complete_accelerations(d);
+        Ok(())
     }
 
     /// The right-hand side of the free independent coordinates: positions and velocities from (`u`, `ud`)

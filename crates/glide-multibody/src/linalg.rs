@@ -1,6 +1,6 @@
 //! Small dense linear algebra on row-major slices, allocation-free: LU with partial pivoting (single and
-//! multiple right-hand sides, and transposed) and Cholesky. The dynamics calls these on 3×3 to 20×20
-//! matrices every step.
+//! multiple right-hand sides, and transposed) and `L D Lᵀ`, the square-root-free Cholesky. The dynamics
+//! calls these on 3×3 to 20×20 matrices every step.
 
 /// LU factorisation with partial pivoting of the `n×n` row-major matrix `a`, in place. `piv[i]` is the row
 /// swapped into row `i`; the diagonal holds the reciprocals `1/u_ii` (the solves multiply instead of
@@ -394,46 +394,98 @@ pub fn lu_solve_t(a: &[f64], n: usize, piv: &[usize], b: &mut [f64]) {
     }
 }
 
-/// Cholesky factorisation `A = L Lᵀ` of the symmetric `n×n` matrix `a` in place (lower triangle). Returns
-/// `false` if `A` is not numerically positive definite.
-pub fn cholesky(a: &mut [f64], n: usize) -> bool {
+/// Factorisation `A = L D Lᵀ` of the symmetric `n×n` matrix `a` in place, from its lower triangle: the unit
+/// lower factor `L` below the diagonal and the reciprocals `1/dᵢ` on it. Returns `false` if `A` is not
+/// numerically positive definite (a `dᵢ` not positive, or not finite).
+///
+/// The square-root-free form of Cholesky (`L D^½` is the Cholesky factor), as stable for a positive
+/// definite matrix. The dynamics solves its reduced mass matrix with it every evaluation, where the
+/// square roots and divisions of Cholesky and its solve were one chain of long-latency operations:
+/// here a single reciprocal per column is on it, and the solve only multiplies.
+pub fn ldl(a: &mut [f64], n: usize) -> bool {
+    match n {
+        1 => ldl_fixed::<1>(a),
+        2 => ldl_fixed::<2>(a),
+        3 => ldl_fixed::<3>(a),
+        4 => ldl_fixed::<4>(a),
+        _ => ldl_general(a, n),
+    }
+}
+
+/// [`ldl`] for any order. Row `j` first holds `uₖ = lⱼₖ dₖ` (from `aⱼₖ` and the rows above), then `dⱼ`,
+/// then the `lⱼₖ`.
+fn ldl_general(a: &mut [f64], n: usize) -> bool {
+    let a = &mut a[..n * n];
     for j in 0..n {
-        let mut d = a[j * n + j];
+        let (done, rest) = a.split_at_mut(j * n);
+        let row = &mut rest[..n];
         for k in 0..j {
-            d -= a[j * n + k] * a[j * n + k];
+            let lk = &done[k * n..k * n + k];
+            let s: f64 = row[..k].iter().zip(lk).map(|(u, l)| u * l).sum();
+            row[k] -= s;
+        }
+        let mut d = row[j];
+        for k in 0..j {
+            let u = row[k];
+            let l = u * done[k * n + k];
+            d -= u * l;
+            row[k] = l;
         }
         if d <= 0.0 || !d.is_finite() {
             return false;
         }
-        let d = d.sqrt();
-        a[j * n + j] = d;
-        let inv = 1.0 / d;
-        for i in j + 1..n {
-            let mut s = a[i * n + j];
-            for k in 0..j {
-                s -= a[i * n + k] * a[j * n + k];
-            }
-            a[i * n + j] = s * inv;
-        }
+        row[j] = 1.0 / d;
     }
     true
 }
 
-/// Solves `A x = b` in place with the factor from [`cholesky`].
-pub fn cholesky_solve(l: &[f64], n: usize, b: &mut [f64]) {
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= l[i * n + k] * b[k];
+/// [`ldl`] for an order `N` known at compile time: the same operations in the same order.
+fn ldl_fixed<const N: usize>(a: &mut [f64]) -> bool {
+    let a = &mut a[..N * N].as_chunks_mut::<N>().0[..N];
+    for j in 0..N {
+        let mut row = a[j];
+        for k in 0..j {
+            let mut s = 0.0;
+            for m in 0..k {
+                s += row[m] * a[k][m];
+            }
+            row[k] -= s;
         }
-        b[i] = s / l[i * n + i];
+        let mut d = row[j];
+        for k in 0..j {
+            let u = row[k];
+            let l = u * a[k][k];
+            d -= u * l;
+            row[k] = l;
+        }
+        if d <= 0.0 || !d.is_finite() {
+            return false;
+        }
+        row[j] = 1.0 / d;
+        a[j] = row;
+    }
+    true
+}
+
+/// Solves `A x = b` in place with the factors from [`ldl`]: `L y = b`, `z = D⁻¹ y`, `Lᵀ x = z`.
+pub fn ldl_solve(a: &[f64], n: usize, b: &mut [f64]) {
+    let (a, b) = (&a[..n * n], &mut b[..n]);
+    for i in 1..n {
+        let s: f64 = a[i * n..i * n + i]
+            .iter()
+            .zip(&b[..i])
+            .map(|(l, y)| l * y)
+            .sum();
+        b[i] -= s;
+    }
+    for i in 0..n {
+        b[i] *= a[i * n + i];
     }
     for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in i + 1..n {
-            s -= l[k * n + i] * b[k];
+        let xi = b[i];
+        for k in 0..i {
+            b[k] -= a[i * n + k] * xi;
         }
-        b[i] = s / l[i * n + i];
     }
 }
 
@@ -574,14 +626,62 @@ mod tests {
     }
 
     #[test]
-    fn cholesky_solves_a_spd_system_and_rejects_an_indefinite_one() {
-        // A = [[4,2],[2,3]], x = (1,-1): A x = (2,-1).
+    fn ldl_solves_a_spd_system_and_rejects_indefinite_ones() {
+        // A = [[4,2],[2,3]], x = (1,-1): A x = (2,-1), by hand.
         let mut a = [4.0, 2.0, 2.0, 3.0];
-        assert!(cholesky(&mut a, 2));
+        assert!(ldl(&mut a, 2));
         let mut b = [2.0, -1.0];
-        cholesky_solve(&a, 2, &mut b);
+        ldl_solve(&a, 2, &mut b);
         assert!((b[0] - 1.0).abs() < 1e-15 && (b[1] + 1.0).abs() < 1e-15);
-        let mut bad = [1.0, 2.0, 2.0, 1.0];
-        assert!(!cholesky(&mut bad, 2));
+        // Indefinite (eigenvalues 3, -1), singular, and with a NaN: refused.
+        for bad in [
+            [1.0, 2.0, 2.0, 1.0],
+            [1.0, 1.0, 1.0, 1.0],
+            [1.0, 0.0, 0.0, f64::NAN],
+        ] {
+            let mut m = bad;
+            assert!(!ldl(&mut m, 2), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn ldl_solutions_match_nalgebras_cholesky_for_orders_one_to_ten() {
+        // Second method: nalgebra's Cholesky solve of A = B Bᵀ + I (positive definite), B from the mixed
+        // test matrix; the fixed orders (1–4) and the loop one (5–10) alike.
+        for n in 1..=10 {
+            let b = nalgebra::DMatrix::from_row_slice(n, n, &mixed(n));
+            let a = &b * b.transpose() + nalgebra::DMatrix::identity(n, n);
+            let rhs: Vec<f64> = (0..n).map(|i| 1.0 - 0.3 * i as f64).collect();
+            let want = a
+                .clone()
+                .cholesky()
+                .expect("positive definite")
+                .solve(&nalgebra::DVector::from_column_slice(&rhs));
+            let mut f: Vec<f64> = a.transpose().as_slice().to_vec();
+            assert!(ldl(&mut f, n), "n = {n}");
+            let mut x = rhs.clone();
+            ldl_solve(&f, n, &mut x);
+            let scale = want.amax();
+            for i in 0..n {
+                assert!(
+                    (x[i] - want[i]).abs() <= 1e-12 * scale,
+                    "n = {n}: {} vs {}",
+                    x[i],
+                    want[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_fixed_order_ldl_is_the_loop_one_bit_for_bit() {
+        for n in 1..=4 {
+            let b = nalgebra::DMatrix::from_row_slice(n, n, &mixed(n));
+            let a = &b * b.transpose() + nalgebra::DMatrix::identity(n, n);
+            let mut f1: Vec<f64> = a.transpose().as_slice().to_vec();
+            let mut f2 = f1.clone();
+            assert!(ldl(&mut f1, n) && ldl_general(&mut f2, n));
+            assert_eq!(f1, f2, "n = {n}");
+        }
     }
 }
