@@ -1175,11 +1175,9 @@ impl Mechanism {
     }
 }
 
-/// Component `i` of `v` by a branch, not by indexing: an index known only at run time made the vector go
-/// through the stack.
-#[inline(always)]
 /// [`Mechanism::scaled_norm`] for `N` selected rows: the column sums of `|D J_V|` accumulated row by row in
 /// an array of `N` (in registers, the order a constant).
+#[inline(always)]
 fn scaled_norm_fixed<const N: usize>(jsel: &[f64], n: usize, scale: &[f64]) -> f64 {
     let mut col = [0.0f64; N];
     for (row, &sc) in jsel.chunks_exact(n).zip(&scale[..N]) {
@@ -1230,6 +1228,8 @@ fn comparison_solves_general(a: &[f64], y: &mut [f64]) {
     }
 }
 
+/// Component `i` of `v` by a branch, not by indexing: an index known only at run time made the vector go
+/// through the stack. (Left to the compiler to inline: forcing it measured 1.5 % slower.)
 fn comp(v: &V3, i: usize) -> f64 {
     match i {
         0 => v.x,
