@@ -828,3 +828,120 @@ fn an_output_port_nobody_reads_or_logs_is_never_computed() {
     let x = ctx.recording().column("src.logged[0]").unwrap();
     assert_eq!(x.first(), Some(&1.0));
 }
+
+/// A sink that needs its input every `interval` seconds only (as an animation at its frame rate).
+#[derive(Debug)]
+struct CoarseSink(f64);
+
+impl Block for CoarseSink {
+    fn interface(&self) -> Interface {
+        Interface::new(vec![PortDecl::input("u", Width::Fixed(2), false)], vec![])
+            .logging_every(self.0)
+    }
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::default())
+    }
+    fn outputs(&self, _: &Cx<'_>, _: &mut Outputs<'_>) -> Result<(), BlockError> {
+        Ok(())
+    }
+}
+
+/// A continuous source of `[t, t²]`.
+#[derive(Debug)]
+struct TimeSquared;
+
+impl Block for TimeSquared {
+    fn interface(&self) -> Interface {
+        Interface::new(vec![], vec![PortDecl::output("y", Width::Fixed(2))])
+            .sample_time(SampleTime::Continuous)
+    }
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![2]))
+    }
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let t = cx.t();
+        y.port(0).copy_from_slice(&[t, t * t]);
+        Ok(())
+    }
+}
+
+/// `[t, t²]` into a `CoarseSink` and, for comparison, the diagram-level log on the grid (0.01 s).
+fn coarse_run(interval: f64, stop: f64) -> Context {
+    coarse_run_logged(interval, stop, true)
+}
+
+fn coarse_run_logged(interval: f64, stop: f64, grid_log: bool) -> Context {
+    let mut b = DiagramBuilder::new();
+    b.add("src", Box::new(TimeSquared));
+    b.add("coarse", Box::new(CoarseSink(interval)));
+    b.connect_str("src", "coarse").unwrap();
+    if grid_log {
+        b.log(glide::core::Endpoint::parse("src").unwrap());
+    }
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let out = simulate(&m, &mut ctx, &fixed(Method::Rk4, 0.01, stop), &mut ());
+    assert!(out.is_ok(), "{:?}", out.error);
+    ctx
+}
+
+#[test]
+fn a_sink_logged_at_its_own_interval_keeps_only_those_rows() {
+    // Grid 0.01 s over 1 s (101 rows). At 0.1 s the sink keeps t = 0, 0.1, …, 1.0: 11 rows, each the grid
+    // row of that time (t and t², by hand). At 0.025 s it keeps the first grid time at least 0.025 s after
+    // the last row kept: 0, 0.03, 0.06, …, 0.99 (34 rows) and the last grid time, 1.0, by hand.
+    let ctx = coarse_run(0.1, 1.0);
+    let rec = ctx.recording();
+    assert_eq!(rec.len(), 101);
+    let log = rec.group(Some(1)).expect("the sink's own table");
+    assert_eq!(log.label, "coarse");
+    assert_eq!(log.names, ["src.y[0]", "src.y[1]"]);
+    assert_eq!(log.len(), 11);
+    for i in 0..11 {
+        let t = log.time[i];
+        assert!((t - 0.1 * i as f64).abs() < 1e-12, "row {i}: t = {t}");
+        assert_eq!(log.row(i), [t, t * t], "row {i}");
+        let g = rec
+            .times()
+            .iter()
+            .position(|&x| x == t)
+            .expect("a grid time");
+        assert_eq!(rec.row(g), log.row(i), "the grid's row at {t}");
+    }
+    // By name, a column is looked up in the grid table first (here the diagram's log holds the same
+    // signal); only in the sink's own table, it has the sink's times.
+    assert_eq!(rec.column("src.y[0]").map(|c| c.len()), Some(101));
+    assert_eq!(rec.names(), ["src.y[0]", "src.y[1]"]);
+    let own_only = coarse_run_logged(0.1, 1.0, false);
+    let r = own_only.recording();
+    assert!(r.names().is_empty() && r.len() == 101);
+    let c = r.column("src.y[1]").expect("in the sink's table");
+    assert_eq!(c.len(), 11);
+    assert!((c[10] - 1.0).abs() < 1e-12 && (r.last("src.y[0]").unwrap() - 1.0).abs() < 1e-12);
+    assert_eq!(
+        rec.groups().collect::<Vec<_>>(),
+        [("log", None), ("coarse", Some(1))]
+    );
+
+    let ctx = coarse_run(0.025, 1.0);
+    let log = ctx.recording().group(Some(1)).unwrap();
+    assert_eq!(log.len(), 35);
+    for (i, &t) in log.time[..34].iter().enumerate() {
+        assert!((t - 0.03 * i as f64).abs() < 1e-12, "row {i}: t = {t}");
+    }
+    assert!((log.time[34] - 1.0).abs() < 1e-12);
+    // A stop between two kept rows: the last grid time is kept too (1.05 after 1.0).
+    let ctx = coarse_run(0.1, 1.05);
+    let log = ctx.recording().group(Some(1)).unwrap();
+    assert_eq!(log.len(), 12);
+    assert!((log.time[11] - 1.05).abs() < 1e-12);
+    assert_eq!(log.row(11)[1], log.time[11] * log.time[11]);
+    // A recording taken out of the context keeps the sink's columns, without rows.
+    let mut ctx = coarse_run(0.1, 1.0);
+    let rec = ctx.take_recording();
+    assert_eq!(rec.group(Some(1)).unwrap().len(), 11);
+    assert_eq!(
+        ctx.recording().group(Some(1)).unwrap().names,
+        ["src.y[0]", "src.y[1]"]
+    );
+}

@@ -182,7 +182,8 @@ impl Block for Animation {
         if self.scene.reference {
             ins.push(PortDecl::input("reference", Width::Fixed(3), false));
         }
-        Interface::new(ins, vec![]).logging()
+        // Logged at the frame rate: the files keep no more (1 kHz rows would be 20 times the memory).
+        Interface::new(ins, vec![]).logging_every(1.0 / self.out.fps)
     }
 
     fn configure(&self, _w: &[usize]) -> Result<Layout, String> {

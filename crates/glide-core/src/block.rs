@@ -126,6 +126,10 @@ pub struct Interface {
     pub sample_time: SampleTime,
     /// Whether the engine logs this block's inputs on the output grid (scopes and other sinks).
     pub logs_inputs: bool,
+    /// With [`Interface::logs_inputs`], the interval the block needs its inputs at, if coarser than the
+    /// output grid (an animation's frame period): the engine then keeps them in a table of their own, at
+    /// the first grid time at least this long after the last row kept, and at the last grid time.
+    pub log_interval: Option<f64>,
     /// Whether the block schedules time events through [`Block::next_time_event`].
     pub time_events: bool,
     /// Whether the engine calls [`Block::major_step`] after every major step (for work memory that follows
@@ -142,6 +146,7 @@ impl Interface {
             params: Vec::new(),
             sample_time: SampleTime::Inherited,
             logs_inputs: false,
+            log_interval: None,
             time_events: false,
             major_steps: false,
         }
@@ -162,6 +167,15 @@ impl Interface {
     /// Marks the block as a sink whose inputs are logged.
     pub fn logging(mut self) -> Self {
         self.logs_inputs = true;
+        self
+    }
+
+    /// Marks the block as a sink whose inputs are logged at most every `interval` seconds of the output
+    /// grid (see [`Interface::log_interval`]): a sink that writes 50 frames per second keeps 50 rows per
+    /// second, not one per grid time.
+    pub fn logging_every(mut self, interval: f64) -> Self {
+        self.logs_inputs = true;
+        self.log_interval = Some(interval);
         self
     }
 

@@ -9,7 +9,7 @@ use petgraph::graph::{DiGraph, NodeIndex};
 use crate::block::{Block, Interface, Layout, Width};
 use crate::error::{CompileError, CompileErrorKind as K, Subject};
 use crate::kernel::{self, Affine, KernelBuilder, Kernels, Literals};
-use crate::model::{Copy, Exec, Model, Pin, Rate, Slot, next_model_id};
+use crate::model::{Copy, Exec, Model, OwnLog, Pin, Rate, Slot, next_model_id};
 use crate::sample::SampleTime;
 
 /// One end of a connection: `block.port[range]`. The port may be omitted when the block has exactly one port
@@ -758,11 +758,13 @@ impl DiagramBuilder {
         let signal_name = |slots: &[Slot], b: usize, p: usize, k: usize| {
             format!("{}.{}[{k}]", slots[b].name, slots[b].iface.outputs[p].name)
         };
+        let mut log_own = Vec::new();
         for b in 0..n {
             if !slots[b].iface.logs_inputs {
                 continue;
             }
-            let start = log_names.len();
+            // The block's logged columns, input by input, each input's feeds in the order of their ranges.
+            let (mut names, mut src) = (Vec::new(), Vec::new());
             for p in 0..slots[b].iface.inputs.len() {
                 let mut list: Vec<&Resolved> = feeds[b][p].iter().map(|&ri| &res[ri]).collect();
                 list.sort_by_key(|r| self.links[r.link].1.range.map_or(0, |r| r.0));
@@ -772,12 +774,26 @@ impl DiagramBuilder {
                         .range
                         .unwrap_or((0, out_w[r.src][r.src_port].unwrap_or(0)));
                     for k in sa..sb {
-                        log_names.push(signal_name(&slots, r.src, r.src_port, k));
-                        log_src.push(slots[r.src].y.start + y_offs[r.src][r.src_port] + k);
+                        names.push(signal_name(&slots, r.src, r.src_port, k));
+                        src.push(slots[r.src].y.start + y_offs[r.src][r.src_port] + k);
                     }
                 }
             }
-            log_groups.push((slots[b].name.clone(), Some(b), start..log_names.len()));
+            match slots[b].iface.log_interval {
+                Some(interval) if interval > 0.0 && interval.is_finite() => log_own.push(OwnLog {
+                    label: slots[b].name.clone(),
+                    block: b,
+                    names,
+                    src,
+                    interval,
+                }),
+                _ => {
+                    let start = log_names.len();
+                    log_names.extend(names);
+                    log_src.extend(src);
+                    log_groups.push((slots[b].name.clone(), Some(b), start..log_names.len()));
+                }
+            }
         }
         if !logs.is_empty() {
             let start = log_names.len();
@@ -875,7 +891,12 @@ impl DiagramBuilder {
             params.extend_from_slice(&lits.values);
         }
         let (need, read) = stage_blocks(&slots, &copies);
-        let read_any = read_signals(&slots, &copies, &log_src);
+        let logged: Vec<usize> = log_src
+            .iter()
+            .chain(log_own.iter().flat_map(|o| &o.src))
+            .copied()
+            .collect();
+        let read_any = read_signals(&slots, &copies, &logged);
         for s in &mut slots {
             let base = s.y.start;
             let ports = |read: &[bool]| {
@@ -976,6 +997,7 @@ impl DiagramBuilder {
             log_names,
             log_src,
             log_groups,
+            log_own,
         })
     }
 

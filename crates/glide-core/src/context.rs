@@ -3,7 +3,7 @@
 use crate::block::ZcDirection;
 use crate::error::SimError;
 use crate::model::Model;
-use crate::record::Recording;
+use crate::record::{OwnTable, Recording};
 use crate::solver::Work;
 
 /// Signal-side buffers: block outputs `y` (written by `outputs`) apart from what blocks read through `Cx`.
@@ -105,6 +105,16 @@ impl Context {
                 groups: model.log_groups.clone(),
                 time: Vec::new(),
                 data: Vec::new(),
+                own: model
+                    .log_own
+                    .iter()
+                    .map(|o| OwnTable {
+                        label: o.label.clone(),
+                        block: Some(o.block),
+                        names: o.names.clone(),
+                        ..OwnTable::default()
+                    })
+                    .collect(),
             },
         }
     }
@@ -199,6 +209,7 @@ impl Context {
     pub fn take_recording(&mut self) -> Recording {
         let names = self.rec.names.clone();
         let groups = self.rec.groups.clone();
+        let own = self.rec.own.iter().map(OwnTable::emptied).collect();
         std::mem::replace(
             &mut self.rec,
             Recording {
@@ -206,6 +217,7 @@ impl Context {
                 groups,
                 time: Vec::new(),
                 data: Vec::new(),
+                own,
             },
         )
     }

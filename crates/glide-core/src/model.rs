@@ -123,6 +123,19 @@ pub struct Model {
     pub(crate) log_names: Vec<String>,
     pub(crate) log_src: Vec<usize>,
     pub(crate) log_groups: Vec<(String, Option<usize>, Range<usize>)>,
+    /// Sinks logged at their own interval: each its own table.
+    pub(crate) log_own: Vec<OwnLog>,
+}
+
+/// The plan of one sink logged at its own interval ([`crate::Interface::logging_every`]).
+#[derive(Clone, Debug)]
+pub(crate) struct OwnLog {
+    pub(crate) label: String,
+    pub(crate) block: usize,
+    pub(crate) names: Vec<String>,
+    /// The logged values' places in the signal buffer.
+    pub(crate) src: Vec<usize>,
+    pub(crate) interval: f64,
 }
 
 /// A parameter located in a model: where its values live in a context.

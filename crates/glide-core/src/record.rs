@@ -4,70 +4,135 @@ use std::ops::Range;
 
 /// Signals logged during a run, one row per output-grid time. Storage is reserved before the run starts, so
 /// logging never allocates in the step loop.
+///
+/// Sinks that declare a coarser log interval ([`crate::Interface::logging_every`]) keep their columns in
+/// tables of their own, with their own times: [`Recording::group`] gives either kind.
 #[derive(Clone, Debug, Default)]
 pub struct Recording {
     pub(crate) names: Vec<String>,
     pub(crate) groups: Vec<(String, Option<usize>, Range<usize>)>,
     pub(crate) time: Vec<f64>,
     pub(crate) data: Vec<f64>,
+    pub(crate) own: Vec<OwnTable>,
+}
+
+/// The log of one sink kept at its own interval.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct OwnTable {
+    pub(crate) label: String,
+    pub(crate) block: Option<usize>,
+    pub(crate) names: Vec<String>,
+    pub(crate) time: Vec<f64>,
+    pub(crate) data: Vec<f64>,
+    /// Rows reserved for the run (no more are kept).
+    pub(crate) cap: usize,
+}
+
+impl OwnTable {
+    /// The same table without its rows.
+    pub(crate) fn emptied(&self) -> OwnTable {
+        OwnTable {
+            label: self.label.clone(),
+            block: self.block,
+            names: self.names.clone(),
+            time: Vec::new(),
+            data: Vec::new(),
+            cap: 0,
+        }
+    }
+
+    fn log(&self) -> BlockLog<'_> {
+        BlockLog {
+            label: &self.label,
+            time: &self.time,
+            names: &self.names,
+            data: &self.data,
+            width: self.names.len(),
+            start: 0,
+        }
+    }
 }
 
 impl Recording {
-    /// Column names (`block.port[i]`), excluding time.
+    /// Column names (`block.port[i]`) of the grid table (`row`), excluding time. Sinks logged at their own
+    /// interval have theirs in their [`Recording::group`].
     pub fn names(&self) -> &[String] {
         &self.names
     }
 
-    /// Logged times.
+    /// Logged times of the grid table.
     pub fn times(&self) -> &[f64] {
         &self.time
     }
 
-    /// Number of rows logged.
+    /// Number of rows logged on the grid.
     pub fn len(&self) -> usize {
         self.time.len()
     }
 
-    /// Whether nothing was logged.
+    /// Whether nothing was logged on the grid.
     pub fn is_empty(&self) -> bool {
         self.time.is_empty()
     }
 
-    /// Row `i`, all columns.
+    /// Row `i` of the grid table, all its columns.
     pub fn row(&self, i: usize) -> &[f64] {
         let w = self.names.len();
         &self.data[i * w..(i + 1) * w]
     }
 
-    /// A column by name, as a new vector.
+    /// A column by name, as a new vector: at the grid's times, or at its sink's own times (that group's
+    /// [`BlockLog::time`]) for a sink logged at its own interval.
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
-        let c = self.names.iter().position(|n| n == name)?;
-        let w = self.names.len();
-        Some((0..self.time.len()).map(|i| self.data[i * w + c]).collect())
+        let (log, c) = self.find(name)?;
+        Some((0..log.len()).map(|i| log.value(i, c)).collect())
     }
 
-    /// The value of a column at the last logged row.
+    /// The value of a column at its last logged row.
     pub fn last(&self, name: &str) -> Option<f64> {
-        let c = self.names.iter().position(|n| n == name)?;
-        let n = self.time.len();
-        (n > 0).then(|| self.data[(n - 1) * self.names.len() + c])
+        let (log, c) = self.find(name)?;
+        let n = log.len();
+        (n > 0).then(|| log.value(n - 1, c))
+    }
+
+    /// The table holding column `name` (all of the grid table, or a sink's own) and its index there.
+    fn find(&self, name: &str) -> Option<(BlockLog<'_>, usize)> {
+        if let Some(c) = self.names.iter().position(|n| n == name) {
+            return Some((self.grid(0..self.names.len(), ""), c));
+        }
+        self.own
+            .iter()
+            .find_map(|t| Some((t.log(), t.names.iter().position(|n| n == name)?)))
+    }
+
+    fn grid<'a>(&'a self, cols: Range<usize>, label: &'a str) -> BlockLog<'a> {
+        BlockLog {
+            label,
+            time: &self.time,
+            names: &self.names[cols.clone()],
+            data: &self.data,
+            width: self.names.len(),
+            start: cols.start,
+        }
     }
 
     /// The log of one sink block, or of the diagram-level `log` list (`block == None`).
     pub fn group(&self, block: Option<usize>) -> Option<BlockLog<'_>> {
-        let (label, _, cols) = self.groups.iter().find(|g| g.1 == block)?;
-        Some(BlockLog {
-            label,
-            time: &self.time,
-            names: &self.names[cols.clone()],
-            cols: cols.clone(),
-            rec: self,
-        })
+        if let Some((label, _, cols)) = self.groups.iter().find(|g| g.1 == block) {
+            return Some(self.grid(cols.clone(), label));
+        }
+        self.own
+            .iter()
+            .find(|t| t.block == block)
+            .map(OwnTable::log)
     }
 
     /// All groups: `(label, block index or None)`.
     pub fn groups(&self) -> impl Iterator<Item = (&str, Option<usize>)> {
-        self.groups.iter().map(|(l, b, _)| (l.as_str(), *b))
+        self.groups
+            .iter()
+            .map(|(l, b, _)| (l.as_str(), *b))
+            .chain(self.own.iter().map(|t| (t.label.as_str(), t.block)))
     }
 }
 
@@ -80,20 +145,21 @@ pub struct BlockLog<'a> {
     pub time: &'a [f64],
     /// This group's column names.
     pub names: &'a [String],
-    cols: Range<usize>,
-    rec: &'a Recording,
+    data: &'a [f64],
+    width: usize,
+    start: usize,
 }
 
 impl BlockLog<'_> {
     /// Value of column `c` (of this group) at row `i`.
     pub fn value(&self, i: usize, c: usize) -> f64 {
-        self.rec.data[i * self.rec.names.len() + self.cols.start + c]
+        self.data[i * self.width + self.start + c]
     }
 
     /// Row `i` of this group.
     pub fn row(&self, i: usize) -> &[f64] {
-        let w = self.rec.names.len();
-        &self.rec.data[i * w + self.cols.start..i * w + self.cols.end]
+        let at = i * self.width + self.start;
+        &self.data[at..at + self.names.len()]
     }
 
     /// Number of rows.

@@ -456,6 +456,19 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
     rec.time.push(t);
     // One capacity check for the row, not one per value (the buffer is reserved for the whole run).
     rec.data.extend(m.log_src.iter().map(|&i| y[i]));
+    // The sinks logged at their own interval: a row at least that long after their last, and at the last
+    // grid time.
+    let last_row = rec.time.len() == cap;
+    for (o, tab) in m.log_own.iter().zip(&mut rec.own) {
+        let due = tab
+            .time
+            .last()
+            .is_none_or(|&l| t - l >= o.interval * (1.0 - 1e-9));
+        if (due || last_row) && tab.time.len() < tab.cap {
+            tab.time.push(t);
+            tab.data.extend(o.src.iter().map(|&i| y[i]));
+        }
+    }
 }
 
 /// Whether every value is finite. A short buffer (≤ 16 values) takes one branch-free pass,
@@ -851,6 +864,16 @@ fn run(
     rec.data.clear();
     rec.time.reserve_exact(p.rows);
     rec.data.reserve_exact(p.rows * m.log_src.len());
+    for (o, tab) in m.log_own.iter().zip(&mut rec.own) {
+        // Rows at least `interval` apart over the grid's span, plus the first and the last.
+        let span = p.interval * p.rows.saturating_sub(1) as f64;
+        let cap = ((span / o.interval).floor() as usize + 2).min(p.rows);
+        tab.time.clear();
+        tab.data.clear();
+        tab.time.reserve_exact(cap);
+        tab.data.reserve_exact(cap * o.src.len());
+        tab.cap = cap;
+    }
     for r in 0..m.rates.len() {
         let (period, offset) = m.rates[r];
         let mut k = ((t - offset) / period).ceil().max(0.0) as u64;
