@@ -945,3 +945,84 @@ fn a_sink_logged_at_its_own_interval_keeps_only_those_rows() {
         ["src.y[0]", "src.y[1]"]
     );
 }
+
+/// A continuous source of `sin t` on each of its `ports` ports, counting its evaluations, with or without
+/// the declaration that its outputs depend on the time alone.
+#[derive(Debug)]
+struct SineCounter {
+    time_only: bool,
+    ports: usize,
+    count: Arc<Mutex<usize>>,
+}
+
+impl Block for SineCounter {
+    fn interface(&self) -> Interface {
+        let ports = (0..self.ports)
+            .map(|i| PortDecl::output(["a", "b"][i], Width::Fixed(1)))
+            .collect();
+        let f = Interface::new(vec![], ports).sample_time(SampleTime::Continuous);
+        if self.time_only { f.time_only() } else { f }
+    }
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![1; self.ports]))
+    }
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        *self.count.lock().unwrap() += 1;
+        for i in 0..self.ports {
+            y.port(i)[0] = cx.t().sin();
+        }
+        Ok(())
+    }
+}
+
+/// Port `a` of a `SineCounter` integrated (and port `b`, if any, logged), rk4 at 0.1 s over 1 s: the
+/// evaluations counted and the integral logged.
+fn sine_counter_run(time_only: bool, ports: usize) -> (usize, Vec<f64>) {
+    let count = Arc::new(Mutex::new(0));
+    let mut b = DiagramBuilder::new();
+    b.add(
+        "src",
+        Box::new(SineCounter {
+            time_only,
+            ports,
+            count: count.clone(),
+        }),
+    );
+    b.add(
+        "x",
+        Box::new(glide::blocks::continuous::Integrator::new(0.0)),
+    );
+    b.connect_str("src.a", "x").unwrap();
+    b.log(glide::core::Endpoint::parse("x").unwrap());
+    if ports > 1 {
+        b.log(glide::core::Endpoint::parse("src.b").unwrap());
+    }
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let out = simulate(&m, &mut ctx, &fixed(Method::Rk4, 0.1, 1.0), &mut ());
+    assert!(out.is_ok(), "{:?}", out.error);
+    let n = *count.lock().unwrap();
+    (n, ctx.recording().column("x.y[0]").unwrap())
+}
+
+#[test]
+fn outputs_of_the_time_alone_are_computed_once_per_time() {
+    // rk4's stages of a step from t are at t, t + h/2, t + h/2 and t + h, and the next major time is t + h
+    // again. Counted by hand over 10 steps: the source is asked at t = 0, then 4 times per step (the
+    // first stage is the major time's evaluation): 41. Declared a function of the time alone, it is
+    // computed once per distinct time: 1 + 2 per step = 21. With a second port read only by the log, a
+    // stage computes only the first, so each major time computes again: 1 + 3 per step = 31. The
+    // integral is bitwise the same each way.
+    let (plain, x_plain) = sine_counter_run(false, 1);
+    let (reused, x_reused) = sine_counter_run(true, 1);
+    let (two, x_two) = sine_counter_run(true, 2);
+    assert_eq!((plain, reused, two), (41, 21, 31));
+    assert_eq!(x_plain, x_reused);
+    assert_eq!(x_plain, x_two);
+    // And the integral is ∫ sin = 1 − cos t (rk4's error at h = 0.1 is below 1e-6).
+    assert!(
+        (x_plain[10] - (1.0 - 1f64.cos())).abs() < 1e-6,
+        "{}",
+        x_plain[10]
+    );
+}

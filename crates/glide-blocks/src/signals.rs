@@ -53,6 +53,7 @@ impl Block for Ramp {
             .param("start", vec![self.start])
             .param("initial", vec![self.initial])
             .with_time_events()
+            .time_only()
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -237,7 +238,7 @@ pub struct Clock;
 
 impl Block for Clock {
     fn interface(&self) -> Interface {
-        source(1, SampleTime::Continuous)
+        source(1, SampleTime::Continuous).time_only()
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
@@ -275,7 +276,9 @@ pub struct Chirp {
 
 impl Block for Chirp {
     fn interface(&self) -> Interface {
-        source(1, SampleTime::Continuous).param("amplitude", vec![self.amplitude])
+        source(1, SampleTime::Continuous)
+            .param("amplitude", vec![self.amplitude])
+            .time_only()
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

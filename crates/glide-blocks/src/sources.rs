@@ -281,6 +281,7 @@ impl Block for Sine {
         .param("frequency", self.frequency.clone())
         .param("phase", self.phase.clone())
         .param("bias", self.bias.clone())
+        .time_only()
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

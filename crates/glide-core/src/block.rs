@@ -130,6 +130,11 @@ pub struct Interface {
     /// output grid (an animation's frame period): the engine then keeps them in a table of their own, at
     /// the first grid time at least this long after the last row kept, and at the last grid time.
     pub log_interval: Option<f64>,
+    /// Whether the outputs are a function of the time and the parameters alone: no inputs, no states or
+    /// work, the same at major and minor times (a sine, a trajectory). The engine then reuses them when a
+    /// block is asked again at the time it was last evaluated at (two solver stages at one time, a step's
+    /// last stage and its major time).
+    pub time_only: bool,
     /// Whether the block schedules time events through [`Block::next_time_event`].
     pub time_events: bool,
     /// Whether the engine calls [`Block::major_step`] after every major step (for work memory that follows
@@ -147,6 +152,7 @@ impl Interface {
             sample_time: SampleTime::Inherited,
             logs_inputs: false,
             log_interval: None,
+            time_only: false,
             time_events: false,
             major_steps: false,
         }
@@ -176,6 +182,13 @@ impl Interface {
     pub fn logging_every(mut self, interval: f64) -> Self {
         self.logs_inputs = true;
         self.log_interval = Some(interval);
+        self
+    }
+
+    /// Marks the outputs as a function of the time and the parameters alone (see
+    /// [`Interface::time_only`]). Ignored for a block with inputs, states or work memory.
+    pub fn time_only(mut self) -> Self {
+        self.time_only = true;
         self
     }
 

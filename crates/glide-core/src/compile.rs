@@ -702,10 +702,15 @@ impl DiagramBuilder {
             max_local = max_local.max(cx).max(cd).max(cw);
             zc_dirs.extend_from_slice(&layout.zero_crossings);
             let y = y_base[b]..y_base[b] + y_offs[b].last().copied().unwrap_or(0);
+            // Taken at its word only where nothing else could move the outputs.
+            let time_only =
+                iface.time_only && iface.inputs.is_empty() && cx == 0 && cd == 0 && cw == 0;
             slots.push(Slot {
                 name,
                 block,
                 iface,
+                time_only,
+                stage_full: false,
                 rate: block_rate[b],
                 u: u_start..nu,
                 u_off: u_off_start..y_off_start,
@@ -907,6 +912,7 @@ impl DiagramBuilder {
             };
             s.stage_ports = ports(&read);
             s.read_ports = ports(&read_any);
+            s.stage_full = s.stage_ports == s.read_ports;
         }
         let by_order = |f: &dyn Fn(&Slot) -> bool| {
             order

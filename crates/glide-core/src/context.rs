@@ -11,6 +11,18 @@ use crate::solver::Work;
 pub(crate) struct Signals {
     pub y: Vec<f64>,
     pub b: Bufs,
+    /// Per block, the time its outputs were last computed at, for blocks whose outputs depend on the time
+    /// alone (NaN: none to reuse), and whether that evaluation computed every port read anywhere (not
+    /// only those a solver stage needs).
+    pub out_t: Vec<f64>,
+    pub out_full: Vec<bool>,
+}
+
+impl Signals {
+    /// Forgets the outputs kept for reuse (a new run, a changed parameter).
+    pub fn forget_outputs(&mut self) {
+        self.out_t.fill(f64::NAN);
+    }
 }
 
 /// The buffers a block reads through its context: gathered inputs, discrete states, work, parameters.
@@ -80,6 +92,8 @@ impl Context {
                     work: vec![0.0; model.n_work],
                     p: model.params.clone(),
                 },
+                out_t: vec![f64::NAN; model.slots.len()],
+                out_full: vec![false; model.slots.len()],
             },
             w: Work::new(model.n_x),
             ev: Events {
@@ -125,6 +139,7 @@ impl Context {
         let r = model.param_ref(name)?;
         model.check_param(r, name, value)?;
         self.sig.b.p[r.range.0..r.range.1].copy_from_slice(value);
+        self.sig.forget_outputs();
         Ok(())
     }
 
@@ -138,6 +153,7 @@ impl Context {
     /// Resets every parameter to the model's values.
     pub fn reset_params(&mut self, model: &Model) {
         self.sig.b.p.copy_from_slice(&model.params);
+        self.sig.forget_outputs();
     }
 
     pub(crate) fn check_model(&self, model: &Model) -> Result<(), SimError> {

@@ -35,6 +35,11 @@ pub(crate) struct Slot {
     pub(crate) pouts: Box<[(usize, usize)]>,
     /// Per output port, whether a block evaluated at the solver's stages reads it.
     pub(crate) stage_ports: Box<[bool]>,
+    /// Whether the outputs depend on the time (and parameters) alone: reused at a repeated time.
+    pub(crate) time_only: bool,
+    /// Whether a solver stage's evaluation computes every port read anywhere (`stage_ports` is
+    /// `read_ports`), so a major time can reuse it.
+    pub(crate) stage_full: bool,
     /// Per output port, whether any block reads it or it is logged: the others are never computed.
     pub(crate) read_ports: Box<[bool]>,
     /// Absolute range in the parameter buffer of each parameter.

@@ -156,7 +156,15 @@ fn eval_outputs(
     stage: bool,
 ) -> Result<(), Halt> {
     let s = &m.slots[b];
-    let Signals { y, b: bufs } = sig;
+    if s.time_only {
+        // Outputs of the time alone: those of the last evaluation if it was at this time and computed
+        // what is needed now (every port read anywhere, or a stage's).
+        if sig.out_t[b].to_bits() == t.to_bits() && (stage || sig.out_full[b]) {
+            return Ok(());
+        }
+        sig.out_t[b] = f64::NAN;
+    }
+    let Signals { y, b: bufs, .. } = sig;
     if let Some((a, e)) = s.kout {
         run_kernel_outputs(m, a, e, y, bufs, x);
         return Ok(());
@@ -185,9 +193,12 @@ fn eval_outputs(
             &*s.read_ports
         }),
     };
-    s.block
-        .outputs(&cx, &mut out)
-        .map_err(|e| block_err(s, t, e))
+    let r = s.block.outputs(&cx, &mut out);
+    if s.time_only && r.is_ok() {
+        sig.out_t[b] = t;
+        sig.out_full[b] = !stage || s.stage_full;
+    }
+    r.map_err(|e| block_err(s, t, e))
 }
 
 #[inline(always)]
@@ -289,7 +300,7 @@ fn derivs_plan(
             Exec::Block(b) => b,
         };
         let s = &m.slots[b];
-        let Signals { y, b: bufs } = sig;
+        let Signals { y, b: bufs, .. } = sig;
         gather(m, s, &mut bufs.u, y);
         let cx = make_cx(s, t, false, bufs, x, y);
         s.block
@@ -302,7 +313,7 @@ fn derivs_plan(
 fn zcs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], z: &mut [f64]) {
     for &b in &m.with_zc {
         let s = &m.slots[b];
-        let Signals { y, b: bufs } = sig;
+        let Signals { y, b: bufs, .. } = sig;
         gather(m, s, &mut bufs.u, y);
         let cx = make_cx(s, t, false, bufs, x, y);
         s.block.zero_crossings(&cx, &mut z[s.zc.clone()]);
@@ -326,7 +337,7 @@ fn with_states(
     copy_small(&mut scr.xd[..nd], &sig.b.xd[s.xd.clone()]);
     copy_small(&mut scr.work[..nw], &sig.b.work[s.work.clone()]);
     {
-        let Signals { y, b: bufs } = &mut *sig;
+        let Signals { y, b: bufs, .. } = &mut *sig;
         gather(m, s, &mut bufs.u, y);
         let cx = make_cx(s, t, true, bufs, x, y);
         let mut st = StateMut {
@@ -853,6 +864,7 @@ fn run(
     *ctx_t = t;
     x.fill(0.0);
     sig.y.fill(0.0);
+    sig.forget_outputs();
     sig.b.u.fill(0.0);
     sig.b.xd.fill(0.0);
     sig.b.work.fill(0.0);

@@ -235,6 +235,7 @@ fn traj_iface() -> Interface {
         ],
     )
     .sample_time(SampleTime::Continuous)
+    .time_only()
 }
 
 fn write_sample(s: crate::trajectory::Sample, y: &mut Outputs<'_>) {
