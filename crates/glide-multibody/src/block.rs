@@ -293,13 +293,13 @@ impl Slot {
     /// Whether the evaluation in `data` matches the key's first `n` values bitwise (and, with `fresh`,
     /// made its own correction); if not, the slot is marked stale until [`Slot::commit`].
     fn reuse_upto(&mut self, n: usize, fresh: bool) -> bool {
-        if self.valid
-            && (self.fresh || !fresh)
-            && self.key[..n]
-                .iter()
-                .zip(&self.next[..n])
-                .all(|(a, b)| a.to_bits() == b.to_bits())
-        {
+        // Every value compared, without an early exit: the exit's position changes from call to call
+        // and mispredicted, while whether the whole key matches alternates in a pattern that predicts.
+        let differ = self.key[..n]
+            .iter()
+            .zip(&self.next[..n])
+            .fold(0u64, |acc, (a, b)| acc | (a.to_bits() ^ b.to_bits()));
+        if self.valid && (self.fresh || !fresh) && differ == 0 {
             return true;
         }
         self.valid = false;
