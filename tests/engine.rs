@@ -846,6 +846,15 @@ impl Block for CoarseSink {
     }
 }
 
+/// Stops a run at its first step past a time.
+struct StopAfter(f64);
+
+impl glide::core::Observer for StopAfter {
+    fn on_step(&mut self, t: f64) -> bool {
+        t <= self.0
+    }
+}
+
 /// A continuous source of `[t, t²]`.
 #[derive(Debug)]
 struct TimeSquared;
@@ -936,6 +945,27 @@ fn a_sink_logged_at_its_own_interval_keeps_only_those_rows() {
     assert_eq!(log.len(), 12);
     assert!((log.time[11] - 1.05).abs() < 1e-12);
     assert_eq!(log.row(11)[1], log.time[11] * log.time[11]);
+    // A run that stops early keeps its last grid row too (0.56 s, between the kept 0.5 and 0.6).
+    let mut b = DiagramBuilder::new();
+    b.add("src", Box::new(TimeSquared));
+    b.add("coarse", Box::new(CoarseSink(0.1)));
+    b.connect_str("src", "coarse").unwrap();
+    let m = b.compile().unwrap();
+    let mut ctx = Context::new(&m);
+    let out = simulate(
+        &m,
+        &mut ctx,
+        &fixed(Method::Rk4, 0.01, 1.0),
+        &mut StopAfter(0.555),
+    );
+    assert!(out.stopped.is_some(), "{out:?}");
+    let last_grid = *ctx.recording().times().last().unwrap();
+    assert!((last_grid - 0.56).abs() < 1e-12, "{last_grid}");
+    let log = ctx.recording().group(Some(1)).unwrap();
+    assert_eq!(log.len(), 7);
+    assert!((log.time[5] - 0.5).abs() < 1e-12);
+    assert_eq!(log.time[6], last_grid);
+    assert_eq!(log.row(6), [last_grid, last_grid * last_grid]);
     // A recording taken out of the context keeps the sink's columns, without rows.
     let mut ctx = coarse_run(0.1, 1.0);
     let rec = ctx.take_recording();

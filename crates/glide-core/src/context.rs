@@ -122,12 +122,7 @@ impl Context {
                 own: model
                     .log_own
                     .iter()
-                    .map(|o| OwnTable {
-                        label: o.label.clone(),
-                        block: Some(o.block),
-                        names: o.names.clone(),
-                        ..OwnTable::default()
-                    })
+                    .map(|o| OwnTable::new(o.label.clone(), Some(o.block), o.names.clone()))
                     .collect(),
             },
         }

@@ -17,7 +17,7 @@ pub struct Recording {
 }
 
 /// The log of one sink kept at its own interval.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug)]
 pub(crate) struct OwnTable {
     pub(crate) label: String,
     pub(crate) block: Option<usize>,
@@ -26,18 +26,38 @@ pub(crate) struct OwnTable {
     pub(crate) data: Vec<f64>,
     /// Rows reserved for the run (no more are kept).
     pub(crate) cap: usize,
+    /// The latest grid row not kept (its time, NaN if none since the last kept one, and its values): the
+    /// run's last grid row is kept at its end, whenever it ends.
+    pub(crate) tail_t: f64,
+    pub(crate) tail: Vec<f64>,
 }
 
 impl OwnTable {
-    /// The same table without its rows.
-    pub(crate) fn emptied(&self) -> OwnTable {
+    /// A table with these columns and no rows.
+    pub(crate) fn new(label: String, block: Option<usize>, names: Vec<String>) -> OwnTable {
         OwnTable {
-            label: self.label.clone(),
-            block: self.block,
-            names: self.names.clone(),
+            label,
+            block,
+            names,
             time: Vec::new(),
             data: Vec::new(),
             cap: 0,
+            tail_t: f64::NAN,
+            tail: Vec::new(),
+        }
+    }
+
+    /// The same table without its rows.
+    pub(crate) fn emptied(&self) -> OwnTable {
+        OwnTable::new(self.label.clone(), self.block, self.names.clone())
+    }
+
+    /// Keeps the latest grid row not kept, if any (at the end of a run).
+    pub(crate) fn finish(&mut self) {
+        if !self.tail_t.is_nan() && self.time.len() < self.cap {
+            self.time.push(self.tail_t);
+            self.data.extend_from_slice(&self.tail);
+            self.tail_t = f64::NAN;
         }
     }
 

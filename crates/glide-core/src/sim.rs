@@ -467,17 +467,22 @@ fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
     rec.time.push(t);
     // One capacity check for the row, not one per value (the buffer is reserved for the whole run).
     rec.data.extend(m.log_src.iter().map(|&i| y[i]));
-    // The sinks logged at their own interval: a row at least that long after their last, and at the last
-    // grid time.
-    let last_row = rec.time.len() == cap;
+    // The sinks logged at their own interval: a row at least that long after their last; the others are
+    // held as the latest not kept, which the run's end keeps if it is its last (`OwnTable::finish`).
     for (o, tab) in m.log_own.iter().zip(&mut rec.own) {
         let due = tab
             .time
             .last()
             .is_none_or(|&l| t - l >= o.interval * (1.0 - 1e-9));
-        if (due || last_row) && tab.time.len() < tab.cap {
+        if due && tab.time.len() < tab.cap {
             tab.time.push(t);
             tab.data.extend(o.src.iter().map(|&i| y[i]));
+            tab.tail_t = f64::NAN;
+        } else {
+            tab.tail_t = t;
+            for (v, &i) in tab.tail.iter_mut().zip(&o.src) {
+                *v = y[i];
+            }
         }
     }
 }
@@ -563,6 +568,9 @@ pub fn simulate(
     }
     stats.t_end = ctx.t;
     stats.rows = ctx.rec.time.len() as u64;
+    for tab in &mut ctx.rec.own {
+        tab.finish();
+    }
     match r {
         Ok(()) => RunOutcome {
             stats,
@@ -885,6 +893,9 @@ fn run(
         tab.time.reserve_exact(cap);
         tab.data.reserve_exact(cap * o.src.len());
         tab.cap = cap;
+        tab.tail_t = f64::NAN;
+        tab.tail.clear();
+        tab.tail.resize(o.src.len(), 0.0);
     }
     for r in 0..m.rates.len() {
         let (period, offset) = m.rates[r];
