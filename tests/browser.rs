@@ -425,6 +425,9 @@ fn the_control_page_jogs_with_the_cli_s_ik_refuses_unreachable_poses_and_runs_a_
     let server = start_server();
     b.goto(&format!("http://127.0.0.1:{}/", server.1));
     b.wait("window.glideControl && window.glideControl.ready", 20);
+    // The page jogs to the home pose as it loads: wait for that, or its completion could pass for the
+    // first jog's below (a race seen once in CI).
+    b.wait("window.glideControl.ikDone >= 1", 20);
 
     // Jog to a reachable pose: the page shows what `glide ig3 ik` computes.
     let jog = |x: f64, y: f64, z: f64| {
