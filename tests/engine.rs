@@ -874,12 +874,8 @@ impl Block for TimeSquared {
     }
 }
 
-/// `[t, t²]` into a `CoarseSink` and, for comparison, the diagram-level log on the grid (0.01 s).
-fn coarse_run(interval: f64, stop: f64) -> Context {
-    coarse_run_logged(interval, stop, true)
-}
-
-fn coarse_run_logged(interval: f64, stop: f64, grid_log: bool) -> Context {
+/// `[t, t²]` into a `CoarseSink` and, with `grid_log`, the diagram-level log on the grid.
+fn coarse_model(interval: f64, grid_log: bool) -> Model {
     let mut b = DiagramBuilder::new();
     b.add("src", Box::new(TimeSquared));
     b.add("coarse", Box::new(CoarseSink(interval)));
@@ -887,7 +883,16 @@ fn coarse_run_logged(interval: f64, stop: f64, grid_log: bool) -> Context {
     if grid_log {
         b.log(glide::core::Endpoint::parse("src").unwrap());
     }
-    let m = b.compile().unwrap();
+    b.compile().unwrap()
+}
+
+/// [`coarse_model`] with the grid log, run to `stop` (rk4, grid 0.01 s).
+fn coarse_run(interval: f64, stop: f64) -> Context {
+    coarse_run_logged(interval, stop, true)
+}
+
+fn coarse_run_logged(interval: f64, stop: f64, grid_log: bool) -> Context {
+    let m = coarse_model(interval, grid_log);
     let mut ctx = Context::new(&m);
     let out = simulate(&m, &mut ctx, &fixed(Method::Rk4, 0.01, stop), &mut ());
     assert!(out.is_ok(), "{:?}", out.error);
@@ -946,11 +951,7 @@ fn a_sink_logged_at_its_own_interval_keeps_only_those_rows() {
     assert!((log.time[11] - 1.05).abs() < 1e-12);
     assert_eq!(log.row(11)[1], log.time[11] * log.time[11]);
     // A run that stops early keeps its last grid row too (0.56 s, between the kept 0.5 and 0.6).
-    let mut b = DiagramBuilder::new();
-    b.add("src", Box::new(TimeSquared));
-    b.add("coarse", Box::new(CoarseSink(0.1)));
-    b.connect_str("src", "coarse").unwrap();
-    let m = b.compile().unwrap();
+    let m = coarse_model(0.1, false);
     let mut ctx = Context::new(&m);
     let out = simulate(
         &m,

@@ -19,7 +19,8 @@ pub(crate) struct Signals {
 }
 
 impl Signals {
-    /// Forgets the outputs kept for reuse (a new run, a changed parameter).
+    /// Forgets the outputs kept for reuse, at the start of every run (parameters change only between
+    /// runs, so nothing else can make them stale).
     pub fn forget_outputs(&mut self) {
         self.out_t.fill(f64::NAN);
     }
@@ -134,7 +135,6 @@ impl Context {
         let r = model.param_ref(name)?;
         model.check_param(r, name, value)?;
         self.sig.b.p[r.range.0..r.range.1].copy_from_slice(value);
-        self.sig.forget_outputs();
         Ok(())
     }
 
@@ -148,7 +148,6 @@ impl Context {
     /// Resets every parameter to the model's values.
     pub fn reset_params(&mut self, model: &Model) {
         self.sig.b.p.copy_from_slice(&model.params);
-        self.sig.forget_outputs();
     }
 
     pub(crate) fn check_model(&self, model: &Model) -> Result<(), SimError> {
