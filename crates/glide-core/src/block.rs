@@ -1,6 +1,8 @@
 //! The FMI-style block interface: what a block declares (ports, parameters, states, sample time, feedthrough)
 //! and the callbacks the engine calls to compute (outputs, derivatives, updates, zero crossings, events).
 
+use std::any::Any;
+use std::cell::RefMut;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -394,6 +396,15 @@ impl<'a> Cx<'a> {
     pub fn scalar(&self, i: usize) -> f64 {
         self.b.p[self.s.pars[i].0]
     }
+
+    /// The block's per-run state (made by [`Block::new_run_state`] when the context was created), borrowed
+    /// for this call. `None` if the block made none, it is of another type than `T`, or it is borrowed
+    /// already (a callback that asks twice without dropping the first borrow).
+    #[inline]
+    pub fn run_state<T: Any>(&self) -> Option<RefMut<'a, T>> {
+        let cell = self.b.run.get(self.s.index)?.as_ref()?;
+        RefMut::filter_map(cell.try_borrow_mut().ok()?, |b| b.downcast_mut::<T>()).ok()
+    }
 }
 
 /// Output ports being written.
@@ -509,6 +520,15 @@ pub trait Block: Send + Sync + fmt::Debug {
     fn assumed_input_widths(&self, known: &[Option<usize>]) -> Option<Vec<usize>> {
         let widest = known.iter().flatten().copied().max()?;
         Some(known.iter().map(|w| w.unwrap_or(widest)).collect())
+    }
+
+    /// The block's per-run state, of a type of its own, for what a run changes and numbers cannot hold (an
+    /// FMU instance, a mechanism's evaluation buffers), in the manner of Drake's abstract state or
+    /// MuJoCo's `mjData`. Called once for every [`crate::Context`] created, which owns the state and drops
+    /// it with itself; every callback reaches it through [`Cx::run_state`]. A context may serve many
+    /// consecutive runs: [`Block::initialize`] resets what a run must not inherit. Default: none.
+    fn new_run_state(&self) -> Option<Box<dyn Any + Send>> {
+        None
     }
 
     /// Sets initial states and work memory (all zero on entry).

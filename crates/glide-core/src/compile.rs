@@ -706,6 +706,7 @@ impl DiagramBuilder {
             let time_only =
                 iface.time_only && iface.inputs.is_empty() && cx == 0 && cd == 0 && cw == 0;
             slots.push(Slot {
+                index: b,
                 name,
                 block,
                 iface,

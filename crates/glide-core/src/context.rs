@@ -1,5 +1,8 @@
 //! The per-run context: time, states, signal buffers, parameters, solver buffers and the recording.
 
+use std::any::Any;
+use std::cell::RefCell;
+
 use crate::block::ZcDirection;
 use crate::error::SimError;
 use crate::model::Model;
@@ -7,7 +10,7 @@ use crate::record::{OwnTable, Recording};
 use crate::solver::Work;
 
 /// Signal-side buffers: block outputs `y` (written by `outputs`) apart from what blocks read through `Cx`.
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub(crate) struct Signals {
     pub y: Vec<f64>,
     pub b: Bufs,
@@ -26,13 +29,18 @@ impl Signals {
     }
 }
 
-/// The buffers a block reads through its context: gathered inputs, discrete states, work, parameters.
-#[derive(Debug, Clone)]
+/// One block's per-run state of its own type ([`crate::Block::new_run_state`]).
+pub(crate) type RunState = RefCell<Box<dyn Any + Send>>;
+
+/// The buffers a block reads through its context: gathered inputs, discrete states, work, parameters,
+/// and per block its per-run state of its own type, if it has one.
+#[derive(Debug)]
 pub(crate) struct Bufs {
     pub u: Vec<f64>,
     pub xd: Vec<f64>,
     pub work: Vec<f64>,
     pub p: Vec<f64>,
+    pub run: Vec<Option<RunState>>,
 }
 
 /// Event bookkeeping.
@@ -61,9 +69,11 @@ pub(crate) struct Scratch {
     pub work: Vec<f64>,
 }
 
-/// Everything that changes during a run of a [`Model`]. Create one per concurrent run; reuse it for
-/// consecutive runs (buffers are kept, so repeated runs do not allocate).
-#[derive(Debug, Clone)]
+/// Everything that changes during a run of a [`Model`]: time, states, signals, parameters, solver buffers,
+/// the recording, and the blocks' per-run states of their own types ([`crate::Block::new_run_state`]).
+/// Create one per concurrent run; reuse it for consecutive runs (buffers are kept, so repeated runs do not
+/// allocate). It is `Send`: a context may move to another thread between runs.
+#[derive(Debug)]
 pub struct Context {
     pub(crate) model_id: u64,
     pub(crate) t: f64,
@@ -92,6 +102,11 @@ impl Context {
                     xd: vec![0.0; model.n_xd],
                     work: vec![0.0; model.n_work],
                     p: model.params.clone(),
+                    run: model
+                        .slots
+                        .iter()
+                        .map(|s| s.block.new_run_state().map(RefCell::new))
+                        .collect(),
                 },
                 out_t: vec![f64::NAN; model.slots.len()],
                 out_full: vec![false; model.slots.len()],

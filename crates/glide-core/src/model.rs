@@ -21,6 +21,8 @@ pub(crate) enum Rate {
 #[derive(Debug)]
 #[repr(C)]
 pub(crate) struct Slot {
+    /// The block's index in the model (its place in `Model::slots` and in the context's per-block tables).
+    pub(crate) index: usize,
     pub(crate) block: Box<dyn Block>,
     /// The block's output and derivative kernels (ranges of `Model::kernels.ops`), if it has them.
     pub(crate) kout: Option<(u32, u32)>,

@@ -4,10 +4,11 @@
 //! accepted step. Co-simulation: `doStep` at the block's sample time, inputs held between steps.
 //!
 //! A compiled diagram is shared by runs; each run (context) gets its own FMU instance, created in
-//! `initialize` and freed in `terminate`; the context's work memory holds its slot.
+//! `initialize` and freed in `terminate`, held in the context as the block's per-run state.
 
+use std::any::Any;
 use std::path::Path;
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use glide_core::{
     Block, BlockDoc, BlockError, Cx, Event, Interface, Layout, Outputs, ParamDoc, ParamError,
@@ -124,8 +125,11 @@ pub struct FmuBlock {
     start_set: VarSet,
     nx: usize,
     nz: usize,
-    slots: Mutex<Vec<Option<Arc<Mutex<Inst>>>>>,
 }
+
+/// The block's per-run state: the run's FMU instance, from `initialize` to `terminate`.
+#[derive(Default)]
+struct RunInstance(Option<Inst>);
 
 impl std::fmt::Debug for FmuBlock {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -302,7 +306,6 @@ impl FmuBlock {
             nx,
             nz,
             fmu: Arc::new(fmu),
-            slots: Mutex::new(Vec::new()),
         })
     }
 
@@ -311,38 +314,23 @@ impl FmuBlock {
         &self.fmu.md
     }
 
-    fn instance(&self, cx: &Cx<'_>) -> Result<Arc<Mutex<Inst>>, BlockError> {
-        let id = cx.work()[0];
-        let slots = self
-            .slots
-            .lock()
-            .map_err(|_| BlockError::new("FMU instance table poisoned"))?;
-        let k = id as usize;
-        match (id >= 1.0)
-            .then(|| slots.get(k - 1).cloned().flatten())
-            .flatten()
-        {
-            Some(i) => Ok(i),
-            None => Err(BlockError::new(format!(
-                "FMU `{}`: no instance for this run",
-                self.name
-            ))),
-        }
-    }
-
+    /// Runs `f` on this run's FMU instance (an error the zero-crossing functions kept is reported first).
     fn with<R>(
         &self,
         cx: &Cx<'_>,
         f: impl FnOnce(&mut Inst) -> Result<R, FmiError>,
     ) -> Result<R, BlockError> {
-        let i = self.instance(cx)?;
-        let mut g = i
-            .lock()
-            .map_err(|_| BlockError::new("FMU instance poisoned"))?;
+        let mut state = cx.run_state::<RunInstance>();
+        let Some(g) = state.as_mut().and_then(|s| s.0.as_mut()) else {
+            return Err(BlockError::new(format!(
+                "FMU `{}`: no instance for this run",
+                self.name
+            )));
+        };
         if let Some(e) = g.pending.take() {
             return Err(BlockError::new(e.to_string()));
         }
-        f(&mut g).map_err(|e| BlockError::new(e.to_string()))
+        f(g).map_err(|e| BlockError::new(e.to_string()))
     }
 
     fn set_inputs(&self, cx: &Cx<'_>, g: &mut Inst) -> Result<(), FmiError> {
@@ -375,6 +363,10 @@ fn parse_start(s: &str) -> Option<f64> {
 }
 
 impl Block for FmuBlock {
+    fn new_run_state(&self) -> Option<Box<dyn Any + Send>> {
+        Some(Box::new(RunInstance::default()))
+    }
+
     fn interface(&self) -> Interface {
         let md = &self.fmu.md;
         let ins = self
@@ -423,7 +415,7 @@ impl Block for FmuBlock {
     }
 
     fn configure(&self, _w: &[usize]) -> Result<Layout, String> {
-        let mut l = Layout::outputs(vec![1; self.outputs.len()]).work(1);
+        let mut l = Layout::outputs(vec![1; self.outputs.len()]);
         match self.kind {
             Kind::CoSimulation => l = l.discrete("steps", 1),
             Kind::ModelExchange => {
@@ -484,19 +476,11 @@ impl Block for FmuBlock {
             step_event: false,
             pending: None,
         };
-        let mut slots = self
-            .slots
-            .lock()
-            .map_err(|_| BlockError::new("FMU instance table poisoned"))?;
-        let k = match slots.iter().position(Option::is_none) {
-            Some(k) => k,
-            None => {
-                slots.push(None);
-                slots.len() - 1
-            }
-        };
-        slots[k] = Some(Arc::new(Mutex::new(g)));
-        s.work[0] = (k + 1) as f64;
+        let mut state = cx.run_state::<RunInstance>().ok_or_else(|| {
+            BlockError::new(format!("FMU `{}`: the context holds no instance slot", self.name))
+        })?;
+        // A reused context's last instance was freed in `terminate`; one left by an aborted run goes now.
+        state.0 = Some(g);
         Ok(())
     }
 
@@ -528,14 +512,16 @@ impl Block for FmuBlock {
     }
 
     fn zero_crossings(&self, cx: &Cx<'_>, z: &mut [f64]) {
-        let Ok(i) = self.instance(cx) else { return };
-        let Ok(mut g) = i.lock() else { return };
+        let mut state = cx.run_state::<RunInstance>();
+        let Some(g) = state.as_mut().and_then(|s| s.0.as_mut()) else {
+            return;
+        };
         let n = self.nz;
         z[n] = if g.step_event { -1.0 } else { 1.0 };
         let r = if n == 0 {
             Ok(())
         } else {
-            self.set_continuous(cx, &mut g)
+            self.set_continuous(cx, g)
                 .and_then(|()| g.inst.indicators(&mut z[..n]))
         };
         if let Err(e) = r {
@@ -545,9 +531,7 @@ impl Block for FmuBlock {
     }
 
     fn next_time_event(&self, cx: &Cx<'_>) -> Option<f64> {
-        let i = self.instance(cx).ok()?;
-        let g = i.lock().ok()?;
-        g.next_time
+        cx.run_state::<RunInstance>()?.0.as_ref()?.next_time
     }
 
     fn event(&self, cx: &Cx<'_>, _ev: &Event<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
@@ -597,18 +581,8 @@ impl Block for FmuBlock {
     }
 
     fn terminate(&self, cx: &Cx<'_>) {
-        self.release(cx.work()[0]);
-    }
-}
-
-impl FmuBlock {
-    /// Frees the instance in slot `id` (1-based; 0: none).
-    fn release(&self, id: f64) {
-        if id >= 1.0
-            && let Ok(mut slots) = self.slots.lock()
-            && let Some(s) = slots.get_mut(id as usize - 1)
-        {
-            *s = None;
+        if let Some(mut state) = cx.run_state::<RunInstance>() {
+            state.0 = None;
         }
     }
 }

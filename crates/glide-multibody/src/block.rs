@@ -4,8 +4,7 @@
 //! poses, energies, the constraint residual, a conditioning indicator, and optionally accelerations,
 //! reactions and drive forces.
 
-use std::cell::RefCell;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::any::Any;
 
 use glide_core::{
     Block, BlockDoc, BlockError, BlockNote, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
@@ -252,20 +251,14 @@ fn write_pose(d: &Data, b: usize, out: &mut [f64]) {
     out[6] = q.k;
 }
 
-static NEXT_ID: AtomicU64 = AtomicU64::new(1);
-
-thread_local! {
-    /// Evaluation buffers per mechanism block on this thread (the block is shared and immutable), with the
-    /// key `(t, u, u̇)` of the state they were last solved at: `outputs` and `derivatives` at one state, and
-    /// `major_step` and the next step's first stage, solve the loop closure once.
-    static DATA: RefCell<Vec<Slot>> = const { RefCell::new(Vec::new()) };
-}
-
-/// One block's buffers on one thread.
-struct Slot {
-    id: u64,
+/// A mechanism block's per-run evaluation buffers ([`Block::new_run_state`]), with the key `(t, u, u̇, …)`
+/// of the state they were last solved at: `outputs` and `derivatives` at one state, and `major_step` and
+/// the next step's first stage, solve the loop closure once.
+struct Evaluation {
     data: Data,
+    /// The key `data` was evaluated at.
     key: Vec<f64>,
+    /// The candidate key of the call being made (a second buffer, so building it allocates nothing).
     next: Vec<f64>,
     valid: bool,
     /// Whether the evaluation in `data` made its own correction (a major time's), not the last one's shift.
@@ -278,20 +271,33 @@ struct Slot {
     residual: Option<f64>,
 }
 
-impl Slot {
-    /// Whether the evaluation in `data` was made for exactly the key in `next` (bitwise). If not, the slot is
-    /// marked stale until [`Slot::commit`].
+impl Evaluation {
+    /// Fresh buffers for `mech`, with keys of `len` values and nothing to reuse.
+    fn new(mech: &Mechanism, len: usize) -> Evaluation {
+        Evaluation {
+            data: Data::new(mech),
+            key: vec![0.0; len],
+            next: vec![0.0; len],
+            valid: false,
+            fresh: false,
+            energy: None,
+            residual: None,
+        }
+    }
+
+    /// Whether the evaluation in `data` was made for exactly the key in `next` (bitwise). If not, it is
+    /// marked stale until [`Evaluation::commit`].
     fn reuse(&mut self) -> bool {
         self.reuse_upto(self.key.len(), false)
     }
 
-    /// [`Slot::reuse`] on the key's first `n` values, for an evaluation that made its own correction.
+    /// [`Evaluation::reuse`] on the key's first `n` values, for an evaluation that made its own correction.
     fn reuse_fresh(&mut self, n: usize) -> bool {
         self.reuse_upto(n, true)
     }
 
     /// Whether the evaluation in `data` matches the key's first `n` values bitwise (and, with `fresh`,
-    /// made its own correction); if not, the slot is marked stale until [`Slot::commit`].
+    /// made its own correction); if not, it is marked stale until [`Evaluation::commit`].
     fn reuse_upto(&mut self, n: usize, fresh: bool) -> bool {
         // Every value compared, without an early exit: the exit's position changes from call to call
         // and mispredicted, while whether the whole key matches alternates in a pattern that predicts.
@@ -315,32 +321,15 @@ impl Slot {
     }
 }
 
-/// Runs `f` on this thread's buffers for block `id` (made on first use, with keys of `len` values).
-fn with_slot<R>(id: u64, mech: &Mechanism, len: usize, f: impl FnOnce(&mut Slot) -> R) -> R {
-    DATA.with(|cell| {
-        let mut v = cell.borrow_mut();
-        let i = match v.iter().position(|s| s.id == id) {
-            Some(i) => i,
-            None => {
-                // Keep a few mechanisms per thread; a sweep builds many models over time.
-                if v.len() >= 8 {
-                    v.remove(0);
-                }
-                v.push(Slot {
-                    id,
-                    data: Data::new(mech),
-                    key: vec![0.0; len],
-                    next: vec![0.0; len],
-                    valid: false,
-                    fresh: false,
-                    energy: None,
-                    residual: None,
-                });
-                v.len() - 1
-            }
-        };
-        f(&mut v[i])
-    })
+/// Runs `f` on the block's evaluation buffers in this run's context.
+fn with_evaluation<R>(
+    cx: &Cx<'_>,
+    f: impl FnOnce(&mut Evaluation) -> Result<R, BlockError>,
+) -> Result<R, BlockError> {
+    let mut e = cx.run_state::<Evaluation>().ok_or_else(|| {
+        BlockError::new("internal: the context holds no evaluation buffers for this mechanism")
+    })?;
+    f(&mut e)
 }
 
 /// The `Mechanism` block.
@@ -348,7 +337,6 @@ fn with_slot<R>(id: u64, mech: &Mechanism, len: usize, f: impl FnOnce(&mut Slot)
 pub struct MechanismBlock {
     mech: Mechanism,
     opts: Options,
-    id: u64,
     /// Limited joints' coordinate or cut indices (storage joint index).
     limited: Vec<usize>,
 }
@@ -374,7 +362,6 @@ impl MechanismBlock {
         MechanismBlock {
             mech,
             opts,
-            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
             limited,
         }
     }
@@ -425,10 +412,9 @@ impl MechanismBlock {
         self.opts.reactions || self.opts.accelerations || !self.mech.driven().is_empty()
     }
 
-    fn with_data<R>(&self, f: impl FnOnce(&mut Slot) -> R) -> R {
-        // Key: [t, u, u̇, v, shift].
-        let len = 1 + 2 * self.mech.independent().len() + 2 * self.n_dep();
-        with_slot(self.id, &self.mech, len, f)
+    /// The evaluation key's length: [t, u, u̇, v, shift].
+    fn key_len(&self) -> usize {
+        1 + 2 * self.mech.independent().len() + 2 * self.n_dep()
     }
 
     /// Positions and velocities at the current states and inputs (kept from the last call at the same time,
@@ -440,7 +426,7 @@ impl MechanismBlock {
     /// with no new one ([`Mechanism::set_state_shifted`]): all stages of a step evaluate one smooth function
     /// of the state, so the solver keeps its order, and they skip the constraint values' correction and the
     /// pose update that follows it. The stage at a major time is that time's evaluation.
-    fn solve(&self, cx: &Cx<'_>, slot: &mut Slot) -> Result<(), BlockError> {
+    fn solve(&self, cx: &Cx<'_>, slot: &mut Evaluation) -> Result<(), BlockError> {
         let nf = self.mech.n_free();
         let ni = self.mech.independent().len();
         let nd = self.n_dep();
@@ -539,6 +525,10 @@ impl MechanismBlock {
 }
 
 impl Block for MechanismBlock {
+    fn new_run_state(&self) -> Option<Box<dyn Any + Send>> {
+        Some(Box::new(Evaluation::new(&self.mech, self.key_len())))
+    }
+
     fn interface(&self) -> Interface {
         let mut inputs = Vec::new();
         let ft = self.needs_forces();
@@ -632,7 +622,7 @@ impl Block for MechanismBlock {
         s.work[W_MINCOND] = f64::INFINITY;
         s.work[W_TMINCOND] = cx.t();
         s.work[W_MAXRES] = 0.0;
-        self.with_data(|slot| -> Result<(), BlockError> {
+        with_evaluation(cx, |slot| -> Result<(), BlockError> {
             // Stack buffers: a run on a reused context allocates nothing.
             slot.valid = false;
             let d = &mut slot.data;
@@ -657,7 +647,7 @@ impl Block for MechanismBlock {
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        self.with_data(|slot| {
+        with_evaluation(cx, |slot| {
             self.solve(cx, slot)?;
             let d = &mut slot.data;
             let m = &self.mech;
@@ -747,7 +737,7 @@ impl Block for MechanismBlock {
     }
 
     fn derivatives(&self, cx: &Cx<'_>, dx: &mut [f64]) -> Result<(), BlockError> {
-        self.with_data(|slot| {
+        with_evaluation(cx, |slot| {
             self.solve(cx, slot)?;
             let d = &mut slot.data;
             let m = &self.mech;
@@ -777,16 +767,15 @@ impl Block for MechanismBlock {
         if self.limited.is_empty() {
             return;
         }
-        self.with_data(|slot| {
-            if self.solve(cx, slot).is_err() {
-                return;
-            }
+        // A failed solve leaves the functions as they were: the derivatives at the same state report it.
+        let _ = with_evaluation(cx, |slot| {
+            self.solve(cx, slot)?;
             let d = &mut slot.data;
             let nj = self.mech.n_joints();
             let mut q = [0.0f64; 256];
             let mut qd = [0.0f64; 256];
             if nj > 256 {
-                return;
+                return Ok(());
             }
             self.mech.joint_states(d, &mut q[..nj], &mut qd[..nj]);
             for (i, &j) in self.limited.iter().enumerate() {
@@ -800,11 +789,12 @@ impl Block for MechanismBlock {
                 z[2 * i] = q[slot] - lo;
                 z[2 * i + 1] = hi - q[slot];
             }
+            Ok(())
         });
     }
 
     fn major_step(&self, cx: &Cx<'_>, work: &mut [f64]) -> Result<(), BlockError> {
-        self.with_data(|slot| {
+        with_evaluation(cx, |slot| {
             self.solve(cx, slot)?;
             let d = &mut slot.data;
             let m = &self.mech;
@@ -877,7 +867,6 @@ impl Block for MechanismBlock {
 #[derive(Debug)]
 pub struct InverseDynamicsBlock {
     mech: Mechanism,
-    id: u64,
 }
 
 impl InverseDynamicsBlock {
@@ -898,14 +887,15 @@ impl InverseDynamicsBlock {
         if ni > 64 || mech.dependent().len() > 256 {
             return Err("supports up to 64 independent and 256 dependent coordinates".into());
         }
-        Ok(InverseDynamicsBlock {
-            mech,
-            id: NEXT_ID.fetch_add(1, Ordering::Relaxed),
-        })
+        Ok(InverseDynamicsBlock { mech })
     }
 }
 
 impl Block for InverseDynamicsBlock {
+    fn new_run_state(&self) -> Option<Box<dyn Any + Send>> {
+        Some(Box::new(Evaluation::new(&self.mech, self.key_len())))
+    }
+
     fn interface(&self) -> Interface {
         let n = self.mech.n_free();
         Interface::new(
@@ -926,18 +916,18 @@ impl Block for InverseDynamicsBlock {
         Ok(Layout::outputs(vec![self.mech.actuated().len()]).work(self.mech.dependent().len()))
     }
 
-    fn initialize(&self, _cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+    fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
         for (i, &k) in self.mech.dependent().iter().enumerate() {
             s.work[i] = self.mech.q0()[k];
         }
-        with_slot(self.id, &self.mech, self.key_len(), |slot| {
-            slot.valid = false
-        });
-        Ok(())
+        with_evaluation(cx, |slot| {
+            slot.valid = false;
+            Ok(())
+        })
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        with_slot(self.id, &self.mech, self.key_len(), |slot| {
+        with_evaluation(cx, |slot| {
             self.solve(cx, slot)?;
             self.mech
                 .inverse_dynamics(&mut slot.data, cx.input(2), y.port(0))
@@ -946,7 +936,7 @@ impl Block for InverseDynamicsBlock {
     }
 
     fn major_step(&self, cx: &Cx<'_>, work: &mut [f64]) -> Result<(), BlockError> {
-        with_slot(self.id, &self.mech, self.key_len(), |slot| {
+        with_evaluation(cx, |slot| {
             self.solve(cx, slot)?;
             self.mech.dependent_values(&slot.data, work);
             Ok(())
@@ -962,7 +952,7 @@ impl InverseDynamicsBlock {
 
     /// The loop-closure solve at the inputs, warm-started from the work memory; kept when time, inputs and
     /// warm start are bitwise those of the last call (`outputs` and `major_step` at one sample hit).
-    fn solve(&self, cx: &Cx<'_>, slot: &mut Slot) -> Result<(), BlockError> {
+    fn solve(&self, cx: &Cx<'_>, slot: &mut Evaluation) -> Result<(), BlockError> {
         let ni = self.mech.independent().len();
         let next = &mut slot.next;
         next[0] = cx.t();
