@@ -49,7 +49,7 @@ pub enum FmuCmd {
         /// Relative tolerance of the model-exchange solver (ode45) [default: DefaultExperiment, else 1e-6].
         #[arg(long)]
         tolerance: Option<f64>,
-        /// Output CSV [default: <model name>_out.csv].
+        /// Output CSV [default: <model name>_out.csv next to the FMU].
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -263,7 +263,7 @@ fn simulate_fmu(
     };
     let mut ctx = glide_core::Context::new(&model);
     let outcome = simulate(&model, &mut ctx, &opts, &mut ());
-    let path = out.unwrap_or_else(|| PathBuf::from(format!("{}_out.csv", md.model_name)));
+    let path = out.unwrap_or_else(|| file.with_file_name(format!("{}_out.csv", md.model_name)));
     let rec = ctx.recording();
     let mut text = String::from("time");
     for &o in &outs {
