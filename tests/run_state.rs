@@ -41,10 +41,18 @@ fn diagram(root: &Path) -> String {
 
 /// Case `i`'s parameters: the FMU's gain and the feedback gain.
 fn case(i: usize) -> [(&'static str, f64); 2] {
-    [("m.k", 1.0 + 0.25 * i as f64), ("fb.k", -2.0 - 0.5 * i as f64)]
+    [
+        ("m.k", 1.0 + 0.25 * i as f64),
+        ("fb.k", -2.0 - 0.5 * i as f64),
+    ]
 }
 
-fn run_case(model: &Model, cx: &mut Context, i: usize, opts: &glide::core::SimOptions) -> Recording {
+fn run_case(
+    model: &Model,
+    cx: &mut Context,
+    i: usize,
+    opts: &glide::core::SimOptions,
+) -> Recording {
     cx.reset_params(model);
     for (name, v) in case(i) {
         cx.set_param(model, name, &[v]).unwrap();
@@ -58,8 +66,14 @@ fn run_case(model: &Model, cx: &mut Context, i: usize, opts: &glide::core::SimOp
 fn sixty_four_contexts_on_eight_threads_match_sequential_runs_bit_for_bit() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let reg = glide::cli::registry();
-    let l = load_str("run_state", &diagram(root), root, &reg, &LoadOptions::default())
-        .unwrap_or_else(|e| panic!("{}", e.render()));
+    let l = load_str(
+        "run_state",
+        &diagram(root),
+        root,
+        &reg,
+        &LoadOptions::default(),
+    )
+    .unwrap_or_else(|e| panic!("{}", e.render()));
     let (model, opts) = (&l.model, &l.options);
 
     // The second method: every case alone, one after another, on one reused context.

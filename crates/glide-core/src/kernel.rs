@@ -25,7 +25,7 @@
 use std::collections::HashMap;
 
 use crate::context::Bufs;
-use crate::model::{Copy, Pin};
+use crate::model::{Gather, Pin};
 
 const KIND_SHIFT: u32 = 30;
 const INDEX_MASK: u32 = (1 << KIND_SHIFT) - 1;
@@ -170,9 +170,9 @@ pub(crate) struct KTerm {
 #[derive(Debug)]
 pub struct KernelBuilder<'a> {
     pub(crate) pins: &'a [Pin],
-    pub(crate) copies: &'a [Copy],
+    pub(crate) gathers: &'a [Gather],
     pub(crate) input_widths: &'a [usize],
-    pub(crate) pouts: &'a [(usize, usize)],
+    pub(crate) out_ports: &'a [(usize, usize)],
     pub(crate) pars: &'a [(usize, usize)],
     pub(crate) x: (usize, usize),
     pub(crate) xd: (usize, usize),
@@ -199,7 +199,7 @@ impl<'a> KernelBuilder<'a> {
 
     /// Width of output port `port` (0 if there is no such port).
     pub fn output_width(&self, port: usize) -> usize {
-        self.pouts.get(port).map_or(0, |&(a, b)| b - a)
+        self.out_ports.get(port).map_or(0, |&(a, b)| b - a)
     }
 
     /// Number of continuous states.
@@ -229,7 +229,7 @@ impl<'a> KernelBuilder<'a> {
             return Src::new(Y, i);
         }
         // Gathered: find the copy that fills this input element.
-        self.copies
+        self.gathers
             .iter()
             .find(|c| c.dst <= i && i < c.dst + c.len)
             .and_then(|c| Src::new(Y, c.src + (i - c.dst)))
@@ -274,7 +274,7 @@ impl<'a> KernelBuilder<'a> {
 
     /// States element `elem` of output port `port`.
     pub fn output(&mut self, port: usize, elem: usize, e: Affine) {
-        match self.pouts.get(port) {
+        match self.out_ports.get(port) {
             Some(&(a, b)) if a + elem < b => self.outs[a + elem] = Some(e),
             _ => self.valid = false,
         }

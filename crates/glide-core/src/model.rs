@@ -29,12 +29,10 @@ pub(crate) struct Slot {
     pub(crate) kder: Option<(u32, u32)>,
     pub(crate) rate: Rate,
     pub(crate) gather: Range<usize>,
-    pub(crate) u: Range<usize>,
-    pub(crate) u_off: Range<usize>,
     /// Where each input port is read from.
     pub(crate) pins: Box<[Pin]>,
     /// Range of each output port relative to the block's first output.
-    pub(crate) pouts: Box<[(usize, usize)]>,
+    pub(crate) out_ports: Box<[(usize, usize)]>,
     /// Per output port, whether a block evaluated at the solver's stages reads it.
     pub(crate) stage_ports: Box<[bool]>,
     /// Whether the outputs depend on the time (and parameters) alone: reused at a repeated time.
@@ -76,9 +74,9 @@ pub(crate) struct Pin {
     pub b: usize,
 }
 
-/// A contiguous copy from the signal buffer into a block's input buffer.
+/// A contiguous copy from the signal buffer into a block's input buffer (part of a gathered input).
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Copy {
+pub(crate) struct Gather {
     pub dst: usize,
     pub src: usize,
     pub len: usize,
@@ -97,14 +95,15 @@ pub struct Model {
     pub(crate) id: u64,
     pub(crate) slots: Vec<Slot>,
     pub(crate) offsets: Vec<usize>,
-    pub(crate) copies: Vec<Copy>,
+    /// The gathered inputs' copies, each block's range (`Slot::gather`) in block order.
+    pub(crate) gathers: Vec<Gather>,
     pub(crate) order: Vec<usize>,
     /// Output evaluation order: `order`, or with a block repeated where port-level dependencies need it.
     pub(crate) eval_order: Vec<usize>,
     /// The continuous blocks in output order, with consecutive kernel blocks merged into one batch of operations.
     pub(crate) cont_plan: Vec<Exec>,
     /// The part of `cont_plan` the solver's stages evaluate: the blocks with continuous states or
-    /// zero-crossing functions and the continuous blocks upstream of them (`compile::stage_blocks`).
+    /// zero-crossing functions and the continuous blocks upstream of them (`compile::plans::stage_blocks`).
     pub(crate) stage_plan: Vec<Exec>,
     /// The blocks with continuous states, in order, likewise.
     pub(crate) deriv_plan: Vec<Exec>,

@@ -113,7 +113,7 @@ fn block_err(s: &Slot, t: f64, e: BlockError) -> Halt {
 
 #[inline(always)]
 fn gather(m: &Model, s: &Slot, u: &mut [f64], y: &[f64]) {
-    for c in &m.copies[s.gather.clone()] {
+    for c in &m.gathers[s.gather.clone()] {
         if c.len == 1 {
             u[c.dst] = y[c.src];
         } else {
@@ -186,7 +186,7 @@ fn eval_outputs(
     };
     let mut out = Outputs {
         y: mine,
-        r: &s.pouts,
+        r: &s.out_ports,
         need: Some(if stage {
             &*s.stage_ports
         } else {

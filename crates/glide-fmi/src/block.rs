@@ -477,7 +477,10 @@ impl Block for FmuBlock {
             pending: None,
         };
         let mut state = cx.run_state::<RunInstance>().ok_or_else(|| {
-            BlockError::new(format!("FMU `{}`: the context holds no instance slot", self.name))
+            BlockError::new(format!(
+                "FMU `{}`: the context holds no instance slot",
+                self.name
+            ))
         })?;
         // A reused context's last instance was freed in `terminate`; one left by an aborted run goes now.
         state.0 = Some(g);
