@@ -46,13 +46,20 @@ pub(crate) struct Bufs {
 /// Event bookkeeping.
 #[derive(Debug, Clone)]
 pub(crate) struct Events {
+    /// Zero-crossing function values, as last evaluated.
     pub z: Vec<f64>,
-    pub z_base: Vec<f64>,
+    /// Their values at the last major time (the start of the step being taken).
+    pub z_start: Vec<f64>,
+    /// Each function's last nonzero sign (±2 just after a crossing to that side was handled).
     pub sign: Vec<i8>,
-    pub zlo: Vec<f64>,
-    pub zhi: Vec<f64>,
-    pub sign_lo: Vec<i8>,
+    /// While a crossing is located: the values and last nonzero signs at the bracket's left end, and the
+    /// values at its right end.
+    pub z_left: Vec<f64>,
+    pub z_right: Vec<f64>,
+    pub sign_left: Vec<i8>,
+    /// The direction each function crossed in at this major time, if it did.
     pub fired: Vec<Option<ZcDirection>>,
+    /// Each time-event block's next event time (∞: none).
     pub te: Vec<f64>,
     /// Time-event blocks whose event was just handled: asked for their next event at the end of the major
     /// time.
@@ -114,11 +121,11 @@ impl Context {
             w: Work::new(model.n_x),
             ev: Events {
                 z: vec![0.0; nz],
-                z_base: vec![0.0; nz],
+                z_start: vec![0.0; nz],
                 sign: vec![0; nz],
-                zlo: vec![0.0; nz],
-                zhi: vec![0.0; nz],
-                sign_lo: vec![0; nz],
+                z_left: vec![0.0; nz],
+                z_right: vec![0.0; nz],
+                sign_left: vec![0; nz],
                 fired: vec![None; nz],
                 te: vec![f64::INFINITY; n_te],
                 te_handled: vec![false; n_te],

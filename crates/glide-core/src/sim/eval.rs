@@ -1,0 +1,381 @@
+//! Evaluating the blocks at one time: output plans (inline batches and block calls), derivatives,
+//! zero-crossing functions, the callbacks that change a block's states, logging a row, and the finiteness
+//! check.
+
+use super::Halt;
+use crate::block::{BlockError, Cx, Outputs, StateMut};
+use crate::context::{Bufs, Scratch, Signals};
+use crate::error::SimError;
+use crate::kernel::{self, Reads};
+use crate::model::{Exec, Model, Rate, Slot};
+use crate::record::Recording;
+
+/// The halt a block's error makes: a stop it asked for, or a failure naming it.
+pub(super) fn block_err(s: &Slot, t: f64, e: BlockError) -> Halt {
+    if e.stop {
+        Halt::Stop(format!("{}: {}", s.name, e.message))
+    } else {
+        Halt::Fail(SimError::Block {
+            block: s.name.clone(),
+            time: t,
+            message: e.message,
+        })
+    }
+}
+
+#[inline(always)]
+pub(super) fn gather(m: &Model, s: &Slot, u: &mut [f64], y: &[f64]) {
+    for c in &m.gathers[s.gather.clone()] {
+        if c.len == 1 {
+            u[c.dst] = y[c.src];
+        } else {
+            u[c.dst..c.dst + c.len].copy_from_slice(&y[c.src..c.src + c.len]);
+        }
+    }
+}
+
+/// A block context reading inputs from the whole signal buffer `y` (for every call but `outputs`).
+#[inline(always)]
+pub(super) fn make_cx<'a>(
+    s: &'a Slot,
+    t: f64,
+    major: bool,
+    b: &'a Bufs,
+    x: &'a [f64],
+    y: &'a [f64],
+) -> Cx<'a> {
+    Cx {
+        t,
+        major,
+        hit: true,
+        s,
+        b,
+        x,
+        y_lo: y,
+        y_hi: &[],
+        hi_start: y.len(),
+    }
+}
+
+#[inline(always)]
+pub(super) fn eval_outputs(
+    m: &Model,
+    b: usize,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    major: bool,
+    stage: bool,
+) -> Result<(), Halt> {
+    let s = &m.slots[b];
+    if s.time_only {
+        // Outputs of the time alone: those of the last evaluation if it was at this time and computed
+        // what is needed now (every port read anywhere, or a stage's).
+        if sig.out_t[b].to_bits() == t.to_bits() && (stage || sig.out_full[b]) {
+            return Ok(());
+        }
+        sig.out_t[b] = f64::NAN;
+    }
+    let Signals { y, b: bufs, .. } = sig;
+    if let Some((a, e)) = s.kout {
+        run_kernel_outputs(m, a, e, y, bufs, x);
+        return Ok(());
+    }
+    gather(m, s, &mut bufs.u, y);
+    // Split the signal buffer around the block's outputs: inputs are read in place from the rest.
+    let (lo, rest) = y.split_at_mut(s.y.start);
+    let (mine, hi) = rest.split_at_mut(s.y.len());
+    let cx = Cx {
+        t,
+        major,
+        hit: true,
+        s,
+        b: bufs,
+        x,
+        y_lo: lo,
+        y_hi: hi,
+        hi_start: s.y.end,
+    };
+    let mut out = Outputs {
+        y: mine,
+        r: &s.out_ports,
+        need: Some(if stage {
+            &*s.stage_ports
+        } else {
+            &*s.read_ports
+        }),
+    };
+    let r = s.block.outputs(&cx, &mut out);
+    if s.time_only && r.is_ok() {
+        sig.out_t[b] = t;
+        sig.out_full[b] = !stage || s.stage_full;
+    }
+    r.map_err(|e| block_err(s, t, e))
+}
+
+#[inline(always)]
+fn run_kernel_outputs(m: &Model, a: u32, e: u32, y: &mut [f64], bufs: &Bufs, x: &[f64]) {
+    let r = Reads::of(x, bufs);
+    kernel::run_outputs(
+        &m.kernels.ops[a as usize..e as usize],
+        &m.kernels.terms,
+        y,
+        &r,
+    );
+}
+
+/// Outputs of the continuous blocks (discrete outputs are held).
+pub(super) fn outputs_cont(
+    m: &Model,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    major: bool,
+) -> Result<(), Halt> {
+    run_plan(m, &m.cont_plan, sig, (t, major, false), x)
+}
+
+/// Outputs a solver stage needs: those of [`Model::stage_plan`] (the blocks that feed the derivatives and
+/// zero crossings), at a minor time.
+pub(super) fn outputs_stage(m: &Model, sig: &mut Signals, t: f64, x: &[f64]) -> Result<(), Halt> {
+    run_plan(m, &m.stage_plan, sig, (t, false, true), x)
+}
+
+/// Runs an output plan at `(t, major, stage)`.
+#[inline(always)]
+fn run_plan(
+    m: &Model,
+    plan: &[Exec],
+    sig: &mut Signals,
+    (t, major, stage): (f64, bool, bool),
+    x: &[f64],
+) -> Result<(), Halt> {
+    // All inline: one batch, in a small frame.
+    if let [Exec::Kernels(a, e)] = *plan {
+        run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x);
+        return Ok(());
+    }
+    for e in plan {
+        match *e {
+            Exec::Kernels(a, e) => run_kernel_outputs(m, a, e, &mut sig.y, &sig.b, x),
+            Exec::Block(b) => eval_outputs(m, b, sig, t, x, major, stage)?,
+        }
+    }
+    Ok(())
+}
+
+/// Outputs at a major time: continuous blocks and the discrete blocks whose rate hits now, in sorted order.
+pub(super) fn outputs_major(
+    m: &Model,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    hits: &[bool],
+) -> Result<(), Halt> {
+    if !hits.iter().any(|&h| h) {
+        return outputs_cont(m, sig, t, x, true);
+    }
+    for &b in &m.eval_order {
+        match m.slots[b].rate {
+            Rate::Continuous => eval_outputs(m, b, sig, t, x, true, false)?,
+            Rate::Discrete(r) if hits[r] => eval_outputs(m, b, sig, t, x, true, false)?,
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+#[inline(always)]
+fn run_kernel_derivatives(m: &Model, a: u32, e: u32, sig: &Signals, x: &[f64], dx: &mut [f64]) {
+    let r = Reads::of(x, &sig.b);
+    let ops = &m.kernels.ops[a as usize..e as usize];
+    kernel::run_derivatives(ops, &m.kernels.terms, dx, &sig.y, &r);
+}
+
+pub(super) fn derivs(
+    m: &Model,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    dx: &mut [f64],
+) -> Result<(), Halt> {
+    // All inline: one batch, in a small frame.
+    if let [Exec::Kernels(a, e)] = *m.deriv_plan {
+        run_kernel_derivatives(m, a, e, sig, x, dx);
+        return Ok(());
+    }
+    derivs_plan(m, sig, t, x, dx)
+}
+
+#[inline(always)]
+fn derivs_plan(
+    m: &Model,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    dx: &mut [f64],
+) -> Result<(), Halt> {
+    for e in &m.deriv_plan {
+        let b = match *e {
+            Exec::Kernels(a, e) => {
+                run_kernel_derivatives(m, a, e, sig, x, dx);
+                continue;
+            }
+            Exec::Block(b) => b,
+        };
+        let s = &m.slots[b];
+        let Signals { y, b: bufs, .. } = sig;
+        gather(m, s, &mut bufs.u, y);
+        let cx = make_cx(s, t, false, bufs, x, y);
+        s.block
+            .derivatives(&cx, &mut dx[s.x.clone()])
+            .map_err(|e| block_err(s, t, e))?;
+    }
+    Ok(())
+}
+
+pub(super) fn zcs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], z: &mut [f64]) {
+    for &b in &m.with_zc {
+        let s = &m.slots[b];
+        let Signals { y, b: bufs, .. } = sig;
+        gather(m, s, &mut bufs.u, y);
+        let cx = make_cx(s, t, false, bufs, x, y);
+        s.block.zero_crossings(&cx, &mut z[s.zc.clone()]);
+    }
+}
+
+/// Calls `f` with a copy of block `b`'s states, then writes the copy back.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn with_states(
+    m: &Model,
+    b: usize,
+    t: f64,
+    x: &mut [f64],
+    sig: &mut Signals,
+    scr: &mut Scratch,
+    f: &mut dyn FnMut(&Cx<'_>, &mut StateMut<'_>) -> Result<(), BlockError>,
+) -> Result<(), Halt> {
+    let s = &m.slots[b];
+    let (nx, nd, nw) = (s.x.len(), s.xd.len(), s.work.len());
+    copy_small(&mut scr.x[..nx], &x[s.x.clone()]);
+    copy_small(&mut scr.xd[..nd], &sig.b.xd[s.xd.clone()]);
+    copy_small(&mut scr.work[..nw], &sig.b.work[s.work.clone()]);
+    {
+        let Signals { y, b: bufs, .. } = &mut *sig;
+        gather(m, s, &mut bufs.u, y);
+        let cx = make_cx(s, t, true, bufs, x, y);
+        let mut st = StateMut {
+            x: &mut scr.x[..nx],
+            xd: &mut scr.xd[..nd],
+            work: &mut scr.work[..nw],
+        };
+        f(&cx, &mut st).map_err(|e| block_err(s, t, e))?;
+    }
+    copy_small(&mut x[s.x.clone()], &scr.x[..nx]);
+    copy_small(&mut sig.b.xd[s.xd.clone()], &scr.xd[..nd]);
+    copy_small(&mut sig.b.work[s.work.clone()], &scr.work[..nw]);
+    Ok(())
+}
+
+/// Copies a slice; for the handful of values most blocks and models have, a short loop beats a `memcpy`
+/// call.
+#[inline]
+pub(super) fn copy_small(dst: &mut [f64], src: &[f64]) {
+    if dst.len() > 32 {
+        dst.copy_from_slice(src);
+        return;
+    }
+    for (d, s) in dst.iter_mut().zip(src) {
+        *d = *s;
+    }
+}
+
+pub(super) fn log_row(m: &Model, rec: &mut Recording, t: f64, y: &[f64], cap: usize) {
+    if rec.time.len() >= cap {
+        return;
+    }
+    rec.time.push(t);
+    // One capacity check for the row, not one per value (the buffer is reserved for the whole run).
+    rec.data.extend(m.log_src.iter().map(|&i| y[i]));
+    // The sinks logged at their own interval: a row at least that long after their last; the others are
+    // held as the latest not kept, which the run's end keeps if it is its last (`OwnTable::finish`).
+    for (o, tab) in m.log_own.iter().zip(&mut rec.own) {
+        let due = tab
+            .time
+            .last()
+            .is_none_or(|&l| t - l >= o.interval * (1.0 - 1e-9));
+        if due && tab.time.len() < tab.cap {
+            tab.time.push(t);
+            tab.data.extend(o.src.iter().map(|&i| y[i]));
+            tab.tail_t = f64::NAN;
+        } else {
+            tab.tail_t = t;
+            for (v, &i) in tab.tail.iter_mut().zip(&o.src) {
+                *v = y[i];
+            }
+        }
+    }
+}
+
+/// Whether every value is finite. A short buffer (≤ 16 values) takes one branch-free pass,
+/// `Σ (v − v) == 0` (`∞ − ∞` and NaN are NaN); a long one an early-exit scalar loop, since the sum's chain
+/// of dependent additions would cost its latency per element. Both read one value at a time: the values
+/// were stored one by one just before, and wide (vectorised) loads would miss store-to-load forwarding.
+#[inline(always)]
+#[allow(clippy::eq_op)]
+fn all_finite(v: &[f64]) -> bool {
+    if v.len() <= 16 {
+        v.iter().fold(0.0, |a, &z| a + (z - z)) == 0.0
+    } else {
+        v.iter().all(|z| z.is_finite())
+    }
+}
+
+/// NaN and ±∞ in the states, outputs and discrete states; the search for the culprit (and its message) is
+/// kept out of line.
+#[inline(always)]
+pub(super) fn check_finite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
+    if all_finite(x) && all_finite(&sig.y) && all_finite(&sig.b.xd) {
+        return Ok(());
+    }
+    nonfinite(m, t, x, sig)
+}
+
+#[cold]
+#[inline(never)]
+fn nonfinite(m: &Model, t: f64, x: &[f64], sig: &Signals) -> Result<(), SimError> {
+    if let Some(i) = x.iter().position(|v| !v.is_finite()) {
+        let (block, signal) = m.state_name(i);
+        return Err(SimError::NonFinite {
+            what: "state",
+            block,
+            signal,
+            value: x[i],
+            time: t,
+        });
+    }
+    for &b in &m.order {
+        let s = &m.slots[b];
+        if let Some(k) = sig.y[s.y.clone()].iter().position(|v| !v.is_finite()) {
+            let i = s.y.start + k;
+            let (bi, signal) = m.output_name(i);
+            return Err(SimError::NonFinite {
+                what: "output",
+                block: m.slots[bi].name.clone(),
+                signal,
+                value: sig.y[i],
+                time: t,
+            });
+        }
+        if let Some(k) = sig.b.xd[s.xd.clone()].iter().position(|v| !v.is_finite()) {
+            return Err(SimError::NonFinite {
+                what: "discrete state",
+                block: s.name.clone(),
+                signal: format!("xd[{k}]"),
+                value: sig.b.xd[s.xd.start + k],
+                time: t,
+            });
+        }
+    }
+    Ok(())
+}
