@@ -143,7 +143,7 @@ pub fn check_alone() -> f64 {
 
 /// Runs the diagram; returns the final velocity.
 pub fn run_diagram() -> f64 {
-    let mut reg = glide::cli::registry();
+    let mut reg = glide::registry().unwrap();
     register(&mut reg).expect("Friction is a new name");
     let loaded = load_str(
         "friction.ron",

@@ -9,7 +9,7 @@ use glide::core::{Context, simulate};
 use glide::diagram::{LoadOptions, load_file};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams/pi_first_order.ron");
     let loaded = load_file(&path, &reg, &LoadOptions::default()).map_err(|e| e.render())?;
     let model = &loaded.model;

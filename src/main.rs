@@ -1,7 +1,9 @@
 //! The `glide` binary: see `glide --help`.
 
+mod cli;
+
 use std::process::ExitCode;
 
 fn main() -> ExitCode {
-    glide_cli::main()
+    cli::main()
 }

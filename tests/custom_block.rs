@@ -12,7 +12,7 @@ fn the_friction_block_works_alone_and_in_a_diagram() {
     // (the mass and time constant m / b = 1.33 s give e^{-20/1.33} ≈ 3e-7 left after 20 s).
     assert!((example::run_diagram() - 2.0).abs() < 1e-5);
     // A duplicate registration is refused.
-    let mut reg = glide::cli::registry();
+    let mut reg = glide::registry().unwrap();
     example::register(&mut reg).unwrap();
     assert!(example::register(&mut reg).is_err());
 }

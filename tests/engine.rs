@@ -12,7 +12,7 @@ use glide::core::{
 use glide::diagram::{LoadOptions, Loaded, load_file};
 
 fn load(name: &str) -> Loaded {
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     let path = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("diagrams")
         .join(name);
@@ -332,7 +332,7 @@ impl Block for CrossingProbe {
 fn bouncing_ball_bounce_times_match_the_analytic_values() {
     // Analytic: dropped from h0 = 10 m with g = 9.81, restitution e = 0.8:
     // t1 = sqrt(2 h0 / g), v1 = g t1, t(k+1) = t(k) + 2 e^k v1 / g.
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams/bouncing_ball.ron");
     let loaded = load_file(&path, &reg, &LoadOptions::default()).unwrap();
     let _ = loaded;

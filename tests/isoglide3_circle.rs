@@ -13,14 +13,14 @@ fn diagrams() -> PathBuf {
 }
 
 fn load(name: &str) -> Loaded {
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     load_file(&diagrams().join(name), &reg, &LoadOptions::default())
         .unwrap_or_else(|e| panic!("{}", e.render()))
 }
 
 /// A diagram from `text` (a shipped one edited, or one written here), its files resolved in `diagrams/`.
 fn load_text(name: &str, text: &str) -> Loaded {
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     load_str(name, text, &diagrams(), &reg, &LoadOptions::default())
         .unwrap_or_else(|e| panic!("{}", e.render()))
 }

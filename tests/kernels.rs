@@ -159,7 +159,7 @@ const CASES: &[(&str, &str, &[&str])] = &[
 ];
 
 fn run(text: &str, inline: bool) -> (Vec<String>, Vec<u64>, Vec<String>) {
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     let opts = LoadOptions {
         no_inline_kernels: !inline,
         ..Default::default()
@@ -354,7 +354,7 @@ const LOOP_CASES: &[(&str, &str)] = &[
 
 /// Loads `text` with or without inline kernels; the model and its run options.
 fn load(text: &str, inline: bool) -> glide::diagram::Loaded {
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     let opts = LoadOptions {
         no_inline_kernels: !inline,
         ..Default::default()

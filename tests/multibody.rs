@@ -49,7 +49,7 @@ fn sprung_isoglide3(dir: &std::path::Path, stabilization: f64) -> glide::diagram
         log: ["mech.energy", "mech.residual", "mech.platform"],
     )"#;
     let diagram = diagram.replace("STAB", &format!("{stabilization:?}"));
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     load_str("free.ron", &diagram, dir, &reg, &LoadOptions::default())
         .unwrap_or_else(|e| panic!("{}", e.render()))
 }
@@ -136,7 +136,7 @@ fn isoglide3_pd_settles_exactly_at_home_under_the_analytic_static_forces() {
     // the Lagrange model's (glide_ig3::dynamics::analytic), the PD's equilibrium is home itself.
     let r = Robot::default();
     let stat = glide_ig3::dynamics::analytic::inverse(&r, r.home, [0.0; 3], [0.0; 3]).unwrap();
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams/isoglide3_pd.ron");
     let l = glide::diagram::load_file(&path, &reg, &LoadOptions::default())
         .unwrap_or_else(|e| panic!("{}", e.render()));
@@ -200,7 +200,7 @@ fn the_singularity_warning_is_the_same_whether_or_not_the_conditioning_is_logged
                 log: [{log}],
             )"#
         );
-        let reg = glide::cli::registry();
+        let reg = glide::registry().unwrap();
         let l = load_str("near.ron", &diagram, &dir, &reg, &LoadOptions::default())
             .unwrap_or_else(|e| panic!("{}", e.render()));
         let mut ctx = Context::new(&l.model);

@@ -43,7 +43,7 @@ fn allocs() -> u64 {
 
 #[test]
 fn simulating_allocates_nothing_per_step() {
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     // Fixed and variable steps (pi_first_order.ron on the inline step loop), sample hits at two rates, time
     // events, zero crossings with state resets, closed-loop mechanisms (their loop-closure solves and
     // dynamics; rssr.ron with ball joints).
@@ -98,7 +98,7 @@ fn simulating_allocates_nothing_per_step() {
 fn fmu_blocks_allocate_nothing_per_step() {
     // An FMU's instance is created (and allocated) when a run starts; its steps allocate nothing: runs of
     // 0.5 s and 2 s allocate the same. Model exchange with events (bouncing ball, stair) and co-simulation.
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     let dir = std::env::temp_dir().join(format!("glide-noalloc-fmu-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for (model, iface, solver) in [

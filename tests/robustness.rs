@@ -67,7 +67,7 @@ fn try_one(name: &str, text: &str, dir: &Path, reg: &glide::core::Registry) {
 
 #[test]
 fn mutated_diagrams_never_panic() {
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams");
     let mut rng = Lcg(0x5eed);
     let mut cases = 0;

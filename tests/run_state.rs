@@ -65,7 +65,7 @@ fn run_case(
 #[test]
 fn sixty_four_contexts_on_eight_threads_match_sequential_runs_bit_for_bit() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let reg = glide::cli::registry();
+    let reg = glide::registry().unwrap();
     let l = load_str(
         "run_state",
         &diagram(root),

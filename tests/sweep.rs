@@ -266,6 +266,50 @@ fn a_sweep_file_describes_the_same_sweep() {
     );
 }
 
+/// A sweep file is known by its top-level name, not by a word in a comment, and `--seed 0` on the command
+/// line wins over the file's seed like any other value (the manifest records the seed used).
+#[test]
+fn a_sweep_file_is_known_by_its_top_level_name_and_a_command_line_seed_of_0_wins() {
+    let d = dir("toplevel");
+    let f = d.join("commented.sweep.ron");
+    std::fs::write(
+        &f,
+        format!(
+            "// Unlike a Diagram(...), this file names one.\n/* Diagram( again */\nSweep(diagram: {:?}, \
+             params: [\"kp.k=1:3:1\"], random: 3, seed: 7, metrics: [\"yfinal=final(plant.y)\"])\n",
+            pi()
+        ),
+    )
+    .unwrap();
+    let text = sweep_ok(&["sweep", f.to_str().unwrap()], &d.join("run"));
+    assert_eq!(text.lines().count(), 1 + 3, "{text}");
+    let seed_of = |extra: &[&str], out: &str| {
+        let out = d.join(out);
+        let mut args = vec![
+            "sweep",
+            "plan",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let o = glide(&args, &[]);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let m = std::fs::read_to_string(out.join("manifest.txt")).unwrap();
+        m.lines()
+            .find_map(|l| l.strip_prefix("seed ").map(str::to_string))
+            .unwrap()
+    };
+    assert_eq!(seed_of(&[], "plan-file"), "7");
+    assert_eq!(seed_of(&["--seed", "0"], "plan-zero"), "0");
+    assert_eq!(seed_of(&["--seed", "5"], "plan-five"), "5");
+}
+
 /// Ctrl-C (SIGINT) stops a sweep cleanly: exit code 130, and every case that finished is in the summary with
 /// exactly the row an uninterrupted sweep of the same values writes (the second, independent run).
 #[cfg(unix)]

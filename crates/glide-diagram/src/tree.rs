@@ -452,6 +452,53 @@ impl P<'_> {
     }
 }
 
+/// The name of a RON document's top-level struct (`Diagram`, `Sweep`, `Robot`, `Mechanism`), read past
+/// white space, line and (nested) block comments and `#![enable(...)]` attributes; `None` if the document
+/// does not open with a named struct. A comment that mentions another name changes nothing.
+pub fn top_level_name(src: &str) -> Option<&str> {
+    let b = src.as_bytes();
+    let mut i = 0;
+    loop {
+        while i < b.len() && b[i].is_ascii_whitespace() {
+            i += 1;
+        }
+        if b[i..].starts_with(b"//") {
+            i += b[i..]
+                .iter()
+                .position(|&c| c == b'\n')
+                .map_or(b.len() - i, |k| k + 1);
+        } else if b[i..].starts_with(b"/*") {
+            let mut depth = 0usize;
+            while i < b.len() {
+                if b[i..].starts_with(b"/*") {
+                    depth += 1;
+                    i += 2;
+                } else if b[i..].starts_with(b"*/") {
+                    depth -= 1;
+                    i += 2;
+                    if depth == 0 {
+                        break;
+                    }
+                } else {
+                    i += 1;
+                }
+            }
+        } else if b[i..].starts_with(b"#!") {
+            i += b[i..].iter().position(|&c| c == b']')? + 1;
+        } else {
+            break;
+        }
+    }
+    let start = i;
+    while i < b.len() && (b[i].is_ascii_alphanumeric() || b[i] == b'_') {
+        i += 1;
+    }
+    let name = &src[start..i];
+    let rest = src[i..].trim_start();
+    (!name.is_empty() && !name.as_bytes()[0].is_ascii_digit() && rest.starts_with('('))
+        .then_some(name)
+}
+
 /// Line and column (1-based, columns in characters) of a byte offset.
 pub fn line_col(src: &str, pos: usize) -> (usize, usize) {
     let pos = pos.min(src.len());
@@ -464,6 +511,25 @@ pub fn line_col(src: &str, pos: usize) -> (usize, usize) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_top_level_name_is_read_past_comments_and_attributes() {
+        assert_eq!(top_level_name("Sweep(diagram: \"d.ron\")"), Some("Sweep"));
+        assert_eq!(
+            top_level_name("// a Sweep( in a comment\nDiagram(blocks: {})"),
+            Some("Diagram")
+        );
+        assert_eq!(
+            top_level_name(
+                "/* Diagram( /* nested Sweep( */ */ #![enable(implicit_some)]\n  Robot (l1: 1.0)"
+            ),
+            Some("Robot")
+        );
+        assert_eq!(top_level_name("(blocks: {})"), None);
+        assert_eq!(top_level_name("Diagram"), None);
+        assert_eq!(top_level_name(""), None);
+        assert_eq!(top_level_name("/* unterminated"), None);
+    }
 
     #[test]
     fn parses_the_ron_shapes_we_use() {

@@ -3,18 +3,20 @@
 //! (through this same `glide` binary, so runs, blocks and error messages are the CLI's) and see its plots
 //! and animation. A small HTTP/1.1 server on the standard library, bound to 127.0.0.1 by default.
 
-use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::{TcpListener, TcpStream};
+use crate::cli::EXIT_BAD_INPUT;
+use crate::cli::ig3::RobotArgs;
+use glide_core::Registry;
+use std::io::Write;
 use std::path::{Path, PathBuf};
+
+use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader, Read};
+use std::net::{TcpListener, TcpStream};
 use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
-use glide_core::Registry;
 use glide_diagram::tree::{self, Kind, Node};
 use serde_json::{Value, json};
-
-use crate::{EXIT_BAD_INPUT, RobotArgs};
 
 /// Options of `glide serve`.
 #[derive(clap::Args, Debug)]
@@ -32,8 +34,8 @@ pub struct ServeArgs {
     diagrams: PathBuf,
 }
 
-const PAGE: &str = include_str!("../assets/control.html");
-const PAGE_JS: &str = include_str!("../assets/control.js");
+const PAGE: &str = include_str!("assets/control.html");
+const PAGE_JS: &str = include_str!("assets/control.js");
 
 struct Server {
     robot: glide_ig3::Robot,
@@ -45,7 +47,7 @@ struct Server {
 
 /// Runs the server until the process is stopped.
 pub fn serve(_reg: &Registry, a: ServeArgs) -> u8 {
-    let robot = match crate::robot_of(&a.robot) {
+    let robot = match crate::cli::robot_of(&a.robot) {
         Ok(r) => r,
         Err(m) => {
             eprintln!("error: {m}");
@@ -93,7 +95,7 @@ pub fn serve(_reg: &Registry, a: ServeArgs) -> u8 {
     let _ = o.flush();
     // Ctrl-C / SIGTERM: stop accepting, remove the run directories, exit 130 (a second signal exits at once).
     let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    crate::install_interrupt(&stop);
+    crate::cli::install_interrupt(&stop);
     if let Err(e) = listener.set_nonblocking(true) {
         eprintln!("error: {e}");
         return EXIT_BAD_INPUT;
@@ -114,7 +116,7 @@ pub fn serve(_reg: &Registry, a: ServeArgs) -> u8 {
         }
     }
     let _ = std::fs::remove_dir_all(&server.runs);
-    crate::EXIT_INTERRUPTED
+    crate::cli::EXIT_INTERRUPTED
 }
 
 struct Request {
@@ -331,7 +333,7 @@ fn ik(s: &Server, q: &BTreeMap<String, String>) -> Value {
         Err(e) => return e,
     };
     match glide_ig3::ik(&s.robot, p) {
-        Ok(pose) => json!({"ok": true, "pose": crate::pose_json(&s.robot, &pose)}),
+        Ok(pose) => json!({"ok": true, "pose": crate::cli::pose_json(&s.robot, &pose)}),
         Err(e) => json!({"ok": false, "error": e.to_string()}),
     }
 }

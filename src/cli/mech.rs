@@ -2,12 +2,34 @@
 //! rank and redundancy, mass matrix, bias forces, accelerations, constraint forces) and the Isoglide3's
 //! forward and inverse dynamics from the command line.
 
-use std::path::Path;
+use crate::cli::{AFTER_HELP, EXIT_BAD_INPUT, EXIT_OK, EXIT_SIM_FAILED};
+use clap::Subcommand;
+use std::path::{Path, PathBuf};
 
 use glide_multibody::{Data, Mechanism};
 use serde_json::json;
 
-use crate::{EXIT_BAD_INPUT, EXIT_OK, EXIT_SIM_FAILED};
+#[derive(Subcommand, Debug)]
+pub(crate) enum MechCmd {
+    /// Independent coordinates, rank and redundancy, mass matrix, bias forces, accelerations, reactions.
+    #[command(after_help = AFTER_HELP)]
+    Inspect {
+        /// Mechanism file (.mech.ron).
+        file: PathBuf,
+        /// Independent coordinates (in the listed order) [default: the assembled configuration].
+        #[arg(long, num_args = 1.., allow_negative_numbers = true)]
+        q: Option<Vec<f64>>,
+        /// Their rates [default: the initial velocities].
+        #[arg(long, num_args = 1.., allow_negative_numbers = true)]
+        qd: Option<Vec<f64>>,
+        /// Forces of the actuated joints, file order [default: 0].
+        #[arg(long, num_args = 1.., allow_negative_numbers = true)]
+        tau: Option<Vec<f64>>,
+        /// One JSON object.
+        #[arg(long)]
+        json: bool,
+    },
+}
 
 fn bad(m: impl std::fmt::Display) -> u8 {
     eprintln!("error: {m}");

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use glide_anim::View;
 
-use crate::{EXIT_BAD_INPUT, EXIT_OK};
+use crate::cli::{EXIT_BAD_INPUT, EXIT_OK};
 
 /// Options of `glide animate`.
 #[derive(clap::Args, Debug)]

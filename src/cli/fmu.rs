@@ -17,19 +17,19 @@ fn port(block: &str, port: &str) -> Endpoint {
 }
 use glide_fmi::{FmuBlock, Kind, ModelDescription};
 
-use crate::{EXIT_BAD_INPUT, EXIT_OK, EXIT_SIM_FAILED};
+use crate::cli::{EXIT_BAD_INPUT, EXIT_OK, EXIT_SIM_FAILED};
 
 /// `glide fmu` subcommands.
 #[derive(clap::Subcommand, Debug)]
 pub enum FmuCmd {
     /// Interfaces, variables (causality, variability, type, start, unit) and the default experiment.
-    #[command(after_help = crate::AFTER_HELP)]
+    #[command(after_help = crate::cli::AFTER_HELP)]
     Info {
         /// The .fmu file.
         file: PathBuf,
     },
     /// Simulate the FMU alone (inputs at their start values); CSV with `time` and every output.
-    #[command(after_help = crate::AFTER_HELP)]
+    #[command(after_help = crate::cli::AFTER_HELP)]
     Simulate {
         /// The .fmu file.
         file: PathBuf,

@@ -1,0 +1,200 @@
+//! `glide blocks`: the block types, one documented, or the whole reference as Markdown (docs/blocks.md)
+//! or JSON.
+
+use crate::cli::{EXIT_BAD_INPUT, EXIT_OK};
+use glide_core::{BlockDoc, Registry};
+
+fn doc_json(name: &str, d: &BlockDoc) -> serde_json::Value {
+    serde_json::json!({
+        "type": name,
+        "category": d.category,
+        "summary": d.summary,
+        "params": d.params.iter().map(|p| serde_json::json!({"name": p.name, "type": p.kind, "default": p.default, "units": p.units, "meaning": p.meaning})).collect::<Vec<_>>(),
+        "inputs": d.inputs.iter().map(|p| serde_json::json!({"name": p.name, "width": p.width, "meaning": p.meaning})).collect::<Vec<_>>(),
+        "outputs": d.outputs.iter().map(|p| serde_json::json!({"name": p.name, "width": p.width, "meaning": p.meaning})).collect::<Vec<_>>(),
+        "sample_time": d.sample_time,
+        "feedthrough": d.feedthrough,
+    })
+}
+
+/// The block reference in Markdown, grouped by category (docs/blocks.md is this text).
+pub fn blocks_markdown(reg: &Registry) -> String {
+    let esc = |s: &str| s.replace('|', "\\|").replace('\n', " ");
+    let mut cats: Vec<&str> = reg.types().map(|t| t.doc.category).collect();
+    cats.sort_unstable();
+    cats.dedup();
+    let mut s = String::from(
+        "# Block reference\n\nGenerated from the block registry by `cargo run -- blocks --markdown > docs/blocks.md`; a test fails \
+         when this file is out of date. `glide blocks TYPE` prints the same for one type.\n",
+    );
+    for c in &cats {
+        let names: Vec<&str> = reg
+            .types()
+            .filter(|t| t.doc.category == *c)
+            .map(|t| t.name.as_str())
+            .collect();
+        s += &format!(
+            "\n- **{c}**: {}",
+            names
+                .iter()
+                .map(|n| format!("[{n}](#{})", n.to_lowercase()))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
+    s += "\n";
+    for c in cats {
+        s += &format!("\n## {c}\n");
+        for bt in reg.types().filter(|t| t.doc.category == c) {
+            let d = &bt.doc;
+            s += &format!(
+                "\n### {}\n\n{}\n\n",
+                bt.name,
+                d.summary.split_whitespace().collect::<Vec<_>>().join(" ")
+            );
+            if !d.params.is_empty() {
+                s += "| parameter | type | default | units | meaning |\n| --- | --- | --- | --- | --- |\n";
+                for p in &d.params {
+                    s += &format!(
+                        "| `{}` | {} | {} | {} | {} |\n",
+                        p.name,
+                        esc(p.kind),
+                        esc(p.default),
+                        esc(p.units),
+                        esc(p.meaning)
+                    );
+                }
+                s += "\n";
+            }
+            let ports = |v: &[glide_core::PortDoc]| {
+                if v.is_empty() {
+                    "none".to_string()
+                } else {
+                    v.iter()
+                        .map(|p| {
+                            format!("`{}` ({}) {}", p.name, p.width, p.meaning)
+                                .trim_end()
+                                .to_string()
+                        })
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                }
+            };
+            s += &format!(
+                "Inputs: {}. Outputs: {}.\n\nSample time: {}. Direct feedthrough: {}.\n",
+                ports(&d.inputs),
+                ports(&d.outputs),
+                d.sample_time,
+                d.feedthrough
+            );
+        }
+    }
+    s
+}
+
+/// Human-readable documentation of one block type.
+pub fn doc_text(name: &str, d: &BlockDoc) -> String {
+    let mut s = format!("{name} ({})\n\n{}\n\nParameters:\n", d.category, d.summary);
+    if d.params.is_empty() {
+        s += "  none\n";
+    }
+    for p in &d.params {
+        let units = if p.units.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", p.units)
+        };
+        s += &format!(
+            "  {:<12} {} = {}{units}: {}\n",
+            p.name, p.kind, p.default, p.meaning
+        );
+    }
+    s += "Inputs:\n";
+    if d.inputs.is_empty() {
+        s += "  none\n";
+    }
+    for p in &d.inputs {
+        s += &format!("  {:<12} width {}: {}\n", p.name, p.width, p.meaning);
+    }
+    s += "Outputs:\n";
+    if d.outputs.is_empty() {
+        s += "  none\n";
+    }
+    for p in &d.outputs {
+        s += &format!("  {:<12} width {}: {}\n", p.name, p.width, p.meaning);
+    }
+    s += &format!(
+        "Sample time: {}\nDirect feedthrough: {}\n",
+        d.sample_time, d.feedthrough
+    );
+    s
+}
+
+pub(crate) fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
+    match ty {
+        Some(t) => match reg.get(t) {
+            Ok(bt) => {
+                if json {
+                    println!(
+                        "{}",
+                        serde_json::to_string_pretty(&doc_json(&bt.name, &bt.doc))
+                            .unwrap_or_default()
+                    );
+                } else {
+                    print!("{}", doc_text(&bt.name, &bt.doc));
+                }
+                EXIT_OK
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                EXIT_BAD_INPUT
+            }
+        },
+        None => {
+            if json {
+                let all: Vec<_> = reg.types().map(|bt| doc_json(&bt.name, &bt.doc)).collect();
+                println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
+            } else {
+                for bt in reg.types() {
+                    let first = bt
+                        .doc
+                        .summary
+                        .split(". ")
+                        .next()
+                        .unwrap_or("")
+                        .trim_end_matches('.');
+                    let d = &bt.doc;
+                    let params: Vec<String> = d
+                        .params
+                        .iter()
+                        .map(|p| format!("{}={}", p.name, p.default))
+                        .collect();
+                    let ports = |v: &[glide_core::PortDoc]| {
+                        if v.is_empty() {
+                            "-".to_string()
+                        } else {
+                            v.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
+                        }
+                    };
+                    println!("{} ({}): {first}", bt.name, d.category);
+                    println!(
+                        "    params: {}",
+                        if params.is_empty() {
+                            "-".to_string()
+                        } else {
+                            params.join(", ")
+                        }
+                    );
+                    println!(
+                        "    inputs: {}; outputs: {}; sample time: {}",
+                        ports(&d.inputs),
+                        ports(&d.outputs),
+                        d.sample_time
+                    );
+                }
+                println!("\n`glide blocks TYPE` documents one type in full.");
+            }
+            EXIT_OK
+        }
+    }
+}
