@@ -16,9 +16,14 @@ use glide_multibody::Mechanism;
 use crate::gltf::View;
 use crate::scene::{Motion, Scene};
 
-/// Registers `Animation`.
-pub fn register(reg: &mut Registry) -> Result<(), RegistryError> {
-    reg.register("Animation", doc(), build)
+/// Builds the mechanism a robot file describes, from the `Animation` block's parameters (`robot` and the
+/// robot's own parameters): a robot crate hands one to [`register`], so this crate knows no robot.
+pub type RobotMechanism = fn(&Params) -> Result<Mechanism, ParamError>;
+
+/// Registers `Animation`. `robot` builds the mechanism of `Animation(robot: ...)`; without one, only
+/// `Animation(mechanism: ...)` is accepted.
+pub fn register(reg: &mut Registry, robot: Option<RobotMechanism>) -> Result<(), RegistryError> {
+    reg.register("Animation", doc(), move |p| build(p, robot))
 }
 
 /// What to write after the run.
@@ -132,11 +137,20 @@ fn doc() -> BlockDoc {
     }
 }
 
-fn build(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+fn build(p: &Params, robot: Option<RobotMechanism>) -> Result<Box<dyn Block>, ParamError> {
     let mech: Mechanism = match (p.path("mechanism")?, p.path("robot")?) {
         (Some(path), None) => glide_multibody::load(&path)
             .map_err(|e| ParamError::param("mechanism", p.span("mechanism"), e.to_string()))?,
-        (None, Some(_)) => glide_ig3::blocks::mechanism_of(p)?,
+        (None, Some(_)) => match robot {
+            Some(of) => of(p)?,
+            None => {
+                return Err(ParamError::param(
+                    "robot",
+                    p.span("robot"),
+                    "no robot crate is registered with this Animation block; give `mechanism`",
+                ));
+            }
+        },
         (Some(_), Some(_)) => {
             return Err(ParamError::param(
                 "robot",

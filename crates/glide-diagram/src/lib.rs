@@ -9,7 +9,7 @@
 
 mod error;
 mod load;
-pub mod tree;
+pub use glide_ron as tree;
 
 pub use error::{Diagnostic, LoadError, Sources};
 pub use load::{

@@ -8,7 +8,7 @@ mod topology;
 
 use std::path::Path;
 
-use glide_diagram::tree::{self, Kind, Node};
+use glide_ron::{self as tree, Kind, Node};
 
 use crate::error::{Location, MechError};
 use crate::model::{Body, Joint, Mechanism, V3};

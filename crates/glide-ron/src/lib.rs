@@ -1,7 +1,10 @@
-//! A RON document tree that keeps the byte span of every value, so semantic errors can point at the text.
+//! A RON document tree that keeps the byte span of every value, so semantic errors can point at the text:
+//! the diagram loader and the mechanism loader both read it.
 //!
-//! Syntax is first checked by the `ron` crate (the reference parser, whose errors carry line:col); this
-//! reader then builds the spanned tree of a document `ron` accepted.
+//! Callers first check the syntax with the `ron` crate (the reference parser, whose errors carry
+//! line:col); this reader then builds the spanned tree of a document `ron` accepted.
+#![deny(missing_docs)]
+#![forbid(unsafe_code)]
 
 use glide_core::Span;
 
