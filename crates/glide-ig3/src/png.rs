@@ -1,81 +1,21 @@
-//! A minimal PNG encoder (8-bit RGB, stored deflate blocks): enough for margin maps without an image crate.
+//! PNG margin maps: 8-bit RGB images written with the `png` crate, and the colour scale they use.
 
-use std::io::Write;
+use std::io::BufWriter;
 
-fn crc32(data: &[u8], mut crc: u32) -> u32 {
-    crc = !crc;
-    for &b in data {
-        crc ^= u32::from(b);
-        for _ in 0..8 {
-            crc = if crc & 1 != 0 {
-                (crc >> 1) ^ 0xEDB8_8320
-            } else {
-                crc >> 1
-            };
-        }
-    }
-    !crc
-}
-
-fn chunk(out: &mut Vec<u8>, kind: &[u8; 4], data: &[u8]) {
-    out.extend_from_slice(&(data.len() as u32).to_be_bytes());
-    out.extend_from_slice(kind);
-    out.extend_from_slice(data);
-    let crc = crc32(data, crc32(kind, 0));
-    out.extend_from_slice(&crc.to_be_bytes());
-}
-
-/// Encodes `rgb` (row-major, 3 bytes per pixel, `width * height` pixels) as a PNG file image.
-pub fn encode_rgb(width: u32, height: u32, rgb: &[u8]) -> Vec<u8> {
-    assert_eq!(
-        rgb.len(),
-        width as usize * height as usize * 3,
-        "pixel buffer size"
-    );
-    let row = width as usize * 3;
-    let mut raw = Vec::with_capacity((row + 1) * height as usize);
-    for y in 0..height as usize {
-        raw.push(0); // filter: none
-        raw.extend_from_slice(&rgb[y * row..(y + 1) * row]);
-    }
-    // zlib stream of stored (uncompressed) deflate blocks.
-    let mut z = vec![0x78, 0x01];
-    let mut chunks = raw.chunks(65_535).peekable();
-    while let Some(c) = chunks.next() {
-        z.push(u8::from(chunks.peek().is_none()));
-        let n = c.len() as u16;
-        z.extend_from_slice(&n.to_le_bytes());
-        z.extend_from_slice(&(!n).to_le_bytes());
-        z.extend_from_slice(c);
-    }
-    if raw.is_empty() {
-        z.extend_from_slice(&[1, 0, 0, 0xFF, 0xFF]);
-    }
-    let (mut a, mut b) = (1u32, 0u32);
-    for &x in &raw {
-        a = (a + u32::from(x)) % 65_521;
-        b = (b + a) % 65_521;
-    }
-    z.extend_from_slice(&((b << 16) | a).to_be_bytes());
-    let mut out = vec![0x89, b'P', b'N', b'G', 0x0D, 0x0A, 0x1A, 0x0A];
-    let mut ihdr = Vec::new();
-    ihdr.extend_from_slice(&width.to_be_bytes());
-    ihdr.extend_from_slice(&height.to_be_bytes());
-    ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
-    chunk(&mut out, b"IHDR", &ihdr);
-    chunk(&mut out, b"IDAT", &z);
-    chunk(&mut out, b"IEND", &[]);
-    out
-}
-
-/// Writes a PNG file.
+/// Writes `rgb` (row-major, 3 bytes per pixel, `width * height` pixels) as a PNG file.
 pub fn write_rgb(
     path: &std::path::Path,
     width: u32,
     height: u32,
     rgb: &[u8],
 ) -> std::io::Result<()> {
-    std::fs::File::create(path)?.write_all(&encode_rgb(width, height, rgb))
+    let file = BufWriter::new(std::fs::File::create(path)?);
+    let mut enc = png::Encoder::new(file, width, height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    let mut w = enc.write_header().map_err(std::io::Error::other)?;
+    w.write_image_data(rgb).map_err(std::io::Error::other)?;
+    w.finish().map_err(std::io::Error::other)
 }
 
 /// A perceptually ordered colour for `v` in [0, 1] (dark blue → green → yellow, after matplotlib's viridis).
@@ -99,8 +39,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn crc_matches_the_png_specification_example() {
-        // CRC-32 of "IEND" is 0xAE426082, the trailer every PNG ends with.
-        assert_eq!(crc32(b"IEND", 0), 0xAE42_6082);
+    fn a_written_map_decodes_to_its_pixels() {
+        // Decoded with the png crate's decoder: the same size, colour type and bytes.
+        let rgb: Vec<u8> = (0..3 * 2 * 3).map(|i| (i * 37 % 256) as u8).collect();
+        let path = std::env::temp_dir().join(format!("glide-png-{}.png", std::process::id()));
+        write_rgb(&path, 3, 2, &rgb).unwrap();
+        let dec = png::Decoder::new(std::fs::File::open(&path).unwrap());
+        let mut r = dec.read_info().unwrap();
+        let mut buf = vec![0; r.output_buffer_size()];
+        let info = r.next_frame(&mut buf).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        assert_eq!((info.width, info.height), (3, 2));
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        assert_eq!(&buf[..info.buffer_size()], &rgb[..]);
     }
 }
