@@ -6,8 +6,8 @@
 //! leg 1 (eqs. 1–2): `a = y - L`, `b = z`; leg 2 (eqs. 4–5): `a = z`, `b = x - L`;
 //! leg 3 (eqs. 7–8): `a = x`, `b = D - L - y`. The sliders follow the platform: `P = (d1, d2, d3)` (eq. 10).
 
-use crate::fastmath::{atan2, atan2_n};
 use crate::robot::Robot;
+use glide_math::{atan2, atan2_n};
 
 /// A kinematics failure, naming the leg (1-based) and the numbers involved.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]

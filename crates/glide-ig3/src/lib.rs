@@ -11,7 +11,6 @@
 pub mod blocks;
 #[cfg(feature = "dynamics")]
 pub mod dynamics;
-pub mod fastmath;
 pub mod kinematics;
 pub mod png;
 pub mod robot;

@@ -272,10 +272,10 @@ impl Mechanism {
                             let cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0));
                             (s0 * cd + c0 * sd, c0 * cd - s0 * sd)
                         } else {
-                            crate::trig::sin_cos(q)
+                            glide_math::sin_cos(q)
                         }
                     } else {
-                        crate::trig::sin_cos(q)
+                        glide_math::sin_cos(q)
                     };
                     d.sc[k] = (sq, cq, q);
                     match jt.ab_axis {

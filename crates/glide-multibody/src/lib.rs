@@ -24,7 +24,6 @@ mod error;
 pub mod linalg;
 mod model;
 pub mod spec;
-mod trig;
 
 pub use build::{load, parse, parse_spec};
 pub use data::Data;
