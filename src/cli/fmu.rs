@@ -265,20 +265,8 @@ fn simulate_fmu(
     let outcome = simulate(&model, &mut ctx, &opts, &mut ());
     let path = out.unwrap_or_else(|| file.with_file_name(format!("{}_out.csv", md.model_name)));
     let rec = ctx.recording();
-    let mut text = String::from("time");
-    for &o in &outs {
-        text += &format!(",{}", csv_field(&md.variables[o].name));
-    }
-    text.push('\n');
-    for i in 0..rec.len() {
-        text += &glide_blocks::sinks::fmt_number(rec.times()[i]);
-        for v in rec.row(i) {
-            text.push(',');
-            text += &glide_blocks::sinks::fmt_number(*v);
-        }
-        text.push('\n');
-    }
-    if let Err(e) = std::fs::write(&path, text) {
+    let names: Vec<String> = outs.iter().map(|&o| md.variables[o].name.clone()).collect();
+    if let Err(e) = glide_blocks::sinks::write_csv_named(&path, &names, &rec.table()) {
         return bad(format!("cannot write {}: {e}", path.display()));
     }
     let mut o = std::io::stdout().lock();
@@ -294,13 +282,5 @@ fn simulate_fmu(
             );
             EXIT_SIM_FAILED
         }
-    }
-}
-
-fn csv_field(s: &str) -> String {
-    if s.contains([',', '"', '\n']) {
-        format!("\"{}\"", s.replace('"', "\"\""))
-    } else {
-        s.to_string()
     }
 }

@@ -241,21 +241,23 @@ impl Block for Scope {
     }
 }
 
-/// Formats a number so that it reads back exactly, without very long fixed-point strings.
-pub fn fmt_number(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
+pub use glide_core::fmt_number;
 
 /// Writes a log as CSV: `time`, then the group's columns.
 pub fn write_csv(path: &Path, log: &BlockLog<'_>) -> Result<(), csv::Error> {
+    write_csv_named(path, log.names, log)
+}
+
+/// Writes a log as CSV under other column names: `time`, then `names` (one per column of `log`; quoted
+/// where CSV needs it), every number as [`fmt_number`] writes it.
+pub fn write_csv_named(
+    path: &Path,
+    names: &[String],
+    log: &BlockLog<'_>,
+) -> Result<(), csv::Error> {
     let mut w = csv::Writer::from_writer(BufWriter::new(File::create(path)?));
     let mut header = vec!["time".to_string()];
-    header.extend(log.names.iter().cloned());
+    header.extend(names.iter().cloned());
     w.write_record(&header)?;
     let mut rec = Vec::with_capacity(header.len());
     for i in 0..log.len() {

@@ -31,7 +31,7 @@ pub use context::Context;
 pub use error::{CompileError, CompileErrorKind, SimError, Subject};
 pub use model::{BlockInfo, Model, ParamRef};
 pub use params::{ParamError, ParamValue, Params, Span, Spanned};
-pub use record::{BlockLog, Recording};
+pub use record::{BlockLog, Recording, fmt_number};
 pub use registry::{BlockDoc, BlockType, Factory, ParamDoc, PortDoc, Registry, RegistryError};
 pub use sample::SampleTime;
 pub use sim::{Observer, RunOutcome, RunStats, SimOptions, simulate};

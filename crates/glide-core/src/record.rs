@@ -136,6 +136,11 @@ impl Recording {
         }
     }
 
+    /// The whole output-grid table: every column logged on the grid, in order.
+    pub fn table(&self) -> BlockLog<'_> {
+        self.grid(0..self.names.len(), "table")
+    }
+
     /// The log of one sink block, or of the diagram-level `log` list (`block == None`).
     pub fn group(&self, block: Option<usize>) -> Option<BlockLog<'_>> {
         if let Some((label, _, cols)) = self.groups.iter().find(|g| g.1 == block) {
@@ -190,5 +195,17 @@ impl BlockLog<'_> {
     /// Whether there are no rows.
     pub fn is_empty(&self) -> bool {
         self.time.is_empty()
+    }
+}
+
+/// Formats a logged number as text that reads back to the same bits, without very long fixed-point
+/// strings: Rust's shortest round-trip form, in exponent notation below 1e-5 and from 1e16 on. Every
+/// table Glide writes (scopes, logs, sweep summaries, FMU results) formats its numbers with it.
+pub fn fmt_number(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
     }
 }

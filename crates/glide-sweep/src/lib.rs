@@ -6,6 +6,7 @@
 
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
+use glide_core::fmt_number;
 use glide_core::{Context, Model, Recording, SimOptions, simulate};
 use rayon::prelude::*;
 
@@ -472,23 +473,13 @@ pub fn header<'a>(params: impl IntoIterator<Item = &'a str>, metrics: &'a [Metri
     h.join(",")
 }
 
-/// Formats a number so that it reads back exactly.
-fn fmt(v: f64) -> String {
-    let a = v.abs();
-    if v == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() {
-        format!("{v}")
-    } else {
-        format!("{v:e}")
-    }
-}
-
 /// One summary line per result (CSV; messages quoted).
 pub fn rows(results: &[CaseResult]) -> String {
     let mut s = String::new();
     for r in results {
         let mut cells = vec![r.index.to_string()];
-        cells.extend(r.params.iter().map(|&v| fmt(v)));
-        cells.extend(r.metrics.iter().map(|&v| fmt(v)));
+        cells.extend(r.params.iter().map(|&v| fmt_number(v)));
+        cells.extend(r.metrics.iter().map(|&v| fmt_number(v)));
         cells.push(r.status.to_string());
         cells.push(format!(
             "\"{}\"",
