@@ -43,7 +43,7 @@ pub fn animate(a: AnimateArgs) -> u8 {
     match animate_inner(&a) {
         Ok(written) => {
             for p in written {
-                println!("wrote {}", p.display());
+                outln!("wrote {}", p.display());
             }
             EXIT_OK
         }

@@ -135,13 +135,13 @@ pub(crate) fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
         Some(t) => match reg.get(t) {
             Ok(bt) => {
                 if json {
-                    println!(
+                    outln!(
                         "{}",
                         serde_json::to_string_pretty(&doc_json(&bt.name, &bt.doc))
                             .unwrap_or_default()
                     );
                 } else {
-                    print!("{}", doc_text(&bt.name, &bt.doc));
+                    out!("{}", doc_text(&bt.name, &bt.doc));
                 }
                 EXIT_OK
             }
@@ -153,7 +153,7 @@ pub(crate) fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
         None => {
             if json {
                 let all: Vec<_> = reg.types().map(|bt| doc_json(&bt.name, &bt.doc)).collect();
-                println!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
+                outln!("{}", serde_json::to_string_pretty(&all).unwrap_or_default());
             } else {
                 for bt in reg.types() {
                     let first = bt
@@ -176,8 +176,8 @@ pub(crate) fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
                             v.iter().map(|p| p.name).collect::<Vec<_>>().join(", ")
                         }
                     };
-                    println!("{} ({}): {first}", bt.name, d.category);
-                    println!(
+                    outln!("{} ({}): {first}", bt.name, d.category);
+                    outln!(
                         "    params: {}",
                         if params.is_empty() {
                             "-".to_string()
@@ -185,14 +185,14 @@ pub(crate) fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
                             params.join(", ")
                         }
                     );
-                    println!(
+                    outln!(
                         "    inputs: {}; outputs: {}; sample time: {}",
                         ports(&d.inputs),
                         ports(&d.outputs),
                         d.sample_time
                     );
                 }
-                println!("\n`glide blocks TYPE` documents one type in full.");
+                outln!("\n`glide blocks TYPE` documents one type in full.");
             }
             EXIT_OK
         }

@@ -60,7 +60,7 @@ pub fn fmu(cmd: FmuCmd) -> u8 {
     match cmd {
         FmuCmd::Info { file } => match glide_fmi::Fmu::open(&file) {
             Ok(f) => {
-                print!("{}", info(&f.md, &f.files));
+                out!("{}", info(&f.md, &f.files));
                 EXIT_OK
             }
             Err(e) => {

@@ -157,20 +157,24 @@ pub(crate) fn pose_json(r: &glide_ig3::Robot, pose: &glide_ig3::Pose) -> serde_j
 
 fn print_pose(r: &glide_ig3::Robot, pose: &glide_ig3::Pose, json: bool) {
     if json {
-        println!("{}", pose_json(r, pose));
+        outln!("{}", pose_json(r, pose));
         return;
     }
-    println!("robot: {}", r.name);
-    println!(
+    outln!("robot: {}", r.name);
+    outln!(
         "p      = ({:.6}, {:.6}, {:.6}) m",
-        pose.p[0], pose.p[1], pose.p[2]
+        pose.p[0],
+        pose.p[1],
+        pose.p[2]
     );
-    println!(
+    outln!(
         "d      = ({:.6}, {:.6}, {:.6}) m",
-        pose.d[0], pose.d[1], pose.d[2]
+        pose.d[0],
+        pose.d[1],
+        pose.d[2]
     );
     for i in 0..3 {
-        println!(
+        outln!(
             "leg {}: θ{}1 = {:+.6} rad, θ{}2 = {:+.6} rad, reach {:.6} m, margin {:.6} (branch {:+})",
             i + 1,
             i + 1,
@@ -182,7 +186,7 @@ fn print_pose(r: &glide_ig3::Robot, pose: &glide_ig3::Pose, json: bool) {
             r.branch[i]
         );
     }
-    println!("minimum margin {:.6}", pose.min_margin());
+    outln!("minimum margin {:.6}", pose.min_margin());
 }
 
 pub(crate) fn ig3(cmd: Ig3Cmd) -> u8 {
@@ -286,35 +290,40 @@ pub(crate) fn ig3(cmd: Ig3Cmd) -> u8 {
             let ws = glide_ig3::workspace::Workspace::compute(&r, resolution, margin);
             let n = ws.count();
             let elapsed = t0.elapsed();
-            println!("robot: {}", r.name);
-            println!(
+            outln!("robot: {}", r.name);
+            outln!(
                 "grid {}×{}×{} cells of {resolution} m over the stroke box, margin ≥ {margin}: computed in {:.1} ms",
                 ws.n[0],
                 ws.n[1],
                 ws.n[2],
                 elapsed.as_secs_f64() * 1e3
             );
-            println!(
+            outln!(
                 "workspace: {n} cells, volume {:.6} m^3 ({:.1} L)",
                 ws.volume(),
                 ws.volume() * 1e3
             );
             match ws.bounding_box() {
-                Some((lo, hi)) => println!(
+                Some((lo, hi)) => outln!(
                     "bounding box (cell centres): x [{:.3}, {:.3}], y [{:.3}, {:.3}], z [{:.3}, {:.3}] m",
-                    lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]
+                    lo[0],
+                    hi[0],
+                    lo[1],
+                    hi[1],
+                    lo[2],
+                    hi[2]
                 ),
-                None => println!("bounding box: empty workspace"),
+                None => outln!("bounding box: empty workspace"),
             }
             let csv = dir.join("workspace.csv");
             if let Err(e) = ws.write_csv(&csv) {
                 return bad(format!("cannot write {}: {e}", csv.display()));
             }
-            println!("wrote {}", csv.display());
+            outln!("wrote {}", csv.display());
             match ws.write_slices(&dir, at) {
                 Ok(files) => {
                     for f in files {
-                        println!(
+                        outln!(
                             "wrote {} (slice through ({:.3}, {:.3}, {:.3}))",
                             f.display(),
                             at[0],

@@ -212,10 +212,10 @@ pub fn inspect(
             "reactions": reactions,
             "energy": {"kinetic": r.energy.0, "potential": r.energy.1},
         });
-        println!("{out}");
+        outln!("{out}");
         return EXIT_OK;
     }
-    println!("mechanism: {} ({})", m.name(), file.display());
+    outln!("mechanism: {} ({})", m.name(), file.display());
     // Compound joints in the tree add massless links (named `joint.link1`, ...) and split into `joint.1`, ...
     let links = m.bodies()[1..].iter().filter(|b| b.mass == 0.0).count();
     let links = if links > 0 {
@@ -223,7 +223,7 @@ pub fn inspect(
     } else {
         String::new()
     };
-    println!(
+    outln!(
         "{} bodies{links}, {} joints; {} tree coordinates, {} constraint rows of rank {}: {} degrees of \
          freedom, {} redundant constraints",
         m.bodies().len() - 1,
@@ -234,63 +234,67 @@ pub fn inspect(
         diag.dof,
         diag.redundant
     );
-    println!("independent: {}", ind_names.join(", "));
-    println!("dependent:   {}", dep_names.join(", "));
+    outln!("independent: {}", ind_names.join(", "));
+    outln!("dependent:   {}", dep_names.join(", "));
     if !actuated.is_empty() {
-        println!("actuated:    {}", actuated.join(", "));
+        outln!("actuated:    {}", actuated.join(", "));
     }
     if !driven.is_empty() {
-        println!("driven:      {}", driven.join(", "));
+        outln!("driven:      {}", driven.join(", "));
     }
-    println!(
+    outln!(
         "singular values of the constraint Jacobian: {}",
         fmt_vec(&diag.singular_values)
     );
-    println!(
+    outln!(
         "conditioning {:.4e} (1 well determined, 0 singular), loop-closure residual {:.2e}",
-        r.condition, r.residual
+        r.condition,
+        r.residual
     );
-    println!();
-    println!("{:<16} {:>16} {:>16} {:>16}", "joint", "q", "qd", "qdd");
+    outln!();
+    outln!("{:<16} {:>16} {:>16} {:>16}", "joint", "q", "qd", "qdd");
     for (i, n) in joint_names.iter().enumerate() {
-        println!(
+        outln!(
             "{n:<16} {:>+16.9} {:>+16.9} {:>+16.9}",
-            r.q[i], r.qd[i], r.qdd[i]
+            r.q[i],
+            r.qd[i],
+            r.qdd[i]
         );
     }
-    println!();
-    println!(
+    outln!();
+    outln!(
         "mass matrix in the free coordinates ({}):",
         ind_names[..nf].join(", ")
     );
     for row in rows(&r.mass, nf) {
-        println!("  {}", fmt_vec(&row));
+        outln!("  {}", fmt_vec(&row));
     }
-    println!(
+    outln!(
         "bias forces (needed for zero acceleration, actuation aside): {}",
         fmt_vec(&r.bias)
     );
-    println!(
+    outln!(
         "accelerations of the free coordinates: {}",
         fmt_vec(&r.accel)
     );
     if !r.drive.is_empty() {
-        println!("drive forces of the driven joints: {}", fmt_vec(&r.drive));
+        outln!("drive forces of the driven joints: {}", fmt_vec(&r.drive));
     }
-    println!();
-    println!(
+    outln!();
+    outln!(
         "reactions (force the parent applies to the child, N; moment about the child frame, N·m):"
     );
     for (i, n) in joint_names.iter().enumerate() {
-        println!(
+        outln!(
             "  {n:<14} F = {}  M = {}",
             fmt_vec(&r.reactions[6 * i..6 * i + 3]),
             fmt_vec(&r.reactions[6 * i + 3..6 * i + 6])
         );
     }
-    println!(
+    outln!(
         "energy: kinetic {:.9} J, potential {:.9} J",
-        r.energy.0, r.energy.1
+        r.energy.0,
+        r.energy.1
     );
     EXIT_OK
 }
@@ -383,29 +387,34 @@ pub fn ig3_dynamics(
         }
     };
     if json_out {
-        println!(
+        outln!(
             "{}",
             json!({"mass_matrix": mass, "static_force": stat, key: result, "pose": pose, "vel": vel})
         );
         return EXIT_OK;
     }
-    println!(
+    outln!(
         "robot: {} (multibody model: {} redundant constraints)",
         r.name,
         m.diagnostics().redundant
     );
-    println!(
+    outln!(
         "pose P = ({:.6}, {:.6}, {:.6}) m, velocity ({:.6}, {:.6}, {:.6}) m/s",
-        pose[0], pose[1], pose[2], vel[0], vel[1], vel[2]
+        pose[0],
+        pose[1],
+        pose[2],
+        vel[0],
+        vel[1],
+        vel[2]
     );
-    println!("mass matrix in P (kg):");
+    outln!("mass matrix in P (kg):");
     for row in mass {
-        println!("  {}", fmt_vec(&row));
+        outln!("  {}", fmt_vec(&row));
     }
-    println!("static force to hold the pose (N): {}", fmt_vec(&stat));
+    outln!("static force to hold the pose (N): {}", fmt_vec(&stat));
     match key {
-        "accel" => println!("platform acceleration (m/s²): {}", fmt_vec(&result)),
-        _ => println!("actuator forces (N): {}", fmt_vec(&result)),
+        "accel" => outln!("platform acceleration (m/s²): {}", fmt_vec(&result)),
+        _ => outln!("actuator forces (N): {}", fmt_vec(&result)),
     }
     EXIT_OK
 }
@@ -423,13 +432,13 @@ pub fn ig3_mech_file(r: &glide_ig3::Robot, pose: [f64; 3], out: Option<&Path>) -
     match out {
         Some(p) => match std::fs::write(p, text) {
             Ok(()) => {
-                println!("wrote {}", p.display());
+                outln!("wrote {}", p.display());
                 EXIT_OK
             }
             Err(e) => bad(format!("cannot write {}: {e}", p.display())),
         },
         None => {
-            print!("{text}");
+            out!("{text}");
             EXIT_OK
         }
     }

@@ -7,6 +7,22 @@ use crate::cli::ig3::{pose_json, robot_of};
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 
+/// `println!` to stdout that never panics: a closed pipe (`glide blocks | head`) ends the output quietly.
+macro_rules! outln {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
+/// `print!` to stdout that never panics (see [`outln`]).
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout().lock(), $($t)*);
+    }};
+}
+
 mod anim;
 mod blocks;
 mod fmu;
@@ -180,7 +196,7 @@ fn dispatch(cli: Cli) -> u8 {
             Ok(l) => {
                 // Whether a step calls no block at all (every block inline, fixed step, nothing at major steps).
                 let fast = l.model.inline_step_loop() && !l.options.solver.method.is_variable();
-                println!(
+                outln!(
                     "{}: ok: {} blocks ({} inline), {} connections, {} continuous and {} discrete states, {} rates; solver {}{}",
                     file.display(),
                     l.model.len(),
@@ -198,7 +214,7 @@ fn dispatch(cli: Cli) -> u8 {
         },
         Cmd::Graph { file } => match run::load(&reg, &file, (Vec::new(), Vec::new())) {
             Ok(l) => {
-                print!("{}", graph::dot(&l));
+                out!("{}", graph::dot(&l));
                 EXIT_OK
             }
             Err(code) => code,
@@ -219,7 +235,7 @@ fn dispatch(cli: Cli) -> u8 {
         Cmd::Fmu { cmd } => fmu::fmu(cmd),
         Cmd::Serve(args) => serve::serve(&reg, args),
         Cmd::Blocks { markdown: true, .. } => {
-            print!("{}", blocks::blocks_markdown(&reg));
+            out!("{}", blocks::blocks_markdown(&reg));
             EXIT_OK
         }
         Cmd::Blocks { r#type, json, .. } => blocks::blocks(&reg, r#type.as_deref(), json),

@@ -374,7 +374,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             {
                 return bad(format!("cannot write the manifest: {e}"));
             }
-            println!(
+            outln!(
                 "planned {} cases in {}",
                 m.cases.len(),
                 spec.out.join("manifest.txt").display()
@@ -413,7 +413,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             };
             let path = dir.join(format!("shard-{i}-of-{k}.csv"));
             if path.exists() {
-                println!("{} exists: shard {i}/{k} already done", path.display());
+                outln!("{} exists: shard {i}/{k} already done", path.display());
                 return EXIT_OK;
             }
             let n = m.cases.len();
@@ -442,7 +442,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             {
                 return bad(format!("cannot write {}: {e}", path.display()));
             }
-            println!(
+            outln!(
                 "shard {i}/{k}: cases {}..{} ({failed} failed) in {}",
                 range.start,
                 range.end,
@@ -509,7 +509,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             if let Err(e) = std::fs::write(&path, out) {
                 return bad(format!("cannot write {}: {e}", path.display()));
             }
-            println!("merged {k} shards into {}", path.display());
+            outln!("merged {k} shards into {}", path.display());
             EXIT_OK
         }
         (None, Some(spec)) => {
@@ -540,7 +540,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                 );
                 return EXIT_INTERRUPTED;
             }
-            println!(
+            outln!(
                 "{} cases ({failed} failed) in {:.3} s; wrote {}",
                 m.cases.len(),
                 t0.elapsed().as_secs_f64(),
