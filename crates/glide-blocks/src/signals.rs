@@ -381,37 +381,62 @@ pub struct Noise {
     pub band_limited: bool,
 }
 
+impl Noise {
+    /// The tunable parameters' indices: (mean, variance or power, seed). Band-limited white noise declares
+    /// no mean (it is zero) and its variance under the name it is documented by, `power`.
+    fn indices(&self) -> (Option<usize>, usize, usize) {
+        if self.band_limited {
+            (None, 0, 1)
+        } else {
+            (Some(0), 1, 2)
+        }
+    }
+}
+
 impl Block for Noise {
     fn interface(&self) -> Interface {
-        source(1, self.sample_time)
-            .param("mean", vec![self.mean])
-            .param("variance", vec![self.variance])
-            .param("seed", vec![self.seed])
+        let f = source(1, self.sample_time);
+        if self.band_limited {
+            f.param("power", vec![self.variance])
+                .param("seed", vec![self.seed])
+        } else {
+            f.param("mean", vec![self.mean])
+                .param("variance", vec![self.variance])
+                .param("seed", vec![self.seed])
+        }
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
         let SampleTime::Discrete { period, offset } = self.sample_time else {
             return Ok(());
         };
+        let (mean, var, seed) = self.indices();
         let k = ((cx.t() - offset) / period).round().max(0.0) as u64;
         let var = if self.band_limited {
-            cx.scalar(1) / period
+            cx.scalar(var) / period
         } else {
-            cx.scalar(1)
+            cx.scalar(var)
         };
-        y.port(0)[0] = cx.scalar(0) + var.max(0.0).sqrt() * normal(cx.scalar(2) as u64, k);
+        // A zero mean is still added: `0 + (−0)` is `+0`, as it always was.
+        let mean = mean.map_or(0.0, |i| cx.scalar(i));
+        y.port(0)[0] = mean + var.max(0.0).sqrt() * normal(cx.scalar(seed) as u64, k);
         Ok(())
     }
 
     fn check_param(&self, index: usize, value: &[f64]) -> Result<(), String> {
         let v = value[0];
-        match index {
-            1 if !(v.is_finite() && v >= 0.0) => Err(format!("must be finite and >= 0, got {v}")),
-            2 if !(v >= 0.0 && v.fract() == 0.0 && v <= 9.007_199_254_740_992e15) => Err(format!(
+        let (_, var, seed) = self.indices();
+        if index == var && !(v.is_finite() && v >= 0.0) {
+            Err(format!("must be finite and >= 0, got {v}"))
+        } else if index == seed && !(v >= 0.0 && v.fract() == 0.0 && v <= 9.007_199_254_740_992e15)
+        {
+            Err(format!(
                 "a seed must be a whole number in [0, 2^53], got {v}"
-            )),
-            _ if !v.is_finite() => Err(format!("must be finite, got {v}")),
-            _ => Ok(()),
+            ))
+        } else if !v.is_finite() {
+            Err(format!("must be finite, got {v}"))
+        } else {
+            Ok(())
         }
     }
 }

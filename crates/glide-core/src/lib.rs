@@ -32,7 +32,9 @@ pub use error::{CompileError, CompileErrorKind, SimError, Subject};
 pub use model::{BlockInfo, Model, ParamRef};
 pub use params::{ParamError, ParamValue, Params, Span, Spanned};
 pub use record::{BlockLog, Recording, fmt_number};
-pub use registry::{BlockDoc, BlockType, Factory, ParamDoc, PortDoc, Registry, RegistryError};
+pub use registry::{
+    BlockDoc, BlockType, BuildError, Factory, ParamDoc, PortDoc, Registry, RegistryError,
+};
 pub use sample::SampleTime;
 pub use sim::{Observer, RunOutcome, RunStats, SimOptions, simulate};
 pub use solver::{Method, SolverOptions};

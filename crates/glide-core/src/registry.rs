@@ -92,6 +92,17 @@ pub enum RegistryError {
     },
 }
 
+/// Why [`Registry::build`] made no block.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum BuildError {
+    /// No such type.
+    #[error(transparent)]
+    Type(#[from] RegistryError),
+    /// A parameter the factory refused, or one it does not know.
+    #[error(transparent)]
+    Param(ParamError),
+}
+
 /// Block types by name. Blocks are registered explicitly; a duplicate name is an error.
 #[derive(Clone, Debug, Default)]
 pub struct Registry {
@@ -154,6 +165,30 @@ impl Registry {
                 known,
             }
         })
+    }
+
+    /// Builds a block of type `name` from `params`: the factory's own checks, then every parameter the
+    /// factory did not read is an error naming it and the type's documented parameters (as the diagram
+    /// loader reports it, with its position, for diagrams).
+    pub fn build(&self, name: &str, params: &Params) -> Result<Box<dyn Block>, BuildError> {
+        let t = self.get(name)?;
+        let block = (t.factory)(params).map_err(BuildError::Param)?;
+        if let Some((p, span)) = params.unused().into_iter().next() {
+            let known: Vec<&str> = t.doc.params.iter().map(|d| d.name).collect();
+            return Err(BuildError::Param(ParamError::param(
+                p,
+                Some(span),
+                format!(
+                    "{name} has no parameter `{p}`; its parameters: {}",
+                    if known.is_empty() {
+                        "none".to_string()
+                    } else {
+                        known.join(", ")
+                    }
+                ),
+            )));
+        }
+        Ok(block)
     }
 
     /// All types, sorted by name.

@@ -1,0 +1,315 @@
+//! One parameter name space: for every registered block type, every parameter it declares tunable is one its
+//! documentation lists and every documented tunable one is declared (so `glide blocks`, docs/blocks.md,
+//! `run --set` and `sweep --param` name the same parameters), and every port it declares is documented. The blocks are built through the registry from their documented
+//! defaults and, for parameters the documentation marks required, the example values below; an unknown
+//! parameter is an error of the registry itself.
+
+use std::path::{Path, PathBuf};
+
+use glide::core::{ParamValue, Params, Registry, Span, Spanned};
+
+fn num(v: f64) -> ParamValue {
+    ParamValue::Number(v)
+}
+
+fn s(v: &str) -> ParamValue {
+    ParamValue::Str(v.to_string())
+}
+
+fn list(v: Vec<ParamValue>) -> ParamValue {
+    ParamValue::List(
+        v.into_iter()
+            .map(|x| Spanned::new(x, Span::default()))
+            .collect(),
+    )
+}
+
+fn row(v: &[f64]) -> ParamValue {
+    list(v.iter().map(|&x| num(x)).collect())
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn path(p: &Path) -> ParamValue {
+    s(p.to_str().unwrap())
+}
+
+/// Values for the parameters the documentation marks required (and a sample time where a block needs a
+/// discrete one), per block type.
+fn example(ty: &str, csv: &Path) -> Vec<(&'static str, ParamValue)> {
+    let mech = |f: &str| path(&root().join("diagrams/mechanisms").join(f));
+    match ty {
+        "Animation" => vec![("mechanism", mech("pendulum.mech.ron"))],
+        "DiscreteIntegrator" | "ZeroOrderHold" => vec![("sample_time", num(0.1))],
+        "StateSpace" => vec![
+            ("A", list(vec![row(&[-1.0])])),
+            ("B", list(vec![row(&[1.0])])),
+            ("C", list(vec![row(&[1.0])])),
+        ],
+        "DiscreteStateSpace" => vec![
+            ("A", list(vec![row(&[0.5])])),
+            ("B", list(vec![row(&[1.0])])),
+            ("C", list(vec![row(&[1.0])])),
+            ("sample_time", num(0.1)),
+        ],
+        "Fcn" => vec![("expr", s("u[0] * 2"))],
+        "Fmu" => vec![("path", path(&glide_fmi_testfmus::fmu("linear", 2)))],
+        "InverseDynamics" => vec![("file", mech("isoglide3.mech.ron"))],
+        "Mechanism" => vec![("file", mech("pendulum.mech.ron"))],
+        "Line" => vec![
+            ("from", row(&[0.5, 0.3, 0.3])),
+            ("to", row(&[0.6, 0.4, 0.3])),
+        ],
+        "Waypoints" => vec![
+            (
+                "points",
+                list(vec![row(&[0.5, 0.3, 0.3]), row(&[0.6, 0.4, 0.3])]),
+            ),
+            ("times", row(&[0.0, 1.0])),
+        ],
+        "Selector" => vec![("indices", row(&[0.0]))],
+        "SignalFromCsv" => vec![("file", path(csv))],
+        "Sum" => vec![("signs", s("+-"))],
+        _ => vec![],
+    }
+}
+
+/// More builds of the blocks whose ports depend on options, with those options on, so the optional ports
+/// are declared and checked too.
+fn with_options() -> Vec<(&'static str, Vec<(&'static str, ParamValue)>)> {
+    let mech = |f: &str| path(&root().join("diagrams/mechanisms").join(f));
+    let yes = ParamValue::Bool(true);
+    vec![
+        (
+            "Integrator",
+            vec![("reset", s("rising")), ("ic_source", s("external"))],
+        ),
+        ("PID", vec![("reset", s("rising"))]),
+        (
+            "Animation",
+            vec![
+                ("mechanism", mech("pendulum.mech.ron")),
+                ("trace", s("bob")),
+                ("reference", yes.clone()),
+            ],
+        ),
+        (
+            "Mechanism",
+            vec![
+                ("file", mech("four_bar.mech.ron")),
+                ("reactions", yes.clone()),
+            ],
+        ),
+        (
+            "Mechanism",
+            vec![
+                ("file", mech("isoglide3.mech.ron")),
+                ("poses", list(vec![s("platform")])),
+                ("bodies", yes.clone()),
+                ("reactions", yes.clone()),
+                ("accelerations", yes.clone()),
+            ],
+        ),
+        (
+            "Ig3Mechanism",
+            vec![
+                ("poses", list(vec![s("platform")])),
+                ("bodies", yes.clone()),
+                ("reactions", yes.clone()),
+                ("accelerations", yes),
+            ],
+        ),
+    ]
+}
+
+/// Whether a documented port name stands for a declared one: the same name, a placeholder (`<body>`: a
+/// port per named body), or a numbered family (`in1, in2, ...`).
+fn documents(doc: &str, name: &str) -> bool {
+    if doc == name || (doc.starts_with('<') && doc.ends_with('>')) {
+        return true;
+    }
+    let first = doc.split(',').next().unwrap_or("").trim();
+    let prefix = first.trim_end_matches(|c: char| c.is_ascii_digit());
+    doc.contains("...")
+        && !prefix.is_empty()
+        && name
+            .strip_prefix(prefix)
+            .is_some_and(|n| !n.is_empty() && n.chars().all(|c| c.is_ascii_digit()))
+}
+
+#[test]
+fn every_block_declares_the_parameters_and_ports_it_documents() {
+    let reg: Registry = glide::registry().unwrap();
+    let dir = std::env::temp_dir().join(format!("glide-params-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("signal.csv");
+    std::fs::write(&csv, "time,y\n0,0\n1,1\n").unwrap();
+    let mut problems = Vec::new();
+    let mut checked = 0;
+    for t in reg.types() {
+        if matches!(t.name.as_str(), "Subsystem" | "Inport" | "Outport") {
+            continue; // handled by the diagram loader, not built through the registry
+        }
+        checked += 1;
+        let mut builds = vec![example(&t.name, &csv)];
+        builds.extend(
+            with_options()
+                .into_iter()
+                .filter(|(n, _)| *n == t.name)
+                .map(|(_, p)| p),
+        );
+        for params in builds {
+            let params = Params::from_pairs(params);
+            let block = match reg.build(&t.name, &params) {
+                Ok(b) => b,
+                Err(e) => {
+                    problems.push(format!(
+                        "{}: cannot be built from its examples: {e}",
+                        t.name
+                    ));
+                    continue;
+                }
+            };
+            let iface = block.interface();
+            let documented: Vec<&str> = t.doc.params.iter().map(|p| p.name).collect();
+            for d in &iface.params {
+                // An FMU's tunables are the FMU's own parameters by name, documented by the FMU itself
+                // (`glide fmu info` lists them) and set through the block's `parameters` map.
+                if t.name == "Fmu" {
+                    break;
+                }
+                if !documented.contains(&d.name.as_str()) {
+                    problems.push(format!(
+                        "{}: tunable parameter `{}` is not documented (documented: {})",
+                        t.name,
+                        d.name,
+                        documented.join(", ")
+                    ));
+                }
+            }
+            for p in &t.doc.params {
+                if p.meaning.contains("(tunable)") && !iface.params.iter().any(|d| d.name == p.name)
+                {
+                    problems.push(format!(
+                        "{}: `{}` is documented as tunable but not declared (declared: {})",
+                        t.name,
+                        p.name,
+                        iface
+                            .params
+                            .iter()
+                            .map(|d| d.name.as_str())
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    ));
+                }
+            }
+            for (side, docs, decls) in [
+                ("input", &t.doc.inputs, &iface.inputs),
+                ("output", &t.doc.outputs, &iface.outputs),
+            ] {
+                // Every declared port is documented (by name, placeholder or numbered family). A documented
+                // port may be absent: optional ports exist only with their option (an Integrator's `reset`).
+                for p in decls.iter() {
+                    if !docs.iter().any(|d| documents(d.name, &p.name)) {
+                        problems.push(format!(
+                            "{}: declared {side} `{}` is not documented (documented: {})",
+                            t.name,
+                            p.name,
+                            docs.iter().map(|d| d.name).collect::<Vec<_>>().join(", ")
+                        ));
+                    }
+                }
+            }
+        }
+    }
+    // Every type but the loader's three was built and checked.
+    assert_eq!(checked, reg.len() - 3, "{problems:#?}");
+    assert!(problems.is_empty(), "{problems:#?}");
+}
+
+#[test]
+fn a_block_built_through_the_registry_with_an_unknown_parameter_is_an_error() {
+    let reg = glide::registry().unwrap();
+    let p = Params::from_pairs([("k", num(2.0)), ("gian", num(3.0))]);
+    let e = reg.build("Gain", &p).expect_err("refused").to_string();
+    assert!(e.contains("`gian`") && e.contains("k"), "{e}");
+    assert!(
+        reg.build("Gain", &Params::from_pairs([("k", num(2.0))]))
+            .is_ok()
+    );
+    let e = reg.build("Gian", &p).expect_err("refused").to_string();
+    assert!(e.contains("did you mean `Gain`"), "{e}");
+}
+
+/// The name `glide blocks` documents is the name `run --set` and `sweep --param` take: band-limited white
+/// noise's `power`. Its samples have variance power / Ts (Simulink's definition, the block's documentation),
+/// so over 1 000 samples the mean square is within 20 % of it (about 4.5 standard errors), and power 0 gives
+/// zero; both routes must honour the name (the sweep draws its own per-case seed, so the values differ).
+#[test]
+fn run_set_and_sweep_param_take_the_documented_name() {
+    let dir = std::env::temp_dir().join(format!("glide-params-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let d = dir.join("noise.ron");
+    std::fs::write(
+        &d,
+        r#"Diagram(stop_time: 9.99, solver: (method: "euler", step: 0.01),
+        blocks: { "n": BandLimitedWhiteNoise(power: 0.1, sample_time: 0.01), "out": Scope() },
+        connections: [("n", "out")])"#,
+    )
+    .unwrap();
+    let glide = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_glide"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+    };
+    let (run, sweep) = (dir.join("run"), dir.join("sweep"));
+    glide(&[
+        "run",
+        "-q",
+        d.to_str().unwrap(),
+        "--set",
+        "n.power=0.4",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    let scope = std::fs::read_to_string(run.join("out.csv")).unwrap();
+    let col: Vec<f64> = scope
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(col.len(), 1000);
+    let ms = col.iter().map(|v| v * v).sum::<f64>() / col.len() as f64;
+    assert!(
+        (ms / 40.0 - 1.0).abs() < 0.2,
+        "mean square {ms}, expected 0.4 / 0.01 = 40"
+    );
+    glide(&[
+        "sweep",
+        d.to_str().unwrap(),
+        "--param",
+        "n.power=0,0.4",
+        "--metric",
+        "rms=rms(n.y)",
+        "--out",
+        sweep.to_str().unwrap(),
+    ]);
+    let summary = std::fs::read_to_string(sweep.join("summary.csv")).unwrap();
+    let rms: Vec<f64> = summary
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(rms[0], 0.0, "{summary}");
+    assert!((rms[1] * rms[1] / 40.0 - 1.0).abs() < 0.2, "{summary}");
+}
