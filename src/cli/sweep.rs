@@ -78,73 +78,19 @@ enum SweepCmd {
     },
 }
 
-/// A planned sweep as stored in manifest.txt (one item per line; values written to read back exactly).
-struct Manifest {
-    diagram: PathBuf,
-    sets: Vec<String>,
-    metrics: Vec<String>,
-    seed: u64,
-    axes: Vec<String>,
-    cases: Vec<Vec<f64>>,
+use glide_sweep::{Manifest, Shard};
+
+/// Writes a manifest next to its shards, atomically (a temporary file renamed).
+fn write_manifest(m: &Manifest, path: &Path) -> std::io::Result<()> {
+    let tmp = path.with_extension("tmp");
+    std::fs::write(&tmp, m.to_text())?;
+    std::fs::rename(tmp, path)
 }
 
-impl Manifest {
-    fn write(&self, path: &Path) -> std::io::Result<()> {
-        let mut s = String::from("glide-sweep 1\n");
-        s += &format!("diagram {}\nseed {}\n", self.diagram.display(), self.seed);
-        for x in &self.sets {
-            s += &format!("set {x}\n");
-        }
-        for x in &self.metrics {
-            s += &format!("metric {x}\n");
-        }
-        for x in &self.axes {
-            s += &format!("param {x}\n");
-        }
-        for c in &self.cases {
-            s += &format!(
-                "case {}\n",
-                c.iter()
-                    .map(|v| format!("{v:?}"))
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            );
-        }
-        let tmp = path.with_extension("tmp");
-        std::fs::write(&tmp, s)?;
-        std::fs::rename(tmp, path)
-    }
-
-    fn read(path: &Path) -> Result<Manifest, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let mut m = Manifest {
-            diagram: PathBuf::new(),
-            sets: vec![],
-            metrics: vec![],
-            seed: 0,
-            axes: vec![],
-            cases: vec![],
-        };
-        for (i, line) in text.lines().enumerate() {
-            let bad = || format!("{}:{}: cannot read `{line}`", path.display(), i + 1);
-            let (k, v) = line.split_once(' ').ok_or_else(bad)?;
-            match k {
-                "glide-sweep" if v == "1" => {}
-                "diagram" => m.diagram = PathBuf::from(v),
-                "seed" => m.seed = v.parse().map_err(|_| bad())?,
-                "set" => m.sets.push(v.to_string()),
-                "metric" => m.metrics.push(v.to_string()),
-                "param" => m.axes.push(v.to_string()),
-                "case" => m.cases.push(
-                    v.split(' ')
-                        .map(|x| x.parse::<f64>().map_err(|_| bad()))
-                        .collect::<Result<_, _>>()?,
-                ),
-                _ => return Err(bad()),
-            }
-        }
-        Ok(m)
-    }
+/// Reads a manifest file.
+fn read_manifest(path: &Path) -> Result<Manifest, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    Manifest::parse(&text, &path.display().to_string()).map_err(|e| e.to_string())
 }
 
 /// A sweep described in RON, next to its diagram.
@@ -213,39 +159,19 @@ fn resolve_sweep_file(spec: &SweepSpec) -> Result<SweepSpec, String> {
 fn sweep_plan(spec: &SweepSpec) -> Result<(Manifest, SweepSpec), String> {
     let resolved = resolve_sweep_file(spec)?;
     let spec = &resolved;
-    if spec.params.is_empty() {
-        return Err("a sweep needs at least one --param (or `params` in a sweep file)".into());
-    }
-    let axes: Vec<glide_sweep::Axis> = spec
-        .params
-        .iter()
-        .map(|p| glide_sweep::Axis::parse(p))
-        .collect::<Result<_, _>>()
-        .map_err(|e| e.to_string())?;
-    for m in &spec.metrics {
-        glide_sweep::Metric::parse(m).map_err(|e| e.to_string())?;
-    }
-    let mode = match spec.random {
-        Some(0) => return Err("--random N: N must be at least 1".into()),
-        Some(n) => glide_sweep::Mode::Random {
-            n,
-            seed: spec.seed.unwrap_or(0),
-        },
-        None => glide_sweep::Mode::Grid,
-    };
-    let cases = glide_sweep::cases(&axes, mode).map_err(|e| e.to_string())?;
     let diagram = spec
         .file
         .canonicalize()
         .map_err(|e| format!("{}: {e}", spec.file.display()))?;
-    let m = Manifest {
+    let m = Manifest::plan(
         diagram,
-        sets: spec.set.clone(),
-        metrics: spec.metrics.clone(),
-        seed: spec.seed.unwrap_or(0),
-        axes: axes.iter().map(|a| a.name.clone()).collect(),
-        cases,
-    };
+        &spec.set,
+        &spec.metrics,
+        &spec.params,
+        spec.random,
+        spec.seed.unwrap_or(0),
+    )
+    .map_err(|e| e.to_string())?;
     Ok((m, resolved))
 }
 
@@ -370,7 +296,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                 Err(e) => return bad(e),
             };
             if let Err(e) = std::fs::create_dir_all(&spec.out)
-                .and_then(|()| m.write(&spec.out.join("manifest.txt")))
+                .and_then(|()| write_manifest(&m, &spec.out.join("manifest.txt")))
             {
                 return bad(format!("cannot write the manifest: {e}"));
             }
@@ -390,34 +316,24 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             }),
             _,
         ) => {
-            let (i, k) = match shard.split_once('/') {
-                Some((i, k)) => (i.parse::<usize>().ok(), k.parse::<usize>().ok()),
-                None => {
-                    let env = std::env::var("SLURM_ARRAY_TASK_ID")
-                        .or_else(|_| std::env::var("JOB_COMPLETION_INDEX"))
-                        .ok();
-                    (env.and_then(|v| v.parse().ok()), shard.parse().ok())
-                }
+            let task = std::env::var("SLURM_ARRAY_TASK_ID")
+                .or_else(|_| std::env::var("JOB_COMPLETION_INDEX"))
+                .ok();
+            let sh = match Shard::parse(&shard, task.as_deref()) {
+                Ok(s) => s,
+                Err(e) => return bad(e.to_string()),
             };
-            let (Some(i), Some(k)) = (i, k) else {
-                return bad(format!(
-                    "--shard {shard}: expected I/K, or K with SLURM_ARRAY_TASK_ID or JOB_COMPLETION_INDEX set"
-                ));
-            };
-            if k == 0 || i >= k {
-                return bad(format!("--shard {i}/{k}: need 0 <= I < K"));
-            }
-            let m = match Manifest::read(&dir.join("manifest.txt")) {
+            let (i, k) = (sh.index, sh.count);
+            let m = match read_manifest(&dir.join("manifest.txt")) {
                 Ok(m) => m,
                 Err(e) => return bad(e),
             };
-            let path = dir.join(format!("shard-{i}-of-{k}.csv"));
+            let path = dir.join(sh.file_name());
             if path.exists() {
                 outln!("{} exists: shard {i}/{k} already done", path.display());
                 return EXIT_OK;
             }
-            let n = m.cases.len();
-            let range = i * n / k..(i + 1) * n / k;
+            let range = sh.range(m.cases.len());
             let keep = keep_runs.then_some(dir.as_path());
             let out = match sweep_exec(reg, &m, range.clone(), jobs, false, keep) {
                 Ok(x) => x,
@@ -451,60 +367,27 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             EXIT_OK
         }
         (Some(SweepCmd::Merge { dir }), _) => {
-            let m = match Manifest::read(&dir.join("manifest.txt")) {
+            let m = match read_manifest(&dir.join("manifest.txt")) {
                 Ok(m) => m,
                 Err(e) => return bad(e),
             };
-            let mut shards: Vec<(usize, usize, PathBuf)> = Vec::new();
+            let mut shards: Vec<(Shard, String)> = Vec::new();
             if let Ok(entries) = std::fs::read_dir(&dir) {
                 for e in entries.flatten() {
                     let name = e.file_name().to_string_lossy().into_owned();
-                    if let Some(rest) = name
-                        .strip_prefix("shard-")
-                        .and_then(|r| r.strip_suffix(".csv"))
-                        && let Some((i, k)) = rest.split_once("-of-")
-                        && let (Ok(i), Ok(k)) = (i.parse(), k.parse())
-                    {
-                        shards.push((i, k, e.path()));
+                    if let Some(sh) = Shard::of_file_name(&name) {
+                        match std::fs::read_to_string(e.path()) {
+                            Ok(t) => shards.push((sh, t)),
+                            Err(err) => return bad(format!("{}: {err}", e.path().display())),
+                        }
                     }
                 }
             }
-            let Some(&(_, k, _)) = shards.first() else {
-                return bad(format!("no shard files in {}", dir.display()));
+            let out = match glide_sweep::merge(&m, &mut shards) {
+                Ok(o) => o,
+                Err(e) => return bad(format!("{}: {e}", dir.display())),
             };
-            if shards.iter().any(|s| s.1 != k) {
-                let mut ks: Vec<usize> = shards.iter().map(|s| s.1).collect();
-                ks.sort_unstable();
-                ks.dedup();
-                return bad(format!(
-                    "{} holds shards of different K ({ks:?}); keep one sharding per directory",
-                    dir.display()
-                ));
-            }
-            shards.sort();
-            let missing: Vec<usize> = (0..k)
-                .filter(|i| !shards.iter().any(|s| s.0 == *i))
-                .collect();
-            if !missing.is_empty() {
-                return bad(format!("shards {missing:?} of {k} are missing"));
-            }
-            let metrics: Vec<glide_sweep::Metric> = match m
-                .metrics
-                .iter()
-                .map(|x| glide_sweep::Metric::parse(x))
-                .collect::<Result<_, _>>()
-            {
-                Ok(v) => v,
-                Err(e) => return bad(e.to_string()),
-            };
-            let header = glide_sweep::header(m.axes.iter().map(String::as_str), &metrics);
-            let mut out = header + "\n";
-            for (_, _, p) in &shards {
-                match std::fs::read_to_string(p) {
-                    Ok(t) => out += &t,
-                    Err(e) => return bad(format!("{}: {e}", p.display())),
-                }
-            }
+            let k = shards[0].0.count;
             let path = dir.join("summary.csv");
             if let Err(e) = std::fs::write(&path, out) {
                 return bad(format!("cannot write {}: {e}", path.display()));

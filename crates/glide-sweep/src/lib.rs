@@ -4,11 +4,15 @@
 #![deny(missing_docs)]
 #![forbid(unsafe_code)]
 
+mod manifest;
+
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use glide_core::fmt_number;
 use glide_core::{Context, Model, Recording, SimOptions, simulate};
 use rayon::prelude::*;
+
+pub use manifest::{Manifest, Shard, merge};
 
 /// A problem with a sweep's description.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
