@@ -55,6 +55,19 @@ pub struct BlockDoc {
     pub feedthrough: &'static str,
 }
 
+impl BlockDoc {
+    /// The error text for a parameter `name` that block type `ty` does not have, listing the ones it has.
+    pub fn unknown_param(&self, ty: &str, name: &str) -> String {
+        let known: Vec<&str> = self.params.iter().map(|d| d.name).collect();
+        let known = if known.is_empty() {
+            "none".to_string()
+        } else {
+            known.join(", ")
+        };
+        format!("{ty} has no parameter `{name}`; its parameters: {known}")
+    }
+}
+
 /// A registered block type.
 #[derive(Clone)]
 pub struct BlockType {
@@ -174,19 +187,8 @@ impl Registry {
         let t = self.get(name)?;
         let block = (t.factory)(params).map_err(BuildError::Param)?;
         if let Some((p, span)) = params.unused().into_iter().next() {
-            let known: Vec<&str> = t.doc.params.iter().map(|d| d.name).collect();
-            return Err(BuildError::Param(ParamError::param(
-                p,
-                Some(span),
-                format!(
-                    "{name} has no parameter `{p}`; its parameters: {}",
-                    if known.is_empty() {
-                        "none".to_string()
-                    } else {
-                        known.join(", ")
-                    }
-                ),
-            )));
+            let message = t.doc.unknown_param(name, p);
+            return Err(BuildError::Param(ParamError::param(p, Some(span), message)));
         }
         Ok(block)
     }

@@ -337,7 +337,6 @@ fn load_source(
                 Ok(bt) => match (bt.factory)(params) {
                     Ok(b) => {
                         for (p, span) in params.unused() {
-                            let known: Vec<&str> = bt.doc.params.iter().map(|d| d.name).collect();
                             let file = span_file(params, p, fb.origin.0, &ctx.overrides, &fb.name);
                             let key = keys.iter().find(|(k, _)| k == p).map(|(_, ks)| Span {
                                 start: ks.start,
@@ -356,14 +355,7 @@ fn load_source(
                                     } else {
                                         at
                                     },
-                                    format!(
-                                        "{t} has no parameter `{p}`; its parameters: {}",
-                                        if known.is_empty() {
-                                            "none".to_string()
-                                        } else {
-                                            known.join(", ")
-                                        }
-                                    ),
+                                    bt.doc.unknown_param(t, p),
                                 )
                                 .block(&fb.name),
                                 fb,
