@@ -5,7 +5,8 @@ use std::path::{Path, PathBuf};
 
 use glide_anim::View;
 
-use crate::cli::{EXIT_BAD_INPUT, EXIT_OK};
+use crate::cli::Exit;
+use crate::cli::bad;
 
 /// Options of `glide animate`.
 #[derive(clap::Args, Debug)]
@@ -39,18 +40,15 @@ pub struct AnimateArgs {
 }
 
 /// Runs `glide animate`.
-pub fn animate(a: AnimateArgs) -> u8 {
+pub fn animate(a: AnimateArgs) -> Exit {
     match animate_inner(&a) {
         Ok(written) => {
             for p in written {
                 outln!("wrote {}", p.display());
             }
-            EXIT_OK
+            Exit::Ok
         }
-        Err(m) => {
-            eprintln!("error: {m}");
-            EXIT_BAD_INPUT
-        }
+        Err(m) => bad(m),
     }
 }
 

@@ -1,7 +1,8 @@
 //! `glide blocks`: the block types, one documented, or the whole reference as Markdown (docs/blocks.md)
 //! or JSON.
 
-use crate::cli::{EXIT_BAD_INPUT, EXIT_OK};
+use crate::cli::Exit;
+use crate::cli::bad;
 use glide_core::{BlockDoc, Registry};
 
 fn doc_json(name: &str, d: &BlockDoc) -> serde_json::Value {
@@ -130,7 +131,7 @@ pub fn doc_text(name: &str, d: &BlockDoc) -> String {
     s
 }
 
-pub(crate) fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
+pub(crate) fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> Exit {
     match ty {
         Some(t) => match reg.get(t) {
             Ok(bt) => {
@@ -143,12 +144,9 @@ pub(crate) fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
                 } else {
                     out!("{}", doc_text(&bt.name, &bt.doc));
                 }
-                EXIT_OK
+                Exit::Ok
             }
-            Err(e) => {
-                eprintln!("error: {e}");
-                EXIT_BAD_INPUT
-            }
+            Err(e) => bad(e),
         },
         None => {
             if json {
@@ -194,7 +192,7 @@ pub(crate) fn blocks(reg: &Registry, ty: Option<&str>, json: bool) -> u8 {
                 }
                 outln!("\n`glide blocks TYPE` documents one type in full.");
             }
-            EXIT_OK
+            Exit::Ok
         }
     }
 }

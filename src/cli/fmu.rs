@@ -17,7 +17,8 @@ fn port(block: &str, port: &str) -> Endpoint {
 }
 use glide_fmi::{FmuBlock, Kind, ModelDescription};
 
-use crate::cli::{EXIT_BAD_INPUT, EXIT_OK, EXIT_SIM_FAILED};
+use crate::cli::Exit;
+use crate::cli::bad;
 
 /// `glide fmu` subcommands.
 #[derive(clap::Subcommand, Debug)]
@@ -56,17 +57,14 @@ pub enum FmuCmd {
 }
 
 /// Runs a `glide fmu` command.
-pub fn fmu(cmd: FmuCmd) -> u8 {
+pub fn fmu(cmd: FmuCmd) -> Exit {
     match cmd {
         FmuCmd::Info { file } => match glide_fmi::Fmu::open(&file) {
             Ok(f) => {
                 out!("{}", info(&f.md, &f.files));
-                EXIT_OK
+                Exit::Ok
             }
-            Err(e) => {
-                eprintln!("error: {e}");
-                EXIT_BAD_INPUT
-            }
+            Err(e) => bad(e),
         },
         FmuCmd::Simulate {
             file,
@@ -151,11 +149,7 @@ fn simulate_fmu(
     set: Vec<String>,
     tolerance: Option<f64>,
     out: Option<PathBuf>,
-) -> u8 {
-    let bad = |m: String| {
-        eprintln!("error: {m}");
-        EXIT_BAD_INPUT
-    };
+) -> Exit {
     let kind = match interface.as_deref() {
         None => None,
         Some("cs" | "CoSimulation") => Some(Kind::CoSimulation),
@@ -272,7 +266,7 @@ fn simulate_fmu(
     let mut o = std::io::stdout().lock();
     let _ = writeln!(o, "wrote {} ({} rows)", path.display(), rec.len());
     match outcome.error {
-        None => EXIT_OK,
+        None => Exit::Ok,
         Some(e) => {
             eprintln!("error: simulation failed: {e}");
             eprintln!(
@@ -280,7 +274,7 @@ fn simulate_fmu(
                 outcome.stats.t_end,
                 path.display()
             );
-            EXIT_SIM_FAILED
+            Exit::SimFailed
         }
     }
 }

@@ -1,7 +1,8 @@
 //! `glide ig3`: the Isoglide3's inverse and forward kinematics, workspace, dynamics and mechanism file,
 //! from a robot file or the built-in design.
 
-use crate::cli::{AFTER_HELP, EXIT_BAD_INPUT, EXIT_OK};
+use crate::cli::bad;
+use crate::cli::{AFTER_HELP, Exit};
 use clap::Subcommand;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -189,11 +190,7 @@ fn print_pose(r: &glide_ig3::Robot, pose: &glide_ig3::Pose, json: bool) {
     outln!("minimum margin {:.6}", pose.min_margin());
 }
 
-pub(crate) fn ig3(cmd: Ig3Cmd) -> u8 {
-    let bad = |m: String| {
-        eprintln!("error: {m}");
-        EXIT_BAD_INPUT
-    };
+pub(crate) fn ig3(cmd: Ig3Cmd) -> Exit {
     match cmd {
         Ig3Cmd::Ik {
             x,
@@ -216,7 +213,7 @@ pub(crate) fn ig3(cmd: Ig3Cmd) -> u8 {
             match glide_ig3::ik(&r, [x, y, z]) {
                 Ok(pose) => {
                     print_pose(&r, &pose, json);
-                    EXIT_OK
+                    Exit::Ok
                 }
                 Err(e) => bad(e.to_string()),
             }
@@ -331,7 +328,7 @@ pub(crate) fn ig3(cmd: Ig3Cmd) -> u8 {
                             at[2]
                         );
                     }
-                    EXIT_OK
+                    Exit::Ok
                 }
                 Err(e) => bad(format!("cannot write slices: {e}")),
             }

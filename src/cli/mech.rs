@@ -2,7 +2,7 @@
 //! rank and redundancy, mass matrix, bias forces, accelerations, constraint forces) and the Isoglide3's
 //! forward and inverse dynamics from the command line.
 
-use crate::cli::{AFTER_HELP, EXIT_BAD_INPUT, EXIT_OK, EXIT_SIM_FAILED};
+use crate::cli::{AFTER_HELP, Exit};
 use clap::Subcommand;
 use std::path::{Path, PathBuf};
 
@@ -31,10 +31,7 @@ pub(crate) enum MechCmd {
     },
 }
 
-fn bad(m: impl std::fmt::Display) -> u8 {
-    eprintln!("error: {m}");
-    EXIT_BAD_INPUT
-}
+use crate::cli::bad;
 
 fn fmt_vec(v: &[f64]) -> String {
     let items: Vec<String> = v.iter().map(|x| format!("{x:+.6e}")).collect();
@@ -116,7 +113,7 @@ pub fn inspect(
     qd: Option<Vec<f64>>,
     tau: Option<Vec<f64>>,
     json_out: bool,
-) -> u8 {
+) -> Exit {
     let m = match glide_multibody::load(file) {
         Ok(m) => m,
         Err(e) => return bad(e),
@@ -165,7 +162,7 @@ pub fn inspect(
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {}: {e}", file.display());
-            return EXIT_SIM_FAILED;
+            return Exit::SimFailed;
         }
     };
     let diag = m.diagnostics();
@@ -213,7 +210,7 @@ pub fn inspect(
             "energy": {"kinetic": r.energy.0, "potential": r.energy.1},
         });
         outln!("{out}");
-        return EXIT_OK;
+        return Exit::Ok;
     }
     outln!("mechanism: {} ({})", m.name(), file.display());
     // Compound joints in the tree add massless links (named `joint.link1`, ...) and split into `joint.1`, ...
@@ -296,7 +293,7 @@ pub fn inspect(
         r.energy.0,
         r.energy.1
     );
-    EXIT_OK
+    Exit::Ok
 }
 
 /// The Isoglide3 mechanism at `pose`, with the sliders' positions in its independent list.
@@ -322,7 +319,7 @@ pub fn ig3_dynamics(
     force: Option<[f64; 3]>,
     accel: Option<[f64; 3]>,
     json_out: bool,
-) -> u8 {
+) -> Exit {
     if pose
         .iter()
         .chain(&vel)
@@ -391,7 +388,7 @@ pub fn ig3_dynamics(
             "{}",
             json!({"mass_matrix": mass, "static_force": stat, key: result, "pose": pose, "vel": vel})
         );
-        return EXIT_OK;
+        return Exit::Ok;
     }
     outln!(
         "robot: {} (multibody model: {} redundant constraints)",
@@ -416,11 +413,11 @@ pub fn ig3_dynamics(
         "accel" => outln!("platform acceleration (m/s²): {}", fmt_vec(&result)),
         _ => outln!("actuator forces (N): {}", fmt_vec(&result)),
     }
-    EXIT_OK
+    Exit::Ok
 }
 
 /// `glide ig3 mech`: the Isoglide3 mechanism file.
-pub fn ig3_mech_file(r: &glide_ig3::Robot, pose: [f64; 3], out: Option<&Path>) -> u8 {
+pub fn ig3_mech_file(r: &glide_ig3::Robot, pose: [f64; 3], out: Option<&Path>) -> Exit {
     let spec = match glide_ig3::dynamics::mechanism_spec(r, pose) {
         Ok(s) => s,
         Err(e) => return bad(e),
@@ -433,13 +430,13 @@ pub fn ig3_mech_file(r: &glide_ig3::Robot, pose: [f64; 3], out: Option<&Path>) -
         Some(p) => match std::fs::write(p, text) {
             Ok(()) => {
                 outln!("wrote {}", p.display());
-                EXIT_OK
+                Exit::Ok
             }
             Err(e) => bad(format!("cannot write {}: {e}", p.display())),
         },
         None => {
             out!("{text}");
-            EXIT_OK
+            Exit::Ok
         }
     }
 }

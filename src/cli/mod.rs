@@ -39,16 +39,40 @@ use ig3::Ig3Cmd;
 use mech::MechCmd;
 use sweep::SweepArgs;
 
-/// Exit code of a successful command.
-pub const EXIT_OK: u8 = 0;
-/// Exit code of a simulation that failed (NaN, step too small, a block error).
-pub const EXIT_SIM_FAILED: u8 = 1;
-/// Exit code of bad input: a malformed diagram, unknown block, bad option, unreadable file.
-pub const EXIT_BAD_INPUT: u8 = 2;
-/// Exit code of an internal error: a bug in Glide itself (a block type registered twice), not the input.
-pub const EXIT_INTERNAL: u8 = 70;
-/// Exit code of a run or sweep stopped by Ctrl-C (SIGINT) or SIGTERM; what was computed is written.
-pub const EXIT_INTERRUPTED: u8 = 130;
+/// How a command ended. The one place where outcomes map to exit codes ([`Exit::code`]) and where the
+/// codes are documented for `--help` ([`AFTER_HELP`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Exit {
+    /// Success.
+    Ok,
+    /// The simulation failed (NaN, step too small, a block error); results computed so far are written.
+    SimFailed,
+    /// Bad input: a malformed diagram, unknown block, bad parameter or option, unreadable file.
+    BadInput,
+    /// An internal error: a bug in Glide itself (a block type registered twice), not the input.
+    Internal,
+    /// A run or sweep stopped by Ctrl-C (SIGINT) or SIGTERM; what was computed is written.
+    Interrupted,
+}
+
+impl Exit {
+    /// The process exit code.
+    pub(crate) fn code(self) -> u8 {
+        match self {
+            Exit::Ok => 0,
+            Exit::SimFailed => 1,
+            Exit::BadInput => 2,
+            Exit::Internal => 70,
+            Exit::Interrupted => 130,
+        }
+    }
+}
+
+/// Prints `error: {m}` and gives [`Exit::BadInput`]: how every command refuses its input.
+pub(crate) fn bad(m: impl std::fmt::Display) -> Exit {
+    eprintln!("error: {m}");
+    Exit::BadInput
+}
 
 pub(crate) const AFTER_HELP: &str = "Exit codes:\n  0  success\n  1  the simulation failed (results computed so far are written)\n  2  bad input: malformed diagram, unknown block type, bad parameter or option, unreadable file\n  70  internal error (a bug in Glide, not in the input)\n  130  interrupted (Ctrl-C, SIGTERM): a run writes its results so far, a sweep every finished case";
 
@@ -151,23 +175,23 @@ pub fn main() -> ExitCode {
         Ok(c) => c,
         Err(e) => {
             let code = if e.use_stderr() {
-                EXIT_BAD_INPUT
+                Exit::BadInput
             } else {
-                EXIT_OK
+                Exit::Ok
             };
             let _ = e.print();
-            return ExitCode::from(code);
+            return ExitCode::from(code.code());
         }
     };
-    ExitCode::from(dispatch(cli))
+    ExitCode::from(dispatch(cli).code())
 }
 
-fn dispatch(cli: Cli) -> u8 {
+fn dispatch(cli: Cli) -> Exit {
     let reg = match glide::registry() {
         Ok(r) => r,
         Err(e) => {
             eprintln!("internal error: {e}");
-            return EXIT_INTERNAL;
+            return Exit::Internal;
         }
     };
     match cli.cmd {
@@ -208,14 +232,14 @@ fn dispatch(cli: Cli) -> u8 {
                     l.options.solver.method,
                     if fast { " (inline step loop)" } else { "" }
                 );
-                EXIT_OK
+                Exit::Ok
             }
             Err(code) => code,
         },
         Cmd::Graph { file } => match run::load(&reg, &file, (Vec::new(), Vec::new())) {
             Ok(l) => {
                 out!("{}", graph::dot(&l));
-                EXIT_OK
+                Exit::Ok
             }
             Err(code) => code,
         },
@@ -236,7 +260,7 @@ fn dispatch(cli: Cli) -> u8 {
         Cmd::Serve(args) => serve::serve(&reg, args),
         Cmd::Blocks { markdown: true, .. } => {
             out!("{}", blocks::blocks_markdown(&reg));
-            EXIT_OK
+            Exit::Ok
         }
         Cmd::Blocks { r#type, json, .. } => blocks::blocks(&reg, r#type.as_deref(), json),
     }

@@ -1,7 +1,8 @@
 //! `glide run` and `glide check`: a diagram loaded, compiled and simulated with a progress bar; the
 //! sinks' files, `log.csv`, `summary.json` and `metrics.json` written, also after a failed run.
 
-use crate::cli::{EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_SIM_FAILED};
+use crate::cli::Exit;
+use crate::cli::bad;
 use glide_core::{Context, Method, Observer, Registry, RunOutcome, simulate};
 use glide_diagram::{LoadOptions, Loaded, load_file};
 use std::io::{IsTerminal, Write};
@@ -11,7 +12,7 @@ use std::time::{Duration, Instant};
 /// `--set` overrides and `--replace` replacements.
 pub(crate) type Edits = (Vec<String>, Vec<String>);
 
-pub(crate) fn load(reg: &Registry, file: &Path, (set, replace): Edits) -> Result<Loaded, u8> {
+pub(crate) fn load(reg: &Registry, file: &Path, (set, replace): Edits) -> Result<Loaded, Exit> {
     load_with(reg, file, (set, replace), false)
 }
 
@@ -20,7 +21,7 @@ pub(crate) fn load_with(
     file: &Path,
     (set, replace): Edits,
     no_inline_kernels: bool,
-) -> Result<Loaded, u8> {
+) -> Result<Loaded, Exit> {
     let opts = LoadOptions {
         overrides: set,
         replace,
@@ -33,7 +34,7 @@ pub(crate) fn load_with(
             e.diagnostics.len(),
             file.display()
         );
-        EXIT_BAD_INPUT
+        Exit::BadInput
     })
 }
 
@@ -93,7 +94,7 @@ pub(crate) fn run(
     set: Edits,
     quiet: bool,
     no_inline_kernels: bool,
-) -> u8 {
+) -> Exit {
     let loaded = match load_with(reg, file, set, no_inline_kernels) {
         Ok(l) => l,
         Err(c) => return c,
@@ -107,7 +108,7 @@ pub(crate) fn run(
             Ok(m) => opts.solver.method = m,
             Err(e) => {
                 eprintln!("error: --solver: {e}");
-                return EXIT_BAD_INPUT;
+                return Exit::BadInput;
             }
         }
     }
@@ -120,7 +121,7 @@ pub(crate) fn run(
             "error: cannot create output directory {}: {e}",
             out_dir.display()
         );
-        return EXIT_BAD_INPUT;
+        return Exit::BadInput;
     }
     let mut ctx = Context::new(&loaded.model);
     let mut progress = Progress {
@@ -140,8 +141,7 @@ pub(crate) fn run(
         b.finish_and_clear();
     }
     if let Some(glide_core::SimError::Options(m)) = &outcome.error {
-        eprintln!("error: {m}");
-        return EXIT_BAD_INPUT;
+        return bad(m);
     }
     let written = save_results(&loaded, &ctx, &out_dir);
     let notes = ctx.notes(&loaded.model);
@@ -242,7 +242,7 @@ pub(crate) fn run(
                 outcome.stats.t_end,
                 out_dir.display()
             );
-            EXIT_SIM_FAILED
+            Exit::SimFailed
         }
         None if progress
             .interrupt
@@ -253,9 +253,9 @@ pub(crate) fn run(
                 outcome.stats.t_end,
                 out_dir.display()
             );
-            EXIT_INTERRUPTED
+            Exit::Interrupted
         }
-        None => EXIT_OK,
+        None => Exit::Ok,
     }
 }
 

@@ -3,7 +3,8 @@
 //! (through this same `glide` binary, so runs, blocks and error messages are the CLI's) and see its plots
 //! and animation. A small HTTP/1.1 server on the standard library, bound to 127.0.0.1 by default.
 
-use crate::cli::EXIT_BAD_INPUT;
+use crate::cli::Exit;
+use crate::cli::bad;
 use crate::cli::ig3::RobotArgs;
 use glide_core::Registry;
 use std::io::Write;
@@ -46,12 +47,11 @@ struct Server {
 }
 
 /// Runs the server until the process is stopped.
-pub fn serve(_reg: &Registry, a: ServeArgs) -> u8 {
+pub fn serve(_reg: &Registry, a: ServeArgs) -> Exit {
     let robot = match crate::cli::robot_of(&a.robot) {
         Ok(r) => r,
         Err(m) => {
-            eprintln!("error: {m}");
-            return EXIT_BAD_INPUT;
+            return bad(m);
         }
     };
     if !a.diagrams.is_dir() {
@@ -59,20 +59,20 @@ pub fn serve(_reg: &Registry, a: ServeArgs) -> u8 {
             "error: --diagrams {}: not a directory",
             a.diagrams.display()
         );
-        return EXIT_BAD_INPUT;
+        return Exit::BadInput;
     }
     let exe = match std::env::current_exe() {
         Ok(p) => p,
         Err(e) => {
             eprintln!("error: cannot find the glide executable to run diagrams with: {e}");
-            return EXIT_BAD_INPUT;
+            return Exit::BadInput;
         }
     };
     let listener = match TcpListener::bind((a.host.as_str(), a.port)) {
         Ok(l) => l,
         Err(e) => {
             eprintln!("error: cannot listen on {}:{}: {e}", a.host, a.port);
-            return EXIT_BAD_INPUT;
+            return Exit::BadInput;
         }
     };
     let port = listener.local_addr().map(|s| s.port()).unwrap_or(a.port);
@@ -97,8 +97,7 @@ pub fn serve(_reg: &Registry, a: ServeArgs) -> u8 {
     let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
     crate::cli::install_interrupt(&stop);
     if let Err(e) = listener.set_nonblocking(true) {
-        eprintln!("error: {e}");
-        return EXIT_BAD_INPUT;
+        return bad(e);
     }
     while !stop.load(Ordering::Relaxed) {
         match listener.accept() {
@@ -116,7 +115,7 @@ pub fn serve(_reg: &Registry, a: ServeArgs) -> u8 {
         }
     }
     let _ = std::fs::remove_dir_all(&server.runs);
-    crate::cli::EXIT_INTERRUPTED
+    Exit::Interrupted
 }
 
 struct Request {

@@ -1,8 +1,9 @@
 //! `glide sweep`: parameter sweeps and Monte Carlo runs of one compiled diagram, from flags or a RON sweep
 //! file, on all cores or sharded (`plan`, `run --shard`, `merge`); Ctrl-C keeps the finished rows.
 
+use crate::cli::bad;
 use crate::cli::run::{load, save_results};
-use crate::cli::{AFTER_HELP, EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK};
+use crate::cli::{AFTER_HELP, Exit};
 use clap::Subcommand;
 use glide_core::{Context, Registry};
 use std::io::IsTerminal;
@@ -194,17 +195,14 @@ fn sweep_exec(
     jobs: Option<usize>,
     quiet: bool,
     keep_runs: Option<&Path>,
-) -> Result<SweepOut, u8> {
+) -> Result<SweepOut, Exit> {
     let loaded = load(reg, &m.diagram, (m.sets.clone(), Vec::new()))?;
     let metrics: Vec<glide_sweep::Metric> = m
         .metrics
         .iter()
         .map(|x| glide_sweep::Metric::parse(x))
         .collect::<Result<_, _>>()
-        .map_err(|e| {
-            eprintln!("error: {e}");
-            EXIT_BAD_INPUT
-        })?;
+        .map_err(bad)?;
     let sweep = glide_sweep::Sweep {
         model: &loaded.model,
         options: loaded.options,
@@ -222,7 +220,7 @@ fn sweep_exec(
     let jobs = match jobs {
         Some(0) => {
             eprintln!("error: --jobs 0: need at least one worker thread");
-            return Err(EXIT_BAD_INPUT);
+            return Err(Exit::BadInput);
         }
         Some(n) => n,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
@@ -270,10 +268,7 @@ fn sweep_exec(
         finished.store(true, std::sync::atomic::Ordering::Relaxed);
         r
     });
-    let results = results.map_err(|e| {
-        eprintln!("error: {e}");
-        EXIT_BAD_INPUT
-    })?;
+    let results = results.map_err(bad)?;
     let failed = results.iter().filter(|r| r.status == "failed").count();
     Ok(SweepOut {
         header: sweep.header(),
@@ -284,11 +279,7 @@ fn sweep_exec(
     })
 }
 
-pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
-    let bad = |m: String| {
-        eprintln!("error: {m}");
-        EXIT_BAD_INPUT
-    };
+pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> Exit {
     match (a.cmd, a.spec) {
         (Some(SweepCmd::Plan(spec)), _) => {
             let (m, spec) = match sweep_plan(&spec) {
@@ -305,7 +296,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                 m.cases.len(),
                 spec.out.join("manifest.txt").display()
             );
-            EXIT_OK
+            Exit::Ok
         }
         (
             Some(SweepCmd::Run {
@@ -331,7 +322,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
             let path = dir.join(sh.file_name());
             if path.exists() {
                 outln!("{} exists: shard {i}/{k} already done", path.display());
-                return EXIT_OK;
+                return Exit::Ok;
             }
             let range = sh.range(m.cases.len());
             let keep = keep_runs.then_some(dir.as_path());
@@ -350,7 +341,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                     range.len(),
                     partial.display()
                 );
-                return EXIT_INTERRUPTED;
+                return Exit::Interrupted;
             }
             let tmp = path.with_extension("tmp");
             if let Err(e) =
@@ -364,7 +355,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                 range.end,
                 path.display()
             );
-            EXIT_OK
+            Exit::Ok
         }
         (Some(SweepCmd::Merge { dir }), _) => {
             let m = match read_manifest(&dir.join("manifest.txt")) {
@@ -393,7 +384,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                 return bad(format!("cannot write {}: {e}", path.display()));
             }
             outln!("merged {k} shards into {}", path.display());
-            EXIT_OK
+            Exit::Ok
         }
         (None, Some(spec)) => {
             let (m, spec) = match sweep_plan(&spec) {
@@ -421,7 +412,7 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                     m.cases.len(),
                     path.display()
                 );
-                return EXIT_INTERRUPTED;
+                return Exit::Interrupted;
             }
             outln!(
                 "{} cases ({failed} failed) in {:.3} s; wrote {}",
@@ -429,8 +420,8 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> u8 {
                 t0.elapsed().as_secs_f64(),
                 path.display()
             );
-            EXIT_OK
+            Exit::Ok
         }
-        (None, None) => bad("give a diagram file and --param, or one of plan, run, merge".into()),
+        (None, None) => bad("give a diagram file and --param, or one of plan, run, merge"),
     }
 }
