@@ -92,3 +92,80 @@ fn files_that_are_no_fmu_are_refused_with_exit_2() {
         assert_eq!(e.trim_end().lines().count(), 1, "{name}: one line: {e}");
     }
 }
+
+fn pi() -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("diagrams/pi_first_order.ron")
+        .to_string_lossy()
+        .into_owned()
+}
+
+/// Sweeps too large or self-contradictory are refused before any case runs (exit 2, the reason named);
+/// `--jobs` far beyond the cores runs on the cores, with the same summary as one thread.
+#[test]
+fn sweeps_that_cannot_be_right_are_refused_and_jobs_are_capped() {
+    let d = dir("sweeps");
+    let out = d.join("out");
+    let o = out.to_str().unwrap();
+    let pi = pi();
+    let refused: [(Vec<&str>, &str); 5] = [
+        (
+            vec!["--param", "kp.k=1,2", "--param", "kp.k=3"],
+            "swept twice",
+        ),
+        (
+            vec!["--param", "kp.k=1,2", "--metric", "status=final(plant.y)"],
+            "named like another column",
+        ),
+        (
+            vec!["--param", "kp.k=1,2", "--metric", "kp.k=final(plant.y)"],
+            "named like another column",
+        ),
+        (
+            vec!["--param", "kp.k=1:2:1", "--random", "20000000"],
+            "at most 10 000 000",
+        ),
+        (vec!["--param", "kp.k=1,2", "--jobs", "0"], "--jobs 0"),
+    ];
+    for (extra, why) in refused {
+        let mut args = vec!["sweep", pi.as_str(), "--out", o];
+        args.extend(extra.iter().copied());
+        let r = glide(&args);
+        assert_eq!(r.status.code(), Some(2), "{extra:?}: {}", stderr(&r));
+        assert!(stderr(&r).contains(why), "{extra:?}: {}", stderr(&r));
+        assert!(!out.join("summary.csv").exists(), "{extra:?} ran");
+    }
+    // An output that is a regular file cannot take the summary: refused before the (long) sweep runs.
+    let file = d.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    let inside = file.join("out");
+    let t = std::time::Instant::now();
+    let r = glide(&[
+        "sweep",
+        &pi,
+        "--param",
+        "kp.k=0.1:400:0.1",
+        "--out",
+        inside.to_str().unwrap(),
+    ]);
+    assert_eq!(r.status.code(), Some(2), "{}", stderr(&r));
+    assert!(stderr(&r).contains("cannot write to"), "{}", stderr(&r));
+    assert!(t.elapsed().as_secs() < 5, "4 000 cases ran first");
+    // 100 000 workers asked for: as many as the cores, and the same bytes as one thread.
+    let run = |jobs: &str, name: &str| {
+        let out = d.join(name);
+        let r = glide(&[
+            "sweep",
+            &pi,
+            "--param",
+            "kp.k=1:4:1",
+            "--jobs",
+            jobs,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(r.status.code(), Some(0), "{}", stderr(&r));
+        std::fs::read_to_string(out.join("summary.csv")).unwrap()
+    };
+    assert_eq!(run("100000", "many"), run("1", "one"));
+}

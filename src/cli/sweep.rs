@@ -81,6 +81,14 @@ enum SweepCmd {
 
 use glide_sweep::{Manifest, Shard};
 
+/// Whether `dir` can take the run's files: created if missing, and a probe file written and removed.
+fn writable(dir: &Path) -> std::io::Result<()> {
+    std::fs::create_dir_all(dir)?;
+    let probe = dir.join(".glide-write-probe");
+    std::fs::write(&probe, b"")?;
+    std::fs::remove_file(probe)
+}
+
 /// Writes a manifest next to its shards, atomically (a temporary file renamed).
 fn write_manifest(m: &Manifest, path: &Path) -> std::io::Result<()> {
     let tmp = path.with_extension("tmp");
@@ -217,14 +225,14 @@ fn sweep_exec(
         metrics,
         seed: m.seed,
     };
+    // Never more worker threads than cores or cases: `--jobs 100000` must not spawn 100 000 threads.
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = match jobs {
-        Some(0) => {
-            eprintln!("error: --jobs 0: need at least one worker thread");
-            return Err(Exit::BadInput);
-        }
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+        Some(0) => return Err(bad("--jobs 0: need at least one worker thread")),
+        Some(n) => n.min(cores),
+        None => cores,
+    }
+    .min(range.len().max(1));
     let cancel = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     crate::cli::install_interrupt(&cancel);
     let counts = glide_sweep::Counters::default();
@@ -325,6 +333,9 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> Exit {
                 return Exit::Ok;
             }
             let range = sh.range(m.cases.len());
+            if let Err(e) = writable(&dir) {
+                return bad(format!("cannot write to {}: {e}", dir.display()));
+            }
             let keep = keep_runs.then_some(dir.as_path());
             let out = match sweep_exec(reg, &m, range.clone(), jobs, false, keep) {
                 Ok(x) => x,
@@ -392,16 +403,17 @@ pub(crate) fn sweep(reg: &Registry, a: SweepArgs) -> Exit {
                 Err(e) => return bad(e),
             };
             let t0 = Instant::now();
+            // An output directory that cannot take the summary is refused before any case runs.
+            let path = spec.out.join("summary.csv");
+            if let Err(e) = writable(&spec.out) {
+                return bad(format!("cannot write to {}: {e}", spec.out.display()));
+            }
             let keep = spec.keep_runs.then_some(spec.out.as_path());
             let out = match sweep_exec(reg, &m, 0..m.cases.len(), spec.jobs, false, keep) {
                 Ok(x) => x,
                 Err(c) => return c,
             };
             let failed = out.failed;
-            if let Err(e) = std::fs::create_dir_all(&spec.out) {
-                return bad(format!("cannot create {}: {e}", spec.out.display()));
-            }
-            let path = spec.out.join("summary.csv");
             if let Err(e) = std::fs::write(&path, out.header + "\n" + &out.rows) {
                 return bad(format!("cannot write {}: {e}", path.display()));
             }

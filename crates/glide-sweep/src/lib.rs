@@ -115,6 +115,10 @@ pub fn splitmix(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// The most cases one sweep plans, grid or random (each case's values are kept in memory and written to
+/// the manifest).
+pub const MAX_CASES: usize = 10_000_000;
+
 /// The parameter values of every case, in case order.
 pub fn cases(axes: &[Axis], mode: Mode) -> Result<Vec<Vec<f64>>, SweepError> {
     match mode {
@@ -122,7 +126,7 @@ pub fn cases(axes: &[Axis], mode: Mode) -> Result<Vec<Vec<f64>>, SweepError> {
             let total = axes
                 .iter()
                 .try_fold(1usize, |acc, a| acc.checked_mul(a.values.len()))
-                .filter(|&n| n <= 10_000_000);
+                .filter(|&n| n <= MAX_CASES);
             let total = total
                 .ok_or_else(|| SweepError("the grid has more than 10 000 000 cases".into()))?;
             Ok((0..total)
@@ -136,6 +140,9 @@ pub fn cases(axes: &[Axis], mode: Mode) -> Result<Vec<Vec<f64>>, SweepError> {
                 })
                 .collect())
         }
+        Mode::Random { n, .. } if n > MAX_CASES => Err(SweepError(format!(
+            "--random {n}: at most 10 000 000 cases"
+        ))),
         Mode::Random { n, seed } => Ok((0..n as u64)
             .map(|c| {
                 axes.iter()

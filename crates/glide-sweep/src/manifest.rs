@@ -44,8 +44,26 @@ impl Manifest {
             .iter()
             .map(|p| Axis::parse(p))
             .collect::<Result<_, _>>()?;
+        for (i, a) in axes.iter().enumerate() {
+            if axes[..i].iter().any(|b| b.name == a.name) {
+                return Err(SweepError(format!(
+                    "`{}` is swept twice; give all its values in one --param",
+                    a.name
+                )));
+            }
+        }
+        // The summary's columns: `case`, the parameters, the metrics, `status`, `message`.
+        let mut columns: Vec<String> = vec!["case".into(), "status".into(), "message".into()];
+        columns.extend(axes.iter().map(|a| a.name.clone()));
         for m in metrics {
-            Metric::parse(m)?;
+            let name = Metric::parse(m)?.name;
+            if columns.contains(&name) {
+                return Err(SweepError(format!(
+                    "metric `{name}` is named like another column of the summary (case, the \
+                     parameters, the other metrics, status, message)"
+                )));
+            }
+            columns.push(name);
         }
         let mode = match random {
             Some(0) => return Err(SweepError("--random N: N must be at least 1".into())),
@@ -109,6 +127,13 @@ impl Manifest {
                 ),
                 _ => return Err(bad()),
             }
+        }
+        if let Some(i) = m.cases.iter().position(|c| c.len() != m.axes.len()) {
+            return Err(SweepError(format!(
+                "{name}: case {i} has {} values for {} parameters",
+                m.cases[i].len(),
+                m.axes.len()
+            )));
         }
         Ok(m)
     }
@@ -193,6 +218,26 @@ pub fn merge(m: &Manifest, shards: &mut [(Shard, String)]) -> Result<String, Swe
         .iter()
         .map(|x| Metric::parse(x))
         .collect::<Result<_, _>>()?;
+    // Each shard holds exactly its cases of the manifest, in order: a shard of another sweep, or one cut
+    // short, is refused.
+    let n = m.cases.len();
+    for (sh, rows) in shards.iter() {
+        let want = sh.range(n);
+        let got: Vec<&str> = rows
+            .lines()
+            .map(|l| l.split(',').next().unwrap_or(""))
+            .collect();
+        let expected: Vec<String> = want.clone().map(|c| c.to_string()).collect();
+        if got != expected {
+            return Err(SweepError(format!(
+                "{} holds {} rows, not the cases {}..{} of this manifest's {n}",
+                sh.file_name(),
+                got.len(),
+                want.start,
+                want.end
+            )));
+        }
+    }
     let mut out = header(m.axes.iter().map(String::as_str), &metrics) + "\n";
     for (_, rows) in shards.iter() {
         out += rows;
@@ -244,5 +289,57 @@ mod tests {
         let s = Shard { index: 2, count: 5 };
         assert_eq!(Shard::of_file_name(&s.file_name()), Some(s));
         assert_eq!(Shard::of_file_name("shard-2-of-5.partial.csv"), None);
+    }
+
+    #[test]
+    fn plans_and_manifests_that_cannot_be_right_are_refused() {
+        let plan = |metrics: &[&str], params: &[&str], random| {
+            let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
+            Manifest::plan(PathBuf::from("/d"), &[], &s(metrics), &s(params), random, 0)
+        };
+        let e = plan(&[], &["a.k=1,2", "a.k=3"], None).unwrap_err().0;
+        assert!(e.contains("`a.k` is swept twice"), "{e}");
+        for name in ["status", "case", "message", "a.k", "y"] {
+            let e = plan(
+                &["y=final(b.y)", &format!("{name}=max(b.y)")],
+                &["a.k=1"],
+                None,
+            );
+            assert!(e.is_err(), "{name}");
+        }
+        assert!(plan(&[], &["a.k=1"], Some(crate::MAX_CASES + 1)).is_err());
+        assert_eq!(plan(&[], &["a.k=1,2"], Some(3)).unwrap().cases.len(), 3);
+        let text = "glide-sweep 1\ndiagram /d\nseed 0\nparam a.k\nparam b.k\ncase 1 2\ncase 3\n";
+        let e = Manifest::parse(text, "m.txt").unwrap_err().0;
+        assert!(e.contains("case 1 has 1 values for 2 parameters"), "{e}");
+    }
+
+    #[test]
+    fn a_shard_that_is_not_this_manifests_is_refused_at_merge() {
+        let m = Manifest::plan(
+            PathBuf::from("/d"),
+            &[],
+            &[],
+            &["a.k=1,2,3,4,5".into()],
+            None,
+            0,
+        )
+        .unwrap();
+        let rows =
+            |r: std::ops::Range<usize>| r.map(|c| format!("{c},1,ok,\n")).collect::<String>();
+        let sh = |i| Shard { index: i, count: 2 };
+        let mut good = vec![(sh(1), rows(2..5)), (sh(0), rows(0..2))];
+        let out = merge(&m, &mut good).unwrap();
+        assert_eq!(out.lines().count(), 1 + 5);
+        // A shard cut short, and a shard from a sweep of other cases.
+        let mut short = vec![(sh(0), rows(0..2)), (sh(1), rows(2..4))];
+        assert!(
+            merge(&m, &mut short)
+                .unwrap_err()
+                .0
+                .contains("shard-1-of-2.csv holds 2 rows")
+        );
+        let mut other = vec![(sh(0), rows(0..3)), (sh(1), rows(3..5))];
+        assert!(merge(&m, &mut other).is_err());
     }
 }
