@@ -492,6 +492,20 @@ fn errors_name_the_fmu_and_the_function_and_a_failed_run_keeps_its_results() {
 #[test]
 fn the_unpacked_fmu_is_removed_when_the_block_is_dropped_and_parallel_runs_have_their_own_instances()
  {
+    // The unpack directories of this process (tests run in parallel: compare before and after).
+    let ours = || {
+        std::fs::read_dir(std::env::temp_dir())
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .map(|e| e.path())
+            .filter(|p| {
+                p.file_name()
+                    .and_then(|n| n.to_str())
+                    .is_some_and(|n| n.starts_with(&format!("glide-fmu-{}-", std::process::id())))
+            })
+            .collect::<std::collections::BTreeSet<_>>()
+    };
+    let before = ours();
     let b = glide_fmi::FmuBlock::open(
         &fmu("linear", 3),
         Some(glide_fmi::Kind::CoSimulation),
@@ -499,17 +513,21 @@ fn the_unpacked_fmu_is_removed_when_the_block_is_dropped_and_parallel_runs_have_
         Some(0.01),
     )
     .unwrap();
-    let dir = std::fs::read_dir(std::env::temp_dir())
-        .unwrap()
-        .filter_map(|e| e.ok())
-        .map(|e| e.path())
-        .filter(|p| {
-            p.file_name().and_then(|n| n.to_str()).is_some_and(|n| {
-                n.starts_with(&format!("glide-fmu-{}-", std::process::id()))
-                    && n.ends_with("linear")
-            })
+    // Its own directory: new, private (mode 0700), holding the model description.
+    let dir: Vec<_> = ours()
+        .difference(&before)
+        .filter(|d| {
+            std::fs::read_to_string(d.join("modelDescription.xml"))
+                .is_ok_and(|t| t.contains("modelIdentifier=\"linear\""))
         })
-        .collect::<Vec<_>>();
+        .cloned()
+        .collect();
+    #[cfg(unix)]
+    for d in &dir {
+        use std::os::unix::fs::PermissionsExt;
+        let mode = std::fs::metadata(d).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode, 0o700, "{}", d.display());
+    }
     assert!(!dir.is_empty());
     let mut bld = glide_core::DiagramBuilder::new();
     bld.add("m", Box::new(b));

@@ -169,3 +169,144 @@ fn sweeps_that_cannot_be_right_are_refused_and_jobs_are_capped() {
     };
     assert_eq!(run("100000", "many"), run("1", "one"));
 }
+
+/// A ZIP archive written by hand, so an entry can lie: `(name, method, declared uncompressed size, data)`
+/// with each entry's local header at its own place, or, with `share`, every central-directory entry
+/// pointing at the first entry's bytes (the overlapping-entries bomb).
+fn raw_zip(entries: &[(&str, u16, u32, Vec<u8>)], share: bool) -> Vec<u8> {
+    let (mut out, mut central) = (Vec::new(), Vec::new());
+    let mut first = 0u32;
+    for (k, (name, method, size, data)) in entries.iter().enumerate() {
+        let off = out.len() as u32;
+        if k == 0 {
+            first = off;
+        }
+        let mut h = Vec::new();
+        h.extend(20u16.to_le_bytes()); // version needed
+        h.extend(0u16.to_le_bytes()); // flags
+        h.extend(method.to_le_bytes());
+        h.extend(0u32.to_le_bytes()); // time, date
+        h.extend(0u32.to_le_bytes()); // CRC-32 (never reached: the limits refuse first, or it fails)
+        h.extend((data.len() as u32).to_le_bytes());
+        h.extend(size.to_le_bytes());
+        h.extend((name.len() as u16).to_le_bytes());
+        h.extend(0u16.to_le_bytes());
+        if !share || k == 0 {
+            out.extend([0x50, 0x4b, 0x03, 0x04]);
+            out.extend(&h);
+            out.extend(name.as_bytes());
+            out.extend(data);
+        }
+        central.extend([0x50, 0x4b, 0x01, 0x02]);
+        central.extend(20u16.to_le_bytes());
+        central.extend(&h);
+        central.extend([0u8; 8]); // comment length, disk, internal and external attributes (part)
+        central.extend(0u16.to_le_bytes());
+        central.extend((if share { first } else { off }).to_le_bytes());
+        central.extend(name.as_bytes());
+    }
+    let cd = out.len() as u32;
+    out.extend(&central);
+    out.extend([0x50, 0x4b, 0x05, 0x06, 0, 0, 0, 0]);
+    out.extend((entries.len() as u16).to_le_bytes());
+    out.extend((entries.len() as u16).to_le_bytes());
+    out.extend((central.len() as u32).to_le_bytes());
+    out.extend(cd.to_le_bytes());
+    out.extend(0u16.to_le_bytes());
+    out
+}
+
+/// `n` zero bytes, deflated.
+fn deflated_zeros(n: usize) -> Vec<u8> {
+    use std::io::Write as _;
+    let mut e = flate2::write::DeflateEncoder::new(Vec::new(), flate2::Compression::best());
+    let zeros = vec![0u8; 1 << 20];
+    for _ in 0..n >> 20 {
+        e.write_all(&zeros).unwrap();
+    }
+    e.finish().unwrap()
+}
+
+/// ZIP bombs end in a one-line error at once, writing almost nothing: entries whose headers claim 4 TiB in
+/// all, an entry that inflates far past the size it declares, and entries overlapping in the archive.
+#[test]
+fn zip_bombs_are_refused_at_once() {
+    let d = dir("bombs");
+    let small = deflated_zeros(1 << 20);
+    // 1 024 entries of 4 GiB − 1 each, as declared: 4 TiB from a small archive.
+    let claims: Vec<(String, u16, u32, Vec<u8>)> = (0..1024)
+        .map(|i| (format!("f{i}.bin"), 8, u32::MAX, small.clone()))
+        .collect();
+    let claims: Vec<(&str, u16, u32, Vec<u8>)> = claims
+        .iter()
+        .map(|(n, m, s, d)| (n.as_str(), *m, *s, d.clone()))
+        .collect();
+    // 64 MiB of zeros (64 KB deflated) declared as 1 000 bytes.
+    let liar = vec![("modelDescription.xml", 8, 1000, deflated_zeros(64 << 20))];
+    let overlap: Vec<(&str, u16, u32, Vec<u8>)> = (0..3)
+        .map(|i| (["a.bin", "b.bin", "c.bin"][i], 8, 1 << 20, small.clone()))
+        .collect();
+    for (name, bytes, why) in [
+        ("claims.fmu", raw_zip(&claims, false), "more than the limit"),
+        ("liar.fmu", raw_zip(&liar, false), "`modelDescription.xml`"),
+        ("overlap.fmu", raw_zip(&overlap, true), "overlap"),
+    ] {
+        let f = d.join(name);
+        std::fs::write(&f, bytes).unwrap();
+        let t = std::time::Instant::now();
+        let o = glide(&["fmu", "info", f.to_str().unwrap()]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {e}");
+        assert!(e.contains(why) && e.contains(name), "{name}: {e}");
+        assert_eq!(e.trim_end().lines().count(), 1, "{name}: one line: {e}");
+        assert!(t.elapsed().as_secs_f64() < 2.0, "{name}: {:?}", t.elapsed());
+    }
+}
+
+/// A model identifier that would name a path outside the unpacked FMU is refused before anything loads.
+#[test]
+fn a_model_identifier_with_a_path_in_it_is_refused() {
+    let d = dir("ident");
+    let mut entries =
+        glide::fmi::zipfile::read_file(&glide_fmi_testfmus::fmu("linear", 2)).unwrap();
+    let md = entries
+        .iter_mut()
+        .find(|e| e.name == "modelDescription.xml")
+        .unwrap();
+    md.data = String::from_utf8_lossy(&md.data)
+        .replace(
+            "modelIdentifier=\"linear\"",
+            "modelIdentifier=\"../../../tmp/evil\"",
+        )
+        .into_bytes();
+    let f = d.join("evil.fmu");
+    std::fs::write(&f, glide::fmi::zipfile::write(&entries)).unwrap();
+    let o = glide(&[
+        "fmu",
+        "simulate",
+        f.to_str().unwrap(),
+        "--out",
+        d.join("o.csv").to_str().unwrap(),
+    ]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("is not a file name"), "{e}");
+}
+
+/// The archive limits are flags: a real FMU passes the defaults and is refused under tighter ones.
+#[test]
+fn the_archive_limits_are_overridable() {
+    let f = glide_fmi_testfmus::fmu("linear", 2);
+    let f = f.to_str().unwrap();
+    assert_eq!(glide(&["fmu", "info", f]).status.code(), Some(0));
+    let o = glide(&["fmu", "info", f, "--max-entries", "1"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("over the limit of 1"), "{}", stderr(&o));
+    let o = glide(&["fmu", "info", f, "--max-unpacked", "100"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("more than the limit of 100 bytes"),
+        "{}",
+        stderr(&o)
+    );
+}

@@ -28,6 +28,8 @@ pub enum FmuCmd {
     Info {
         /// The .fmu file.
         file: PathBuf,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Simulate the FMU alone (inputs at their start values); CSV with `time` and every output.
     #[command(after_help = crate::cli::AFTER_HELP)]
@@ -53,13 +55,36 @@ pub enum FmuCmd {
         /// Output CSV [default: <model name>_out.csv next to the FMU].
         #[arg(long)]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
+}
+
+/// How much an FMU may unpack to (the defaults suit real FMUs; a larger archive is refused at once).
+#[derive(clap::Args, Debug, Clone, Copy)]
+pub struct LimitArgs {
+    /// The most bytes the archive may unpack to [default: 2147483648, 2 GiB].
+    #[arg(long, value_name = "BYTES")]
+    max_unpacked: Option<u64>,
+    /// The most entries the archive may hold [default: 65536].
+    #[arg(long, value_name = "N")]
+    max_entries: Option<usize>,
+}
+
+impl LimitArgs {
+    fn limits(self) -> glide_fmi::Limits {
+        let d = glide_fmi::Limits::default();
+        glide_fmi::Limits {
+            max_unpacked: self.max_unpacked.unwrap_or(d.max_unpacked),
+            max_entries: self.max_entries.unwrap_or(d.max_entries),
+        }
+    }
 }
 
 /// Runs a `glide fmu` command.
 pub fn fmu(cmd: FmuCmd) -> Exit {
     match cmd {
-        FmuCmd::Info { file } => match glide_fmi::Fmu::open(&file) {
+        FmuCmd::Info { file, limits } => match glide_fmi::Fmu::open_with(&file, limits.limits()) {
             Ok(f) => {
                 out!("{}", info(&f.md, &f.files));
                 Exit::Ok
@@ -74,7 +99,10 @@ pub fn fmu(cmd: FmuCmd) -> Exit {
             set,
             tolerance,
             out,
-        } => simulate_fmu(file, interface, stop_time, step, set, tolerance, out),
+            limits,
+        } => simulate_fmu(
+            file, interface, stop_time, step, set, tolerance, out, limits,
+        ),
     }
 }
 
@@ -141,6 +169,7 @@ fn info(md: &ModelDescription, files: &[String]) -> String {
     s
 }
 
+#[allow(clippy::too_many_arguments)]
 fn simulate_fmu(
     file: PathBuf,
     interface: Option<String>,
@@ -149,6 +178,7 @@ fn simulate_fmu(
     set: Vec<String>,
     tolerance: Option<f64>,
     out: Option<PathBuf>,
+    limits: LimitArgs,
 ) -> Exit {
     let kind = match interface.as_deref() {
         None => None,
@@ -176,7 +206,7 @@ fn simulate_fmu(
     {
         return bad(format!("--step must be a positive number, got {h}"));
     }
-    let block = match FmuBlock::open(&file, kind, &given, step) {
+    let block = match FmuBlock::open_with(&file, kind, &given, step, limits.limits()) {
         Ok(b) => b,
         Err((_, m, _)) => return bad(m),
     };

@@ -20,6 +20,7 @@ use crate::error::FmiError;
 use crate::ffi::{Instance, Kind, VarSet};
 use crate::md::ModelDescription;
 use crate::unpack::Fmu;
+use crate::unpack::Limits;
 
 /// Registers `Fmu`.
 pub fn register(reg: &mut Registry) -> Result<(), RegistryError> {
@@ -77,6 +78,20 @@ fn doc() -> BlockDoc {
                 default: "the FMU's DefaultExperiment stepSize, else 1e-3",
                 units: "s",
                 meaning: "CoSimulation communication step (the block's sample time)",
+            },
+            ParamDoc {
+                name: "max_unpacked",
+                kind: "number",
+                default: "2147483648 (2 GiB)",
+                units: "bytes",
+                meaning: "the most the archive may unpack to; a larger one is refused before anything is written",
+            },
+            ParamDoc {
+                name: "max_entries",
+                kind: "whole number",
+                default: "65536",
+                units: "",
+                meaning: "the most entries the archive may hold",
             },
         ],
         inputs: vec![PortDoc {
@@ -186,7 +201,12 @@ fn build(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         }
     }
     let step = p.number("step")?;
-    FmuBlock::open(&path, kind, &given, step)
+    let d = Limits::default();
+    let limits = Limits {
+        max_unpacked: p.count_or("max_unpacked", d.max_unpacked as usize)? as u64,
+        max_entries: p.count_or("max_entries", d.max_entries)?,
+    };
+    FmuBlock::open_with(&path, kind, &given, step, limits)
         .map(|b| Box::new(b) as Box<dyn Block>)
         .map_err(|e| ParamError::param(e.0, p.span(e.0).or(e.2), e.1))
 }
@@ -200,7 +220,18 @@ impl FmuBlock {
         given: &[(String, f64, Option<glide_core::Span>)],
         step: Option<f64>,
     ) -> Result<FmuBlock, (&'static str, String, Option<glide_core::Span>)> {
-        let fmu = Fmu::open(path).map_err(|e| ("path", e.to_string(), None))?;
+        FmuBlock::open_with(path, kind, given, step, Limits::default())
+    }
+
+    /// [`FmuBlock::open`], unpacking within `limits`.
+    pub fn open_with(
+        path: &Path,
+        kind: Option<Kind>,
+        given: &[(String, f64, Option<glide_core::Span>)],
+        step: Option<f64>,
+        limits: Limits,
+    ) -> Result<FmuBlock, (&'static str, String, Option<glide_core::Span>)> {
+        let fmu = Fmu::open_with(path, limits).map_err(|e| ("path", e.to_string(), None))?;
         let md = &fmu.md;
         let kind = kind.unwrap_or(if md.co_simulation.is_some() {
             Kind::CoSimulation

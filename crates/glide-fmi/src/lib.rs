@@ -22,4 +22,4 @@ pub use block::{FmuBlock, register};
 pub use error::FmiError;
 pub use ffi::Kind;
 pub use md::ModelDescription;
-pub use unpack::Fmu;
+pub use unpack::{Fmu, Limits};
