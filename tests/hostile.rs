@@ -310,3 +310,67 @@ fn the_archive_limits_are_overridable() {
         stderr(&o)
     );
 }
+
+/// Nesting past 128 levels, in a file's `Fcn` expression or in a value on the command line, is an error at
+/// its position (exit 2), never a stack overflow; the error stays small and ends with its reason.
+#[test]
+fn deep_nesting_is_an_error_not_a_stack_overflow() {
+    let d = dir("deep");
+    let f = d.join("deep_fcn.ron");
+    let expr = format!("{}u[0]{}", "(".repeat(20_000), ")".repeat(20_000));
+    std::fs::write(
+        &f,
+        format!(
+            r#"Diagram(blocks: {{"c": Constant(value: 1.0), "f": Fcn(expr: "{expr}"), "s": Scope()}},
+            connections: [("c", "f"), ("f", "s")])"#
+        ),
+    )
+    .unwrap();
+    let pi = pi();
+    let deep = format!("{}{}", "[".repeat(20_000), "]".repeat(20_000));
+    let set = format!("kp.k={deep}");
+    let replace = format!("kp=Gain(k: {deep})");
+    for args in [
+        vec!["check", f.to_str().unwrap()],
+        vec!["check", pi.as_str(), "--set", &set],
+        vec!["check", pi.as_str(), "--replace", &replace],
+    ] {
+        let o = glide(&args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{}", &e[..e.len().min(500)]);
+        assert!(
+            e.contains("nested deeper than 128 levels"),
+            "{}",
+            &e[..e.len().min(500)]
+        );
+        assert!(e.len() < 10_000, "{} bytes of errors", e.len());
+    }
+}
+
+/// 30 000 unconnected inputs are 30 000 problems: the first 50 are shown and the rest counted, so the
+/// error output stays small (it was 1.8 GB).
+#[test]
+fn error_output_is_bounded() {
+    let d = dir("many");
+    let f = d.join("many.ron");
+    let blocks: Vec<String> = (0..30_000)
+        .map(|i| format!("\"g{i}\": Gain(k: 1.0)"))
+        .collect();
+    std::fs::write(
+        &f,
+        format!(
+            "Diagram(blocks: {{{}}}, connections: [])",
+            blocks.join(", ")
+        ),
+    )
+    .unwrap();
+    let o = glide(&["check", f.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        e.contains("... and 29950 more problems (the first 50 are shown)"),
+        "{}",
+        &e[..e.len().min(500)]
+    );
+    assert!(e.len() < 100_000, "{} bytes of errors", e.len());
+}

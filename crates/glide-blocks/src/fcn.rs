@@ -115,8 +115,14 @@ struct Parser<'a> {
     depth: usize,
     max_depth: usize,
     max_input: usize,
+    /// Unary operators, parentheses and calls open around the part being read.
+    nest: usize,
     _text: &'a str,
 }
+
+/// The deepest nesting of parentheses, calls and prefix operators an expression may have (as deep as a
+/// RON file may nest): the parser recurses on each level, so a deeper one is refused, not a stack overflow.
+const MAX_NESTING: usize = 128;
 
 impl Parser<'_> {
     fn err<T>(&self, col: usize, m: impl Into<String>) -> Result<T, ExprError> {
@@ -224,6 +230,22 @@ impl Parser<'_> {
     }
 
     fn unary(&mut self) -> Result<(), ExprError> {
+        self.nest += 1;
+        if self.nest > MAX_NESTING {
+            return self.err(
+                self.i,
+                format!(
+                    "nested deeper than {MAX_NESTING} levels (parentheses, calls, prefix operators)"
+                ),
+            );
+        }
+        let r = self.unary_in();
+        self.nest -= 1;
+        r
+    }
+
+    /// A prefix operator and its operand, or a power.
+    fn unary_in(&mut self) -> Result<(), ExprError> {
         if self.peek2("-") {
             self.unary()?;
             self.push(Op::Neg);
@@ -388,6 +410,7 @@ impl Expr {
             depth: 0,
             max_depth: 0,
             max_input: 0,
+            nest: 0,
             _text: text,
         };
         p.or()?;

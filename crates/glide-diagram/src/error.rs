@@ -98,7 +98,24 @@ impl LoadError {
         format!("{}:{l}:{c}", self.sources.name(d.file))
     }
 
-    /// Renders every diagnostic with a source snippet (as a compiler does).
+    /// Whether diagnostic `i`'s source line is too long to show (a generated file on one line).
+    fn long_line(&self, i: usize) -> bool {
+        let d = &self.diagnostics[i];
+        let text = self
+            .sources
+            .files
+            .get(d.file)
+            .map_or("", |(_, t)| t.as_str());
+        let at = d.span.start.min(text.len());
+        let start = text[..at].rfind('\n').map_or(0, |k| k + 1);
+        let end = text[at..].find('\n').map_or(text.len(), |k| at + k);
+        end - start > MAX_SNIPPET_LINE
+    }
+
+    /// Renders the diagnostics with a source snippet (as a compiler does): the first [`MAX_SHOWN`], then
+    /// how many more there are, so the output stays small whatever the input (30 000 unconnected inputs
+    /// make 30 000 problems). A diagnostic on a line longer than a few hundred characters, or with a very
+    /// long message, is shown without its snippet and with its message cut.
     pub fn render(&self) -> String {
         let mut files = SimpleFiles::new();
         for (n, t) in &self.sources.files {
@@ -106,11 +123,19 @@ impl LoadError {
         }
         let config = term::Config::default();
         let mut out = String::new();
-        for (i, d) in self.diagnostics.iter().enumerate() {
+        for (i, d) in self.diagnostics.iter().enumerate().take(MAX_SHOWN) {
+            let message = cut(&d.message);
             let head = match &d.block {
-                Some(b) => format!("{}: block `{b}`: {}", self.location(i), d.message),
-                None => format!("{}: {}", self.location(i), d.message),
+                Some(b) => format!("{}: block `{b}`: {message}", self.location(i)),
+                None => format!("{}: {message}", self.location(i)),
             };
+            if self.long_line(i) || d.related.len() > MAX_RELATED {
+                out += &format!("error: {head}\n");
+                for n in d.notes.iter().take(MAX_RELATED) {
+                    out += &format!("  = {}\n", cut(n));
+                }
+                continue;
+            }
             let mut labels = vec![Label::primary(
                 d.file,
                 d.span.start..d.span.end.max(d.span.start),
@@ -127,20 +152,56 @@ impl LoadError {
                 Err(_) => return self.to_string(),
             }
         }
+        if self.diagnostics.len() > MAX_SHOWN {
+            out += &format!(
+                "... and {} more problems (the first {MAX_SHOWN} are shown)\n",
+                self.diagnostics.len() - MAX_SHOWN
+            );
+        }
         out
     }
 }
 
+/// The most diagnostics [`LoadError::render`] and `Display` show.
+pub const MAX_SHOWN: usize = 50;
+/// The longest source line shown as a snippet.
+const MAX_SNIPPET_LINE: usize = 400;
+/// The most related places (and notes) shown with a snippet.
+const MAX_RELATED: usize = 20;
+/// The longest message shown in full.
+const MAX_MESSAGE: usize = 2_000;
+
+/// `m`, cut to about [`MAX_MESSAGE`] characters: its start and its end (where the reason usually is, after
+/// an echoed input), with the characters left out counted.
+fn cut(m: &str) -> std::borrow::Cow<'_, str> {
+    let n = m.chars().count();
+    if n <= MAX_MESSAGE {
+        return m.into();
+    }
+    let keep = MAX_MESSAGE / 2;
+    let head: String = m.chars().take(keep).collect();
+    let tail: String = m.chars().skip(n - keep).collect();
+    format!("{head} … ({} characters left out) … {tail}", n - 2 * keep).into()
+}
+
 impl fmt::Display for LoadError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, d) in self.diagnostics.iter().enumerate() {
+        for (i, d) in self.diagnostics.iter().enumerate().take(MAX_SHOWN) {
+            let message = cut(&d.message);
             match &d.block {
-                Some(b) => writeln!(f, "{}: error: block `{b}`: {}", self.location(i), d.message)?,
-                None => writeln!(f, "{}: error: {}", self.location(i), d.message)?,
+                Some(b) => writeln!(f, "{}: error: block `{b}`: {message}", self.location(i))?,
+                None => writeln!(f, "{}: error: {message}", self.location(i))?,
             }
-            for n in &d.notes {
-                writeln!(f, "  = {n}")?;
+            for n in d.notes.iter().take(MAX_RELATED) {
+                writeln!(f, "  = {}", cut(n))?;
             }
+        }
+        if self.diagnostics.len() > MAX_SHOWN {
+            writeln!(
+                f,
+                "... and {} more problems (the first {MAX_SHOWN} are shown)",
+                self.diagnostics.len() - MAX_SHOWN
+            )?;
         }
         Ok(())
     }

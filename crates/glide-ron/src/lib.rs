@@ -75,7 +75,13 @@ struct P<'a> {
     s: &'a [u8],
     src: &'a str,
     i: usize,
+    /// Lists, maps, tuples and structs open around the value being read.
+    depth: usize,
 }
+
+/// The deepest nesting of lists, maps, tuples and structs a document may have: the `ron` crate's own
+/// limit, so a file and a value given on the command line (`--set`, `--replace`) are held to the same.
+pub const MAX_NESTING: usize = 128;
 
 /// Parses a RON document into a spanned tree.
 pub fn parse(src: &str) -> Result<Node, SyntaxError> {
@@ -83,6 +89,7 @@ pub fn parse(src: &str) -> Result<Node, SyntaxError> {
         s: src.as_bytes(),
         src,
         i: 0,
+        depth: 0,
     };
     p.ws()?;
     // Inner attributes such as `#![enable(implicit_some)]`.
@@ -176,7 +183,18 @@ impl P<'_> {
     }
 
     fn value(&mut self) -> Result<Node, SyntaxError> {
+        self.depth += 1;
+        let v = self.value_in();
+        self.depth -= 1;
+        v
+    }
+
+    /// A value, one level deeper than its container (refused past [`MAX_NESTING`]).
+    fn value_in(&mut self) -> Result<Node, SyntaxError> {
         self.ws()?;
+        if self.depth > MAX_NESTING {
+            return Err(self.err(&format!("nested deeper than {MAX_NESTING} levels")));
+        }
         let start = self.i;
         let c = self
             .peek()
