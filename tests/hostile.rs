@@ -374,3 +374,81 @@ fn error_output_is_bounded() {
     );
     assert!(e.len() < 100_000, "{} bytes of errors", e.len());
 }
+
+/// Runs glide, killing it after 20 s (a hang is a failure, not a stuck test).
+fn glide_within(args: &[&str]) -> (Option<i32>, String) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_glide"))
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .args(args)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t = std::time::Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            child
+                .stderr
+                .take()
+                .unwrap()
+                .read_to_string(&mut err)
+                .unwrap();
+            return (status.code(), err);
+        }
+        if t.elapsed().as_secs() > 20 {
+            child.kill().unwrap();
+            panic!("glide {args:?} hung");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// Files a diagram names that are no regular files (a device that never ends, a FIFO that would hang the
+/// reader, a directory) are refused before reading, with exit 2.
+#[cfg(unix)]
+#[test]
+fn special_files_are_refused_before_reading() {
+    let d = dir("special");
+    let fifo = d.join("fifo");
+    assert!(
+        Command::new("mkfifo")
+            .arg(&fifo)
+            .status()
+            .unwrap()
+            .success()
+    );
+    let fifo = fifo.to_str().unwrap();
+    let sub = d.join("sub.ron");
+    let csv = d.join("csv.ron");
+    let mech = d.join("mech.ron");
+    std::fs::write(
+        &sub,
+        format!(r#"Diagram(blocks: {{"p": Subsystem(file: {fifo:?})}}, connections: [])"#),
+    )
+    .unwrap();
+    std::fs::write(
+        &csv,
+        r#"Diagram(blocks: {"s": SignalFromCsv(file: "/dev/zero"), "o": Scope()}, connections: [("s", "o")])"#,
+    )
+    .unwrap();
+    std::fs::write(
+        &mech,
+        format!(
+            r#"Diagram(blocks: {{"m": Mechanism(file: {:?})}}, connections: [])"#,
+            d.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    for args in [
+        vec!["check", sub.to_str().unwrap()],
+        vec!["check", csv.to_str().unwrap()],
+        vec!["check", mech.to_str().unwrap()],
+        vec!["check", fifo],
+        vec!["ig3", "ik", "--robot", "/dev/zero", "0.5", "0.3", "0.3"],
+    ] {
+        let (code, e) = glide_within(&args);
+        assert_eq!(code, Some(2), "{args:?}: {e}");
+        assert!(e.contains("not a regular file"), "{args:?}: {e}");
+    }
+}

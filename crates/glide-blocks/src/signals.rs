@@ -576,10 +576,12 @@ impl SignalFromCsv {
     /// Reads a CSV table; errors name the file and line.
     pub fn read(path: &Path, columns: Option<&[String]>) -> Result<Table, String> {
         let shown = path.display();
+        // A regular file of bounded size, checked before reading (not `/dev/zero`, not a FIFO).
+        let text = glide_ron::read_text(path, glide_ron::MAX_FILE_BYTES)
+            .map_err(|e| format!("{shown}: {e}"))?;
         let mut r = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
-            .from_path(path)
-            .map_err(|e| format!("{shown}: {e}"))?;
+            .from_reader(text.as_bytes());
         let header: Vec<String> = r
             .headers()
             .map_err(|e| format!("{shown}: {e}"))?

@@ -132,7 +132,7 @@ struct SubInfo {
 /// Loads, flattens and compiles a diagram file.
 pub fn load_file(path: &Path, reg: &Registry, opts: &LoadOptions) -> Result<Loaded, LoadError> {
     let mut sources = Sources::default();
-    let text = match std::fs::read_to_string(path) {
+    let text = match tree::read_text(path, tree::MAX_FILE_BYTES) {
         Ok(t) => t,
         Err(e) => {
             let id = sources.add(path.display().to_string(), String::new());
@@ -1195,7 +1195,7 @@ fn subsystem(
         );
         return None;
     }
-    let text = match std::fs::read_to_string(&path) {
+    let text = match tree::read_text(&path, tree::MAX_FILE_BYTES) {
         Ok(t) => t,
         Err(e) => {
             ctx.diags.push(

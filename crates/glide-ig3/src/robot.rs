@@ -122,10 +122,24 @@ pub enum RobotError {
 impl Robot {
     /// Reads a robot file (`Robot(l1: 0.5, ...)`; omitted fields take the default design's values).
     pub fn load(path: &Path) -> Result<Robot, RobotError> {
-        let text = std::fs::read_to_string(path).map_err(|e| RobotError::Io {
+        let io = |message: String| RobotError::Io {
             path: path.display().to_string(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        // A regular file of at most 1 MiB (as glide_ron::read_text checks the other loaders' files; the
+        // kinematics build without the engine's crates): not `/dev/zero`, not a FIFO.
+        let meta = std::fs::metadata(path).map_err(|e| io(e.to_string()))?;
+        if !meta.is_file() || meta.len() > 1 << 20 {
+            return Err(io(if meta.is_file() {
+                format!(
+                    "{} bytes, over the limit of 1 MiB for a robot file",
+                    meta.len()
+                )
+            } else {
+                "not a regular file".into()
+            }));
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| io(e.to_string()))?;
         Self::parse(&text, &path.display().to_string())
     }
 

@@ -79,6 +79,34 @@ struct P<'a> {
     depth: usize,
 }
 
+/// The largest text file a loader reads (a diagram, subsystem, mechanism or robot file, a signal table).
+pub const MAX_FILE_BYTES: u64 = 64 << 20;
+
+/// Reads a text file someone else named: refused before reading unless it is a regular file (not a
+/// device such as `/dev/zero`, not a FIFO that would hang the reader, not a directory) of at most
+/// `max_bytes`; the read itself stops there too, in case the file grows meanwhile.
+pub fn read_text(path: &std::path::Path, max_bytes: u64) -> Result<String, String> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(|e| e.to_string())?;
+    if !meta.is_file() {
+        return Err("not a regular file".into());
+    }
+    if meta.len() > max_bytes {
+        return Err(format!(
+            "{} bytes, over the limit of {max_bytes}",
+            meta.len()
+        ));
+    }
+    let mut text = String::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(max_bytes + 1).read_to_string(&mut text))
+        .map_err(|e| e.to_string())?;
+    if text.len() as u64 > max_bytes {
+        return Err(format!("over the limit of {max_bytes} bytes"));
+    }
+    Ok(text)
+}
+
 /// The deepest nesting of lists, maps, tuples and structs a document may have: the `ron` crate's own
 /// limit, so a file and a value given on the command line (`--set`, `--replace`) are held to the same.
 pub const MAX_NESTING: usize = 128;

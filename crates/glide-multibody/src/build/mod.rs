@@ -64,9 +64,9 @@ impl Spans {
 
 /// Reads and compiles a mechanism file.
 pub fn load(path: &Path) -> Result<Mechanism, MechError> {
-    let text = std::fs::read_to_string(path).map_err(|e| MechError::Io {
+    let text = tree::read_text(path, tree::MAX_FILE_BYTES).map_err(|message| MechError::Io {
         path: path.display().to_string(),
-        message: e.to_string(),
+        message,
     })?;
     parse(&text, &path.display().to_string())
 }
