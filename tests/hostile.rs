@@ -452,3 +452,50 @@ fn special_files_are_refused_before_reading() {
         assert!(e.contains("not a regular file"), "{args:?}: {e}");
     }
 }
+
+/// A key given twice anywhere (a top-level field, a solver setting, a block parameter, a `--replace`
+/// value, a mechanism's frame) is an error naming both positions; RON alone would keep the last silently.
+#[test]
+fn duplicate_keys_are_errors_with_both_positions() {
+    let d = dir("dups");
+    let f = d.join("dup.ron");
+    std::fs::write(
+        &f,
+        "Diagram(stop_time: 1.0, stop_time: 2.0, solver: (method: \"rk4\", step: 0.1, step: 0.2),\n  \
+         blocks: { \"c\": Constant(value: 1.0, value: 2.0), \"s\": Scope() },\n  connections: [(\"c\", \"s\")])\n",
+    )
+    .unwrap();
+    let o = glide(&["check", f.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    for (what, at, first) in [
+        ("stop_time", "1:25", "1:9"),
+        ("step", "1:76", "1:65"),
+        ("value", "2:39", "2:27"),
+    ] {
+        assert!(
+            e.contains(&format!(
+                "dup.ron:{at}: `{what}` is given twice (first at {first})"
+            )),
+            "{what}: {e}"
+        );
+    }
+    let o = glide(&["check", &pi(), "--replace", "kp=Gain(k: 1.0, k: 2.0)"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("`k` is given twice"), "{}", stderr(&o));
+    let m = d.join("dup.mech.ron");
+    std::fs::write(
+        &m,
+        "Mechanism(name: \"m\", gravity: (0, 0, -9.81), bodies: [\n  Body(name: \"b\", mass: 1.0, com: (0, 0, 0), \
+         inertia: Diagonal(0.1, 0.1, 0.1),\n       frames: { \"tip\": (origin: (1, 0, 0)), \"tip\": (origin: (2, 0, 0)) })],\n  \
+         joints: [Joint(name: \"j\", type: Revolute, parent: \"ground\", child: \"b\", axis: (0, 1, 0))])\n",
+    )
+    .unwrap();
+    let o = glide(&["mech", "inspect", m.to_str().unwrap()]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("`tip`") && e.contains("is given twice (first at 3:18)"),
+        "{e}"
+    );
+}

@@ -192,8 +192,8 @@ fn parse_checked(ctx: &mut Ctx<'_>, file: usize) -> Option<Node> {
         ));
         return None;
     }
-    match tree::parse(&text) {
-        Ok(n) => Some(n),
+    let root = match tree::parse(&text) {
+        Ok(n) => n,
         Err(e) => {
             ctx.diags.push(Diagnostic::new(
                 file,
@@ -203,9 +203,39 @@ fn parse_checked(ctx: &mut Ctx<'_>, file: usize) -> Option<Node> {
                 },
                 format!("syntax error: {}", e.message),
             ));
-            None
+            return None;
         }
+    };
+    if refuse_duplicate_keys(ctx, file, &root) {
+        return None;
     }
+    Some(root)
+}
+
+/// Reports every key given twice in the document (fields, parameters, solver settings, variables; RON
+/// itself would keep the last silently) with both positions; whether there was one. A block name given
+/// twice is left to the loader, which reports it as such.
+fn refuse_duplicate_keys(ctx: &mut Ctx<'_>, file: usize, root: &Node) -> bool {
+    let block_keys: Vec<Span> = match root.field("blocks").map(|b| &b.kind) {
+        Some(Kind::Map(entries)) => entries.iter().map(|(k, _)| k.span).collect(),
+        _ => Vec::new(),
+    };
+    let dups: Vec<_> = tree::duplicate_keys(root)
+        .into_iter()
+        .filter(|d| !block_keys.contains(&d.again))
+        .collect();
+    for d in &dups {
+        let (l, c) = ctx.sources.line_col(file, d.first.start);
+        let mut diag = Diagnostic::new(
+            file,
+            d.again,
+            format!("`{}` is given twice (first at {l}:{c})", d.key),
+        );
+        diag.related
+            .push((file, d.first, "first given here".into()));
+        ctx.diags.push(diag);
+    }
+    !dups.is_empty()
 }
 
 /// Byte offset of a 1-based line and character column.
@@ -532,6 +562,9 @@ fn parse_assignment(
     match tree::parse(rhs) {
         Ok(mut v) => {
             shift(&mut v, off);
+            if refuse_duplicate_keys(ctx, id, &v) {
+                return None;
+            }
             Some((id, lhs.to_string(), v))
         }
         Err(e) => {

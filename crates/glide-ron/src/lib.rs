@@ -79,6 +79,65 @@ struct P<'a> {
     depth: usize,
 }
 
+/// A key given twice in one struct or map: its text, where it is first given, and where again.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DuplicateKey {
+    /// The key.
+    pub key: String,
+    /// Its first occurrence.
+    pub first: Span,
+    /// The repeated one.
+    pub again: Span,
+}
+
+/// Every key given twice in any struct or map of the tree (fields, parameters, map keys), in document
+/// order. RON's own reader takes the last silently; a loader reports them.
+pub fn duplicate_keys(root: &Node) -> Vec<DuplicateKey> {
+    let mut out = Vec::new();
+    let mut stack = vec![root];
+    while let Some(n) = stack.pop() {
+        let mut seen: Vec<(String, Span)> = Vec::new();
+        let mut note = |key: String, span: Span, out: &mut Vec<DuplicateKey>| match seen
+            .iter()
+            .find(|(k, _)| *k == key)
+        {
+            Some((_, first)) => out.push(DuplicateKey {
+                key,
+                first: *first,
+                again: span,
+            }),
+            None => seen.push((key, span)),
+        };
+        match &n.kind {
+            Kind::Struct(_, fields) => {
+                for (k, span, v) in fields {
+                    note(k.clone(), *span, &mut out);
+                    stack.push(v);
+                }
+            }
+            Kind::Map(entries) => {
+                for (k, v) in entries {
+                    let key = match &k.kind {
+                        Kind::Str(s) | Kind::Ident(s) => s.clone(),
+                        Kind::Num(x) => x.to_string(),
+                        _ => {
+                            stack.push(k);
+                            stack.push(v);
+                            continue;
+                        }
+                    };
+                    note(key, k.span, &mut out);
+                    stack.push(v);
+                }
+            }
+            Kind::List(items) | Kind::Tuple(_, items) => stack.extend(items.iter()),
+            _ => {}
+        }
+    }
+    out.sort_by_key(|d| d.again.start);
+    out
+}
+
 /// The largest text file a loader reads (a diagram, subsystem, mechanism or robot file, a signal table).
 pub const MAX_FILE_BYTES: u64 = 64 << 20;
 

@@ -79,6 +79,19 @@ pub fn parse(text: &str, name: &str) -> Result<Mechanism, MechError> {
         src: text.to_string(),
         root: tree::parse(text).ok(),
     };
+    // A key given twice (a frame, a field): RON keeps the last silently, so it is refused here.
+    if let Some(d) = spans
+        .root
+        .as_ref()
+        .and_then(|r| tree::duplicate_keys(r).into_iter().next())
+    {
+        let first = spans.at_pos(d.first.start);
+        return Err(MechError::Invalid {
+            at: spans.at_pos(d.again.start),
+            what: format!("`{}`", d.key),
+            message: format!("is given twice (first at {}:{})", first.line, first.col),
+        });
+    }
     compile(&spec, &spans)
 }
 
