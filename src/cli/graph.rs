@@ -13,9 +13,21 @@ pub(crate) fn dot(l: &Loaded) -> String {
         "digraph {} {{\n  rankdir=LR;\n  node [shape=box, fontname=\"Helvetica\"];\n",
         dot_id(&l.name)
     );
-    let order = l.model.execution_order();
+    // Each block's place in the execution order, and each name's block: linear in the diagram's size.
+    let mut pos = vec![0; l.blocks.len()];
+    for (k, &b) in l.model.execution_order().iter().enumerate() {
+        if let Some(p) = pos.get_mut(b) {
+            *p = k;
+        }
+    }
+    let index: std::collections::HashMap<&str, usize> = l
+        .blocks
+        .iter()
+        .enumerate()
+        .map(|(i, b)| (b.name.as_str(), i))
+        .collect();
     for (i, b) in l.blocks.iter().enumerate() {
-        let pos = order.iter().position(|&k| k == i).unwrap_or(0);
+        let pos = pos[i];
         let st = l.model.sample_time(i);
         s += &format!(
             "  {} [label=\"{}\\n{} #{}\\n{}\"];\n",
@@ -27,7 +39,7 @@ pub(crate) fn dot(l: &Loaded) -> String {
         );
     }
     for link in &l.links {
-        let dst = l.model.block_index(&link.dst.block);
+        let dst = index.get(link.dst.block.as_str()).copied();
         let ft = dst.is_some_and(|d| {
             let info = l.model.block(d);
             let port = link.dst.port.as_deref();

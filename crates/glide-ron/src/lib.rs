@@ -96,17 +96,18 @@ pub fn duplicate_keys(root: &Node) -> Vec<DuplicateKey> {
     let mut out = Vec::new();
     let mut stack = vec![root];
     while let Some(n) = stack.pop() {
-        let mut seen: Vec<(String, Span)> = Vec::new();
-        let mut note = |key: String, span: Span, out: &mut Vec<DuplicateKey>| match seen
-            .iter()
-            .find(|(k, _)| *k == key)
-        {
-            Some((_, first)) => out.push(DuplicateKey {
-                key,
-                first: *first,
-                again: span,
-            }),
-            None => seen.push((key, span)),
+        // A hash map per container: linear in the document (a diagram may have 100 000 blocks).
+        let mut seen: std::collections::HashMap<String, Span> = std::collections::HashMap::new();
+        let mut note = |key: String, span: Span, out: &mut Vec<DuplicateKey>| {
+            if let Some(first) = seen.get(&key) {
+                out.push(DuplicateKey {
+                    key,
+                    first: *first,
+                    again: span,
+                });
+            } else {
+                seen.insert(key, span);
+            }
         };
         match &n.kind {
             Kind::Struct(_, fields) => {
