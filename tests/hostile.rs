@@ -499,3 +499,51 @@ fn duplicate_keys_are_errors_with_both_positions() {
         "{e}"
     );
 }
+
+/// Two sinks that would write one file, or a sink file named like one the run writes itself, are refused
+/// before the run (nothing is overwritten, nothing runs).
+#[test]
+fn sinks_writing_one_file_are_refused_before_the_run() {
+    let d = dir("sinkfiles");
+    let cases = [
+        (
+            r#""a": Scope(file: "x.csv"), "b": Scope(file: "x.csv")"#,
+            "blocks `a` and `b` would both write `x.csv`",
+        ),
+        (
+            r#""a": Scope(file: "summary.json"), "b": Scope()"#,
+            "`summary.json`, which the run writes itself",
+        ),
+        (
+            r#""a": ToFile(file: "log.csv"), "b": Scope()"#,
+            "`log.csv`, which the run writes itself",
+        ),
+        (
+            r#""a": Scope(), "b": ToFile(file: "a.csv")"#,
+            "would both write `a.csv`",
+        ),
+    ];
+    for (i, (sinks, why)) in cases.iter().enumerate() {
+        let f = d.join(format!("d{i}.ron"));
+        std::fs::write(
+            &f,
+            format!(
+                r#"Diagram(stop_time: 1.0, blocks: {{ "c": Constant(value: 1.0), {sinks} }},
+                connections: [("c", ["a", "b"])])"#
+            ),
+        )
+        .unwrap();
+        let out = d.join(format!("out{i}"));
+        let o = glide(&[
+            "run",
+            "-q",
+            f.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{sinks}: {e}");
+        assert!(e.contains(why), "{sinks}: {e}");
+        assert!(!out.join("summary.json").exists(), "{sinks}: the run ran");
+    }
+}

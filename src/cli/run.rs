@@ -116,6 +116,9 @@ pub(crate) fn run(
         opts.solver.step = Some(h);
     }
     let out_dir = out.unwrap_or_else(|| PathBuf::from("out").join(&loaded.name));
+    if let Err(m) = check_output_files(&loaded) {
+        return bad(format!("{}: {m}", file.display()));
+    }
     if let Err(e) = std::fs::create_dir_all(&out_dir) {
         eprintln!(
             "error: cannot create output directory {}: {e}",
@@ -257,6 +260,28 @@ pub(crate) fn run(
         }
         None => Exit::Ok,
     }
+}
+
+/// The files a run writes itself into its output directory, beside the blocks' own.
+pub(crate) const RUN_FILES: [&str; 3] = ["summary.json", "metrics.json", "log.csv"];
+
+/// Refuses, before the run, two blocks that would write one file, and a block file named like one the run
+/// writes itself ([`RUN_FILES`]): one would overwrite the other's results.
+pub(crate) fn check_output_files(l: &Loaded) -> Result<(), String> {
+    let mut by_file: std::collections::HashMap<String, &str> = std::collections::HashMap::new();
+    for (block, f) in l.model.output_files() {
+        if RUN_FILES.contains(&f.as_str()) {
+            return Err(format!(
+                "block `{block}` would write `{f}`, which the run writes itself; give it another `file`"
+            ));
+        }
+        if let Some(other) = by_file.insert(f.clone(), block) {
+            return Err(format!(
+                "blocks `{other}` and `{block}` would both write `{f}`; give one another `file` or name"
+            ));
+        }
+    }
+    Ok(())
 }
 
 pub(crate) fn save_results(l: &Loaded, ctx: &Context, dir: &Path) -> Vec<PathBuf> {

@@ -205,6 +205,10 @@ fn sweep_exec(
     keep_runs: Option<&Path>,
 ) -> Result<SweepOut, Exit> {
     let loaded = load(reg, &m.diagram, (m.sets.clone(), Vec::new()))?;
+    if keep_runs.is_some() {
+        crate::cli::run::check_output_files(&loaded)
+            .map_err(|e| bad(format!("{}: {e}", m.diagram.display())))?;
+    }
     let metrics: Vec<glide_sweep::Metric> = m
         .metrics
         .iter()

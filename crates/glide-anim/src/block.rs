@@ -213,6 +213,21 @@ impl Block for Animation {
         k.computes_nothing();
     }
 
+    fn output_files(&self, label: &str) -> Vec<String> {
+        let stem = label.replace('/', "_");
+        let mut files: Vec<String> = ["csv", "scene.json", "html"]
+            .iter()
+            .map(|e| format!("{stem}.{e}"))
+            .collect();
+        if self.out.gltf {
+            files.push(format!("{stem}.gltf"));
+        }
+        if self.out.png {
+            files.push(format!("{stem}.png"));
+        }
+        files
+    }
+
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {
         let stem = log.label.replace('/', "_");
         let mut scene = self.scene.clone();

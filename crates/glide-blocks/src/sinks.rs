@@ -92,6 +92,11 @@ impl PlotOptions {
         }
     }
 
+    /// The plot's file name for a block of file stem `stem`, if it draws one.
+    fn file(&self, stem: &str) -> Option<String> {
+        self.format.map(|f| format!("{stem}.{}", f.ext()))
+    }
+
     fn draw(
         &self,
         dir: &Path,
@@ -100,10 +105,10 @@ impl PlotOptions {
         curves: &[plot::Curve],
         three_d: bool,
     ) -> Result<Option<PathBuf>, String> {
-        let Some(format) = self.format else {
+        let (Some(format), Some(name)) = (self.format, self.file(stem)) else {
             return Ok(None);
         };
-        let path = dir.join(format!("{stem}.{}", format.ext()));
+        let path = dir.join(name);
         let spec = plot::Spec {
             title: self.title.clone().unwrap_or_else(|| label.to_string()),
             xlabel: self.labels[0].clone(),
@@ -183,7 +188,12 @@ fn plot_param_docs(default: &'static str) -> Vec<ParamDoc> {
 }
 
 fn stem(log: &BlockLog<'_>) -> String {
-    log.label.replace('/', "_")
+    stem_of(log.label)
+}
+
+/// A block's file stem: its name, with the `/` of a subsystem path as `_`.
+fn stem_of(label: &str) -> String {
+    label.replace('/', "_")
 }
 
 /// Logs its inputs; after the run writes `time` and one column per signal element, named `block.port[i]` after
@@ -216,6 +226,12 @@ impl Block for Scope {
     fn kernel(&self, k: &mut KernelBuilder<'_>) {
         // Nothing to compute: the engine logs the inputs.
         k.computes_nothing();
+    }
+
+    fn output_files(&self, label: &str) -> Vec<String> {
+        let stem = stem_of(label);
+        let csv = self.file.clone().unwrap_or_else(|| format!("{stem}.csv"));
+        std::iter::once(csv).chain(self.plot.file(&stem)).collect()
     }
 
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {
@@ -574,6 +590,13 @@ impl Block for XyGraph {
         k.computes_nothing();
     }
 
+    fn output_files(&self, label: &str) -> Vec<String> {
+        let stem = stem_of(label);
+        std::iter::once(format!("{stem}.csv"))
+            .chain(self.plot.file(&stem))
+            .collect()
+    }
+
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {
         let path = dir.join(format!("{}.csv", stem(log)));
         write_csv(&path, log).map_err(|e| format!("cannot write {}: {e}", path.display()))?;
@@ -654,6 +677,13 @@ impl Block for Plot3d {
     fn kernel(&self, k: &mut KernelBuilder<'_>) {
         // Nothing to compute: the engine logs the inputs.
         k.computes_nothing();
+    }
+
+    fn output_files(&self, label: &str) -> Vec<String> {
+        let stem = stem_of(label);
+        std::iter::once(format!("{stem}.csv"))
+            .chain(self.plot.file(&stem))
+            .collect()
     }
 
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {
@@ -738,6 +768,15 @@ impl Block for ToFile {
     fn kernel(&self, k: &mut KernelBuilder<'_>) {
         // Nothing to compute: the engine logs the inputs.
         k.computes_nothing();
+    }
+
+    fn output_files(&self, label: &str) -> Vec<String> {
+        let ext = if self.mat { "mat" } else { "csv" };
+        vec![
+            self.file
+                .clone()
+                .unwrap_or_else(|| format!("{}.{ext}", stem_of(label))),
+        ]
     }
 
     fn save(&self, log: &BlockLog<'_>, dir: &Path) -> Result<Vec<PathBuf>, String> {

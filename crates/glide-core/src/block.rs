@@ -607,6 +607,13 @@ pub trait Block: Send + Sync + fmt::Debug {
         Vec::new()
     }
 
+    /// The names of the files [`Block::save`] writes into the output directory for a block named
+    /// `label`, known before the run so a front end can refuse two blocks that would write one file, or a
+    /// block file named like one the front end writes itself. The default writes none.
+    fn output_files(&self, _label: &str) -> Vec<String> {
+        Vec::new()
+    }
+
     /// Writes the block's results (for sinks: its logged inputs) into `dir`, returning the files written.
     /// Called by the front end after a run, also after a failed one.
     fn save(&self, _log: &BlockLog<'_>, _dir: &Path) -> Result<Vec<PathBuf>, String> {

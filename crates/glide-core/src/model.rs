@@ -224,6 +224,19 @@ impl Model {
         self.slots.iter().position(|s| s.name == name)
     }
 
+    /// Every block's output files (`Block::output_files`): `(block name, file name)`, blocks in order.
+    pub fn output_files(&self) -> Vec<(&str, String)> {
+        self.slots
+            .iter()
+            .flat_map(|s| {
+                s.block
+                    .output_files(&s.name)
+                    .into_iter()
+                    .map(move |f| (s.name.as_str(), f))
+            })
+            .collect()
+    }
+
     /// Description of block `i`.
     pub fn block(&self, i: usize) -> BlockInfo<'_> {
         let s = &self.slots[i];
