@@ -547,3 +547,18 @@ fn sinks_writing_one_file_are_refused_before_the_run() {
         assert!(!out.join("summary.json").exists(), "{sinks}: the run ran");
     }
 }
+
+/// The Isoglide3's dynamics at a pose where a leg folds (leg 2's reach is zero at (0.05, −0.02, 0): its
+/// margin |sin(θ22 − θ21)| is 0, as `glide ig3 ik` shows) are not defined: refused naming the leg and the
+/// margin (exit 2), where they were printed as numbers (a mass matrix with a zero column).
+#[test]
+fn dynamics_at_a_singular_pose_are_refused() {
+    let o = glide(&["ig3", "dynamics", "--pose", "0.05", "-0.02", "0"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(e.contains("singular for leg 2 (margin 0.000000"), "{e}");
+    assert!(String::from_utf8_lossy(&o.stdout).is_empty());
+    // A regular pose of the paper's circle still answers.
+    let o = glide(&["ig3", "dynamics", "--pose", "0.5", "0.25", "0.35"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}

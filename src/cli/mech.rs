@@ -57,6 +57,9 @@ struct Report {
     energy: (f64, f64),
 }
 
+/// Below this conditioning a configuration counts as singular (the `Mechanism` block's `singular_warn`).
+const SINGULAR_WARN: f64 = 5e-3;
+
 fn evaluate(m: &Mechanism, u: &[f64], ud: &[f64], tau: &[f64]) -> Result<Report, String> {
     let mut d = Data::new(m);
     let guess: Vec<f64> = m.dependent().iter().map(|&k| m.q0()[k]).collect();
@@ -197,6 +200,7 @@ pub fn inspect(
             "redundant": diag.redundant,
             "singular_values": diag.singular_values,
             "condition": r.condition,
+            "singular": r.condition < SINGULAR_WARN,
             "residual": r.residual,
             "joints": joint_names,
             "q": r.q,
@@ -248,6 +252,13 @@ pub fn inspect(
         r.condition,
         r.residual
     );
+    if r.condition < SINGULAR_WARN {
+        eprintln!(
+            "warning: the configuration is singular or close to it (conditioning {:.3e} < {SINGULAR_WARN:e}): \
+             the loop closure barely determines the dependent coordinates, and the dynamics below are not reliable",
+            r.condition
+        );
+    }
     outln!();
     outln!("{:<16} {:>16} {:>16} {:>16}", "joint", "q", "qd", "qdd");
     for (i, n) in joint_names.iter().enumerate() {
@@ -328,6 +339,20 @@ pub fn ig3_dynamics(
         .any(|x| !x.is_finite())
     {
         return bad("--pose, --vel, --force and --accel must be finite");
+    }
+    // A leg at (or near) its singular configuration: the links fold, the mass matrix in P loses rank and
+    // the forces are not defined. Refused, naming the leg and its margin |sin(θi2 − θi1)|.
+    if let Some((leg, margin)) = glide_ig3::kinematics::margins(r, pose)
+        .iter()
+        .enumerate()
+        .filter_map(|(i, m)| m.map(|m| (i + 1, m)))
+        .find(|&(_, m)| m < SINGULAR_WARN)
+    {
+        return bad(format!(
+            "the pose ({}, {}, {}) is singular for leg {leg} (margin {margin:.6} < {SINGULAR_WARN}): the mass \
+             matrix and the forces are not defined there; `glide ig3 ik` shows every leg's margin",
+            pose[0], pose[1], pose[2]
+        ));
     }
     let (m, ord) = match ig3_mech(r, pose) {
         Ok(v) => v,
