@@ -562,3 +562,40 @@ fn dynamics_at_a_singular_pose_are_refused() {
     let o = glide(&["ig3", "dynamics", "--pose", "0.5", "0.25", "0.35"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
 }
+
+/// A shape that cannot be drawn (a negative radius, a NaN point) is refused when the mechanism is loaded,
+/// naming the body and the shape, not later when its animation is written.
+#[test]
+fn invalid_geometry_is_refused_at_load() {
+    let d = dir("geometry");
+    for (shape, why) in [
+        ("Sphere(radius: -0.1)", "finite, positive radius"),
+        (
+            "Cylinder(radius: 0.01, from: (0, 0, 0), to: (0, 0, 0))",
+            "two different finite end points",
+        ),
+        ("Box(size: (0.1, 0.0, 0.1))", "positive edge lengths"),
+        (
+            "Points([(0, 0, 0), (1, NaN, 0)])",
+            "every point must be finite",
+        ),
+    ] {
+        let m = d.join("m.mech.ron");
+        std::fs::write(
+            &m,
+            format!(
+                "Mechanism(name: \"m\", gravity: (0, 0, -9.81), bodies: [\n  Body(name: \"b\", mass: 1.0, \
+                 com: (0, 0, 0), inertia: Diagonal(0.1, 0.1, 0.1), geometry: [{shape}])],\n  joints: \
+                 [Joint(name: \"j\", type: Revolute, parent: \"ground\", child: \"b\", axis: (0, 1, 0))])\n"
+            ),
+        )
+        .unwrap();
+        let o = glide(&["mech", "inspect", m.to_str().unwrap()]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{shape}: {e}");
+        assert!(
+            e.contains("body `b`") && e.contains("shape 0") && e.contains(why),
+            "{shape}: {e}"
+        );
+    }
+}

@@ -7,7 +7,7 @@ use nalgebra::SymmetricEigen;
 use super::{Locate, PartInitials, finite3, v3};
 use crate::error::{Location, MechError};
 use crate::model::{Body, Frame, Joint, M3, V3, has_axis, has_coord, is_compound, primitives, rpy};
-use crate::spec::{Actuation, JointKind, MechanismSpec};
+use crate::spec::{Actuation, Geometry, JointKind, MechanismSpec};
 
 /// Refuses a gravity vector that is not finite.
 pub(super) fn check_gravity(spec: &MechanismSpec, at: &Locate<'_>) -> Result<(), MechError> {
@@ -120,6 +120,10 @@ pub(super) fn check_bodies(spec: &MechanismSpec, at: &Locate<'_>) -> Result<Vec<
                     p: v3(f.origin),
                 },
             ));
+        }
+        for (k, g) in b.geometry.iter().enumerate() {
+            check_geometry(g)
+                .map_err(|m| body_err(i, Some("geometry"), format!("shape {k}: {m}")))?;
         }
         bodies.push(Body {
             name: b.name.clone(),
@@ -406,6 +410,59 @@ pub(super) fn check_joints(
         axis2s,
         part_initials,
     })
+}
+
+/// Refuses a shape that cannot be drawn: a size or radius that is not finite and positive, a point or
+/// centre that is not finite, a cylinder of zero length, an empty point cloud (checked when the mechanism
+/// is loaded, not when its animation is written).
+fn check_geometry(g: &Geometry) -> Result<(), String> {
+    let finite = |p: &[f64; 3]| p.iter().all(|x| x.is_finite());
+    let positive = |x: f64| x.is_finite() && x > 0.0;
+    match g {
+        Geometry::Box { size, center } => {
+            if !size.iter().all(|&x| positive(x)) {
+                return Err(format!(
+                    "a box needs finite, positive edge lengths, got {size:?}"
+                ));
+            }
+            if !finite(center) {
+                return Err(format!("the box's centre must be finite, got {center:?}"));
+            }
+        }
+        Geometry::Cylinder { radius, from, to } => {
+            if !positive(*radius) {
+                return Err(format!(
+                    "a cylinder needs a finite, positive radius, got {radius}"
+                ));
+            }
+            if !finite(from) || !finite(to) || from == to {
+                return Err(format!(
+                    "a cylinder needs two different finite end points, got {from:?} and {to:?}"
+                ));
+            }
+        }
+        Geometry::Sphere { radius, center } => {
+            if !positive(*radius) {
+                return Err(format!(
+                    "a sphere needs a finite, positive radius, got {radius}"
+                ));
+            }
+            if !finite(center) {
+                return Err(format!(
+                    "the sphere's centre must be finite, got {center:?}"
+                ));
+            }
+        }
+        Geometry::Points(points) => {
+            if points.is_empty() {
+                return Err("a point cloud needs at least one point".into());
+            }
+            if let Some(p) = points.iter().find(|p| !finite(p)) {
+                return Err(format!("every point must be finite, got {p:?}"));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// Refuses an inertia matrix that is not finite, symmetric and positive definite, or whose principal
