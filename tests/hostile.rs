@@ -33,25 +33,10 @@ fn a_closed_stdout_pipe_ends_the_output_without_a_panic() {
         &["blocks", "--markdown"],
         &["graph", "diagrams/isoglide3_circle.ron"],
     ] {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_glide"))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
-            .args(args)
-            .stdout(Stdio::piped())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        // Close the reading end before the child writes (it is still starting up).
-        drop(child.stdout.take());
-        let mut err = String::new();
-        child
-            .stderr
-            .take()
-            .unwrap()
-            .read_to_string(&mut err)
-            .unwrap();
-        let status = child.wait().unwrap();
+        // The reading end is closed before the child writes (it is still starting up).
+        let (code, err) = run_within(args, true);
         assert!(!err.contains("panicked"), "{args:?}: {err}");
-        assert_eq!(status.code(), Some(0), "{args:?}: {err}");
+        assert_eq!(code, Some(0), "{args:?}: {err}");
     }
 }
 
@@ -375,26 +360,37 @@ fn error_output_is_bounded() {
     assert!(e.len() < 100_000, "{} bytes of errors", e.len());
 }
 
-/// Runs glide, killing it after 20 s (a hang is a failure, not a stuck test).
+/// Runs glide, killing it after 20 s (a hang is a failure, not a stuck test); gives its exit code and
+/// stderr.
 fn glide_within(args: &[&str]) -> (Option<i32>, String) {
+    run_within(args, false)
+}
+
+/// [`glide_within`], with stdout a pipe whose reading end is closed at once when `closed_stdout`.
+fn run_within(args: &[&str], closed_stdout: bool) -> (Option<i32>, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_glide"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(args)
-        .stdout(Stdio::null())
+        .stdout(if closed_stdout {
+            Stdio::piped()
+        } else {
+            Stdio::null()
+        })
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
+    drop(child.stdout.take());
+    // Stderr is read on its own thread, so a child that fills the pipe still finishes.
+    let mut stderr = child.stderr.take().unwrap();
+    let reader = std::thread::spawn(move || {
+        let mut err = String::new();
+        stderr.read_to_string(&mut err).unwrap();
+        err
+    });
     let t = std::time::Instant::now();
     loop {
         if let Some(status) = child.try_wait().unwrap() {
-            let mut err = String::new();
-            child
-                .stderr
-                .take()
-                .unwrap()
-                .read_to_string(&mut err)
-                .unwrap();
-            return (status.code(), err);
+            return (status.code(), reader.join().unwrap());
         }
         if t.elapsed().as_secs() > 20 {
             child.kill().unwrap();
