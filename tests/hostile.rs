@@ -332,6 +332,44 @@ fn deep_nesting_is_an_error_not_a_stack_overflow() {
     }
 }
 
+/// Thirty files of about 300 bytes, each including the next twice, flatten to 2^29 blocks: the size is
+/// counted before anything is expanded, so the refusal is immediate (the count 2^29 is the product of the
+/// thirty doublings, worked out by hand; it took minutes and gigabytes before).
+#[test]
+fn subsystems_that_expand_to_too_many_blocks_are_refused_at_once() {
+    let d = dir("expand");
+    for k in 0..30 {
+        let body = if k == 29 {
+            r#"Diagram(blocks: {"u": Inport(index: 1), "y": Outport(index: 1)}, connections: [("u", "y")])"#
+                .to_string()
+        } else {
+            format!(
+                r#"Diagram(blocks: {{"u": Inport(index: 1), "a": Subsystem(file: "s{n}.ron"),
+                   "b": Subsystem(file: "s{n}.ron"), "y": Outport(index: 1)}},
+                   connections: [("u", "a"), ("a", "b"), ("b", "y")])"#,
+                n = k + 1
+            )
+        };
+        std::fs::write(d.join(format!("s{k}.ron")), body).unwrap();
+    }
+    let top = d.join("top.ron");
+    std::fs::write(
+        &top,
+        r#"Diagram(blocks: {"c": Constant(value: 1.0), "s": Subsystem(file: "s0.ron"), "o": Scope()},
+           connections: [("c", "s"), ("s", "o")])"#,
+    )
+    .unwrap();
+    let (code, e) = glide_within(&["check", top.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{e}");
+    // Each level holds Inport + 2 x next + Outport; the innermost 2 blocks: 2 * 2^29 + 2 * (2^29 - 1) blocks.
+    let want: u64 = 2 * (1 << 29) + 2 * ((1 << 29) - 1);
+    assert!(
+        e.contains(&format!("expands to {want} blocks")) && e.contains("at most 1000000"),
+        "{e}"
+    );
+    assert!(e.contains("top.ron:1:"), "{e}");
+}
+
 /// 30 000 unconnected inputs are 30 000 problems: the first 50 are shown and the rest counted, so the
 /// error output stays small (it was 1.8 GB).
 #[test]

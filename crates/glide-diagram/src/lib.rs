@@ -9,6 +9,7 @@
 
 mod error;
 mod load;
+mod size;
 pub use glide_ron as tree;
 
 pub use error::{Diagnostic, LoadError, Sources};

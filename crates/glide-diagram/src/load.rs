@@ -14,7 +14,7 @@ use crate::error::{Diagnostic, LoadError, Sources};
 use crate::tree::{self, Kind, Node};
 
 /// Deepest subsystem nesting accepted (guards against runaway includes).
-const MAX_DEPTH: usize = 32;
+pub(crate) const MAX_DEPTH: usize = 32;
 
 /// Reserved block types handled by the loader rather than the registry.
 pub const SUBSYSTEM: &str = "Subsystem";
@@ -112,6 +112,7 @@ struct Ctx<'r> {
     logs: Vec<(Endpoint, usize, Span)>,
     overrides: Vec<Override>,
     replacements: Vec<Replacement>,
+    sizes: crate::size::Sizes,
 }
 
 /// One scope while flattening: a file and its prefix.
@@ -272,6 +273,7 @@ fn load_source(
         logs: Vec::new(),
         overrides: Vec::new(),
         replacements: Vec::new(),
+        sizes: Default::default(),
     };
     let file = ctx.sources.add(name.clone(), text);
     parse_overrides(&mut ctx, &opts.overrides);
@@ -1025,6 +1027,7 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                             logs: Vec::new(),
                             overrides: Vec::new(),
                             replacements: Vec::new(),
+                            sizes: Default::default(),
                         };
                         to_value(&mut tmp, f, &v)
                     };
@@ -1227,6 +1230,30 @@ fn subsystem(
             .block(full),
         );
         return None;
+    }
+    if sc.prefix.is_empty() {
+        // Counted before anything is expanded: the nested ones are inside this count.
+        let n = ctx.sizes.of_file(&path, 1);
+        ctx.sizes.total = ctx.sizes.total.saturating_add(n);
+        if ctx.sizes.total > crate::size::MAX_FLAT_BLOCKS {
+            ctx.diags.push(
+                Diagnostic::new(
+                    file,
+                    fnode.span,
+                    format!(
+                        "subsystem `{name}` (`{rel}`) expands to {n} blocks{}; a diagram may flatten to at most {}",
+                        if ctx.sizes.total > n {
+                            format!(" ({} with the subsystems before it)", ctx.sizes.total)
+                        } else {
+                            String::new()
+                        },
+                        crate::size::MAX_FLAT_BLOCKS,
+                    ),
+                )
+                .block(full),
+            );
+            return None;
+        }
     }
     let text = match tree::read_text(&path, tree::MAX_FILE_BYTES) {
         Ok(t) => t,
