@@ -10,12 +10,12 @@ use serde_json::{Value, json};
 mod common;
 use common::start_server as start;
 
-/// (status code, body) of one request.
+/// (status code, body) of one request as the control page sends it (its own `Host` and `Origin`).
 fn request(port: u16, method: &str, path: &str, body: &str) -> (u16, Vec<u8>) {
     let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
     write!(
         s,
-        "{method} {path} HTTP/1.1\r\nHost: x\r\nContent-Length: {}\r\n\r\n{body}",
+        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nOrigin: http://127.0.0.1:{port}\r\nContent-Length: {}\r\n\r\n{body}",
         body.len()
     )
     .unwrap();
@@ -106,22 +106,25 @@ fn ik_answers_are_the_cli_s_and_bad_requests_get_reasons() {
         ),
     ] {
         let (code, text) = request(s.1, "POST", "/api/run", body);
-        assert_eq!(code, 200);
+        assert_eq!(code, 400);
         let r: Value = serde_json::from_slice(&text).unwrap();
         assert_eq!(r["ok"], false, "{body}");
         assert!(r["errors"].as_str().unwrap().contains(msg), "{body}: {r}");
     }
-    // A parameter the diagram's block does not have: the loader's own message, with its position.
-    let (_, text) = request(
+    // A parameter the diagram does not offer is refused before anything runs, naming those it offers.
+    let (code, text) = request(
         s.1,
         "POST",
         "/api/run",
         r#"{"diagram": "isoglide3_circle.ron", "params": {"pid.q": 1}, "stop_time": 0.1}"#,
     );
     let r: Value = serde_json::from_slice(&text).unwrap();
-    assert_eq!(r["ok"], false);
-    assert_eq!(r["exit_code"], 2);
-    assert!(r["errors"].as_str().unwrap().contains("--set:1:"), "{r}");
+    assert_eq!((code, &r["ok"]), (400, &json!(false)));
+    let e = r["errors"].as_str().unwrap();
+    assert!(
+        e.contains("`pid.q` is not a tunable parameter") && e.contains("pid.p"),
+        "{r}"
+    );
 
     assert_eq!(request(s.1, "GET", "/runs/1/../../etc/passwd", "").0, 404);
     assert_eq!(request(s.1, "GET", "/runs/x/metrics.json", "").0, 404);

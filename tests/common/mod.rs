@@ -11,6 +11,22 @@ pub struct Server(
     #[allow(dead_code)] BufReader<std::process::ChildStdout>,
 );
 
+impl Server {
+    /// The directory the server writes its runs under (its second line of output).
+    #[allow(dead_code)]
+    pub fn runs_dir(&mut self) -> std::path::PathBuf {
+        let mut line = String::new();
+        self.2.read_line(&mut line).unwrap();
+        let p = line
+            .trim()
+            .strip_prefix("(runs are written under ")
+            .and_then(|l| l.split_once(';'))
+            .map(|(p, _)| p)
+            .unwrap_or_else(|| panic!("no runs directory in `{line}`"));
+        p.into()
+    }
+}
+
 impl Drop for Server {
     fn drop(&mut self) {
         let _ = Command::new("kill")
@@ -29,9 +45,15 @@ impl Drop for Server {
 
 /// Starts the server from the project root; its first line gives the port.
 pub fn start_server() -> Server {
+    start_server_with(&[])
+}
+
+/// Starts the server from the project root with further options.
+pub fn start_server_with(extra: &[&str]) -> Server {
     let mut child = Command::new(env!("CARGO_BIN_EXE_glide"))
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .args(["serve", "--port", "0"])
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::null())
         .spawn()

@@ -100,7 +100,7 @@
     $('run-status').textContent = 'running…';
     $('run-button').disabled = true;
     $('run-error').classList.add('hidden');
-    fetch('/api/run', { method: 'POST', headers: { 'Content-Type': 'application/json' }, body: JSON.stringify(body) })
+    fetch('/api/run', { method: 'POST', headers: { 'Content-Type': 'application/json', 'X-Glide-Token': document.querySelector('meta[name=glide-token]').content }, body: JSON.stringify(body) })
       .then(function (r) { return r.json(); })
       .then(function (r) {
         window.glideControl.lastRun = r;
