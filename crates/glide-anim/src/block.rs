@@ -3,7 +3,7 @@
 //! self-contained `<name>.html`, and on request a glTF file and a PNG still.
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use glide_core::kernel::KernelBuilder;
@@ -253,14 +253,14 @@ impl Block for Animation {
 }
 
 /// The log as CSV at the animation's frame rate (rows at least `interval` apart, the last always kept):
-/// `time`, then the logged columns.
-fn write_log(path: &Path, log: &BlockLog<'_>, interval: f64) -> std::io::Result<()> {
-    let mut w = BufWriter::new(File::create(path)?);
-    write!(w, "time")?;
-    for n in log.names {
-        write!(w, ",{n}")?;
-    }
-    writeln!(w)?;
+/// `time`, then the logged columns. Numbers in Rust's shortest round-trip form (`{}`), which
+/// `glide animate` reads back to the same bits.
+fn write_log(path: &Path, log: &BlockLog<'_>, interval: f64) -> Result<(), csv::Error> {
+    let mut w = csv::Writer::from_writer(BufWriter::new(File::create(path)?));
+    let mut rec: Vec<String> = Vec::with_capacity(log.names.len() + 1);
+    rec.push("time".into());
+    rec.extend(log.names.iter().cloned());
+    w.write_record(&rec)?;
     let mut last = f64::NEG_INFINITY;
     for i in 0..log.len() {
         let t = log.time[i];
@@ -268,11 +268,11 @@ fn write_log(path: &Path, log: &BlockLog<'_>, interval: f64) -> std::io::Result<
             continue;
         }
         last = t;
-        write!(w, "{t}")?;
-        for v in log.row(i) {
-            write!(w, ",{v}")?;
-        }
-        writeln!(w)?;
+        rec.clear();
+        rec.push(t.to_string());
+        rec.extend(log.row(i).iter().map(f64::to_string));
+        w.write_record(&rec)?;
     }
-    w.flush()
+    w.flush()?;
+    Ok(())
 }

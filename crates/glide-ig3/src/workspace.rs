@@ -2,7 +2,7 @@
 //! threshold, computed in parallel (rayon); volume, bounding box, a CSV point cloud, PNG margin maps; and an
 //! independent semi-analytic volume for checking convergence.
 
-use std::io::{BufWriter, Write};
+use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
@@ -106,22 +106,25 @@ impl Workspace {
         any.then_some((lo, hi))
     }
 
-    /// Writes `x,y,z,min_margin` for every workspace cell.
-    pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
-        let mut w = BufWriter::new(std::fs::File::create(path)?);
-        writeln!(w, "x,y,z,min_margin")?;
+    /// Writes `x,y,z,min_margin` for every workspace cell, six decimals each.
+    pub fn write_csv(&self, path: &Path) -> Result<(), csv::Error> {
+        let mut w = csv::Writer::from_writer(BufWriter::new(std::fs::File::create(path)?));
+        w.write_record(["x", "y", "z", "min_margin"])?;
         for k in 0..self.n[2] {
             for j in 0..self.n[1] {
                 for i in 0..self.n[0] {
                     let m = self.margin[(k * self.n[1] + j) * self.n[0] + i];
                     if self.inside(m) {
                         let p = self.point(i, j, k);
-                        writeln!(w, "{:.6},{:.6},{:.6},{:.6}", p[0], p[1], p[2], m)?;
+                        w.write_record(
+                            [p[0], p[1], p[2], f64::from(m)].map(|v| format!("{v:.6}")),
+                        )?;
                     }
                 }
             }
         }
-        w.flush()
+        w.flush()?;
+        Ok(())
     }
 
     /// Writes PNG margin maps of the three coordinate planes through `at` (colour = minimum margin over
