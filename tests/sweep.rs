@@ -310,12 +310,23 @@ fn a_sweep_file_is_known_by_its_top_level_name_and_a_command_line_seed_of_0_wins
     assert_eq!(seed_of(&["--seed", "5"], "plan-five"), "5");
 }
 
-/// Ctrl-C (SIGINT) stops a sweep cleanly: exit code 130, and every case that finished is in the summary with
-/// exactly the row an uninterrupted sweep of the same values writes (the second, independent run).
+/// Ctrl-C (SIGINT) stops a sweep cleanly at any `--jobs` (one worker, and 100 000 asked for, which is
+/// capped at the cores): exit code 130, and every case that finished is in the summary with exactly the
+/// row an uninterrupted sweep of the same values writes (the second, independent run).
 #[cfg(unix)]
 #[test]
 fn ctrl_c_keeps_every_finished_row() {
-    let (a, b) = (dir("int"), dir("int-check"));
+    for jobs in ["1", "100000"] {
+        ctrl_c_keeps_every_finished_row_with(jobs);
+    }
+}
+
+#[cfg(unix)]
+fn ctrl_c_keeps_every_finished_row_with(jobs: &str) {
+    let (a, b) = (
+        dir(&format!("int-{jobs}")),
+        dir(&format!("int-check-{jobs}")),
+    );
     // 2000 cases of ~10 ms each: far more than finish before the signal.
     let child = Command::new(env!("CARGO_BIN_EXE_glide"))
         .args([
@@ -328,7 +339,7 @@ fn ctrl_c_keeps_every_finished_row() {
             "--metric",
             "peak=max(abs(u.y))",
             "--jobs",
-            "1",
+            jobs,
             "--out",
             a.to_str().unwrap(),
         ])
@@ -349,7 +360,7 @@ fn ctrl_c_keeps_every_finished_row() {
     let rows: Vec<&str> = text.lines().skip(1).collect();
     assert!(
         !rows.is_empty() && rows.len() < 2000,
-        "{} rows kept",
+        "{} rows kept with --jobs {jobs}",
         rows.len()
     );
     // Rerun exactly the finished cases' values, uninterrupted, and compare everything but the case index.
