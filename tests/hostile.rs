@@ -398,6 +398,32 @@ fn error_output_is_bounded() {
     assert!(e.len() < 100_000, "{} bytes of errors", e.len());
 }
 
+/// A 100 000-block chain: `glide check` and `glide graph` are linear in the blocks and finish in seconds
+/// (`graph` was quadratic: 14 s for 40 000 blocks, over a minute for 100 000, in a release build). The
+/// 20 s guard is a hang guard, five times the debug build's time, not a benchmark.
+#[test]
+fn check_and_graph_of_100000_blocks_finish() {
+    let d = dir("chain");
+    let f = d.join("chain.ron");
+    let n = 100_000;
+    let mut text = String::from(
+        "Diagram(stop_time: 0.1, blocks: {\"c\": Constant(value: 1.0), \"s\": Scope()",
+    );
+    for i in 0..n {
+        text.push_str(&format!(", \"g{i}\": Gain(k: 1.0)"));
+    }
+    text.push_str("}, connections: [(\"c\", \"g0\")");
+    for i in 1..n {
+        text.push_str(&format!(", (\"g{}\", \"g{i}\")", i - 1));
+    }
+    text.push_str(&format!(", (\"g{}\", \"s\")])", n - 1));
+    std::fs::write(&f, text).unwrap();
+    for cmd in ["check", "graph"] {
+        let (code, e) = glide_within(&[cmd, f.to_str().unwrap()]);
+        assert_eq!(code, Some(0), "glide {cmd}: {e}");
+    }
+}
+
 /// Runs glide, killing it after 20 s (a hang is a failure, not a stuck test); gives its exit code and
 /// stderr.
 fn glide_within(args: &[&str]) -> (Option<i32>, String) {
