@@ -239,6 +239,18 @@ fn a_block_built_through_the_registry_with_an_unknown_parameter_is_an_error() {
         reg.build("Gain", &Params::from_pairs([("k", num(2.0))]))
             .is_ok()
     );
+    // A documented parameter that the other settings leave out says so, instead of "no parameter".
+    let line = Params::from_pairs([
+        ("from", row(&[0.5, 0.3, 0.3])),
+        ("to", row(&[0.6, 0.4, 0.3])),
+        ("fraction", num(0.3)),
+    ]);
+    let e = reg.build("Line", &line).expect_err("refused").to_string();
+    assert!(
+        e.contains("`fraction` does not apply with the other settings")
+            && e.contains("trapezoidal"),
+        "{e}"
+    );
     let e = reg.build("Gian", &p).expect_err("refused").to_string();
     assert!(e.contains("did you mean `Gain`"), "{e}");
 }
@@ -312,4 +324,102 @@ fn run_set_and_sweep_param_take_the_documented_name() {
         .collect();
     assert_eq!(rms[0], 0.0, "{summary}");
     assert!((rms[1] * rms[1] / 40.0 - 1.0).abs() < 0.2, "{summary}");
+}
+
+/// A documented default written as a literal (a number, `inf`, `true`/`false`, a quoted string, a list of
+/// numbers), as the value a block gets when it is given explicitly; `None` for descriptions such as
+/// `from robot` or `required`.
+fn literal(text: &str) -> Option<ParamValue> {
+    let t = text.trim();
+    if let Ok(v) = t.parse::<f64>() {
+        return Some(num(v));
+    }
+    match t {
+        "true" => return Some(ParamValue::Bool(true)),
+        "false" => return Some(ParamValue::Bool(false)),
+        _ => {}
+    }
+    if let Some(inner) = t.strip_prefix('"').and_then(|r| r.strip_suffix('"')) {
+        return (!inner.contains(['"', '<'])).then(|| s(inner));
+    }
+    let inner = t
+        .strip_prefix('[')
+        .and_then(|r| r.strip_suffix(']'))
+        .or_else(|| t.strip_prefix('(').and_then(|r| r.strip_suffix(')')))?;
+    let items: Option<Vec<f64>> = inner
+        .split(',')
+        .map(str::trim)
+        .filter(|x| !x.is_empty())
+        .map(|x| x.parse().ok())
+        .collect();
+    items.map(|v| row(&v))
+}
+
+/// The setting a parameter needs to apply at all (documented with it): a trapezoidal profile's `fraction`,
+/// a discrete PID's integration methods.
+fn applies_with(ty: &str, param: &str) -> Vec<(&'static str, ParamValue)> {
+    match (ty, param) {
+        ("Line", "fraction") => vec![("profile", s("trapezoidal"))],
+        ("PID", "integrator_method" | "filter_method") => vec![("sample_time", num(0.01))],
+        _ => vec![],
+    }
+}
+
+/// The documented default is the factory's: a block built with a parameter left out is the block built
+/// with it set to the default its documentation states (compared by the blocks' full debug form), for
+/// every documented parameter whose default is a literal. This is the second, independent reading of each
+/// default: the documentation's text against the factory's code.
+#[test]
+fn every_documented_default_is_the_factory_s_default() {
+    let reg: Registry = glide::registry().unwrap();
+    let dir = std::env::temp_dir().join(format!("glide-defaults-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let csv = dir.join("signal.csv");
+    std::fs::write(&csv, "time,y\n0,0\n1,1\n").unwrap();
+    let (mut problems, mut compared) = (Vec::new(), 0);
+    for t in reg.types() {
+        if matches!(t.name.as_str(), "Subsystem" | "Inport" | "Outport") {
+            continue;
+        }
+        let base = example(&t.name, &csv);
+        let Ok(without) = reg.build(&t.name, &Params::from_pairs(base.clone())) else {
+            problems.push(format!("{}: cannot be built from its example", t.name));
+            continue;
+        };
+        for p in &t.doc.params {
+            if base.iter().any(|(n, _)| *n == p.name) {
+                continue;
+            }
+            let Some(v) = literal(p.default) else {
+                continue;
+            };
+            // A parameter that applies only with another setting is compared with that setting on.
+            let mut base = base.clone();
+            base.extend(applies_with(&t.name, p.name));
+            let Ok(without) = reg.build(&t.name, &Params::from_pairs(base.clone())) else {
+                problems.push(format!("{}: cannot be built for `{}`", t.name, p.name));
+                continue;
+            };
+            let mut given = base.clone();
+            given.push((p.name, v));
+            compared += 1;
+            match reg.build(&t.name, &Params::from_pairs(given)) {
+                Ok(with) if format!("{with:?}") == format!("{without:?}") => {}
+                Ok(with) => problems.push(format!(
+                    "{}: `{}` documented as {} but the factory's default differs:\n  left out: {without:?}\n  given:    {with:?}",
+                    t.name, p.name, p.default
+                )),
+                Err(e) => problems.push(format!(
+                    "{}: `{}` documented as {} is refused when given: {e}",
+                    t.name, p.name, p.default
+                )),
+            }
+        }
+    }
+    assert!(compared > 100, "only {compared} defaults compared");
+    assert!(
+        problems.is_empty(),
+        "{compared} compared\n{}",
+        problems.join("\n")
+    );
 }

@@ -350,19 +350,22 @@ fn tf_from(p: &Params, default_den: &[f64]) -> Result<Lti, ParamError> {
         };
         ParamError::param(which, p.span(which), m)
     })?;
-    let x0 = p.vector_or("initial", &[0.0])?;
-    sys.x0 = match x0.len() {
-        1 => vec![x0[0]; sys.n],
-        k if k == sys.n => x0,
-        k => {
-            return Err(ParamError::param(
-                "initial",
-                p.span("initial"),
-                format!("must have 1 or {} values, got {k}", sys.n),
-            ));
-        }
-    };
+    sys.x0 = initial_state(p, sys.n)?;
     Ok(sys)
+}
+
+/// The `initial` state of an `n`-state transfer function: one value for every state, or `n` values.
+fn initial_state(p: &Params, n: usize) -> Result<Vec<f64>, ParamError> {
+    let x0 = p.vector_or("initial", &[0.0])?;
+    match x0.len() {
+        1 => Ok(vec![x0[0]; n]),
+        k if k == n => Ok(x0),
+        k => Err(ParamError::param(
+            "initial",
+            p.span("initial"),
+            format!("must have 1 or {n} values, got {k}"),
+        )),
+    }
 }
 
 pub(crate) fn build_state_space(p: &Params) -> Result<Box<dyn Block>, ParamError> {
@@ -418,12 +421,19 @@ pub(crate) fn build_discrete_filter(p: &Params) -> Result<Box<dyn Block>, ParamE
             "the first denominator coefficient (of z^0) must be nonzero",
         ));
     }
+    if num.iter().chain(&den).any(|v| !v.is_finite()) {
+        return Err(ParamError::param(
+            "num",
+            p.span("num"),
+            "coefficients must be finite",
+        ));
+    }
     let len = num.len().max(den.len());
     num.resize(len, 0.0);
     den.resize(len, 0.0);
     let mut sys =
         Lti::from_tf(&num, &den).map_err(|m| ParamError::param("den", p.span("den"), m))?;
-    sys.x0 = vec![0.0; sys.n];
+    sys.x0 = initial_state(p, sys.n)?;
     Ok(Box::new(LtiBlock {
         sys,
         sample_time: Some(discrete_time(p)?),

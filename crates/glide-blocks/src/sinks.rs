@@ -74,7 +74,12 @@ impl PlotOptions {
             labels: [
                 label("xlabel", labels[0])?,
                 label("ylabel", labels[1])?,
-                label("zlabel", labels[2])?,
+                // Only a plot with a z axis takes a z label.
+                if labels[2].is_empty() {
+                    String::new()
+                } else {
+                    label("zlabel", labels[2])?
+                },
             ],
             size: (size("width", 800)?, size("height", 500)?),
             legend: p.strings("legend")?,
@@ -133,8 +138,10 @@ impl PlotOptions {
     }
 }
 
-fn plot_param_docs(default: &'static str) -> Vec<ParamDoc> {
-    vec![
+/// The plot parameters' documentation: the default format and the axis labels' defaults as written
+/// (quoted), the z label only for a plot with a z axis.
+fn plot_param_docs(default: &'static str, labels: [&'static str; 3]) -> Vec<ParamDoc> {
+    let mut docs = vec![
         ParamDoc {
             name: "plot",
             kind: "string",
@@ -152,14 +159,14 @@ fn plot_param_docs(default: &'static str) -> Vec<ParamDoc> {
         ParamDoc {
             name: "xlabel",
             kind: "string",
-            default: "see summary",
+            default: labels[0],
             units: "",
             meaning: "x axis label",
         },
         ParamDoc {
             name: "ylabel",
             kind: "string",
-            default: "\"\"",
+            default: labels[1],
             units: "",
             meaning: "y axis label",
         },
@@ -184,7 +191,20 @@ fn plot_param_docs(default: &'static str) -> Vec<ParamDoc> {
             units: "px",
             meaning: "plot height",
         },
-    ]
+    ];
+    if labels[2] != "\"\"" {
+        docs.insert(
+            4,
+            ParamDoc {
+                name: "zlabel",
+                kind: "string",
+                default: labels[2],
+                units: "",
+                meaning: "z axis label",
+            },
+        );
+    }
+    docs
 }
 
 fn stem(log: &BlockLog<'_>) -> String {
@@ -303,7 +323,7 @@ pub(crate) fn scope_doc() -> BlockDoc {
             meaning: "CSV file name in the output directory",
         },
     ];
-    params.extend(plot_param_docs("\"png\""));
+    params.extend(plot_param_docs("\"png\"", ["\"time [s]\"", "\"\"", "\"\""]));
     BlockDoc {
         category: "Sinks",
         summary: "Logs its inputs on the output grid and writes them to `<out>/<name>.csv` (a `time` column, then one \
@@ -622,7 +642,7 @@ pub(crate) fn xy_graph_doc() -> BlockDoc {
         category: "Sinks",
         summary: "Plots y against x: one curve per element pair (x[i], y[i]), e.g. a path against its reference \
                   (mux the x and the y signals). Writes `<out>/<name>.png` (or .svg) and the logged columns as CSV.",
-        params: plot_param_docs("\"png\""),
+        params: plot_param_docs("\"png\"", ["\"x\"", "\"y\"", "\"\""]),
         inputs: vec![
             PortDoc {
                 name: "x",
@@ -720,7 +740,7 @@ pub(crate) fn plot3d_doc() -> BlockDoc {
         category: "Sinks",
         summary: "Plots 3D trajectories, z up: the input holds (x, y, z) triples, one curve each. Writes \
                   `<out>/<name>.png` (or .svg) and the logged columns as CSV.",
-        params: plot_param_docs("\"png\""),
+        params: plot_param_docs("\"png\"", ["\"x\"", "\"y\"", "\"z\""]),
         inputs: vec![PortDoc {
             name: "p",
             width: "3 k",

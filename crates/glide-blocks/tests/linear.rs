@@ -234,6 +234,23 @@ fn discrete_blocks_follow_their_difference_equations() {
         &y,
         &(0..5).map(|k| 2.0 - 0.5f64.powi(k)).collect::<Vec<_>>(),
     );
+    // Its state is the previous output: with `initial: 2` (y[-1] = 2) and no input, y[k] = 2 * 0.5^(k+1).
+    let y = discrete_run(
+        block(
+            "DiscreteFilter",
+            vec![
+                ("num", v(&[1.0])),
+                ("den", v(&[1.0, -0.5])),
+                ("initial", n(2.0)),
+                st.clone(),
+            ],
+        ),
+        &[0.0; 5],
+    );
+    close(
+        &y,
+        &(0..5).map(|k| 2.0 * 0.5f64.powi(k + 1)).collect::<Vec<_>>(),
+    );
 }
 
 #[test]

@@ -56,8 +56,16 @@ pub struct BlockDoc {
 }
 
 impl BlockDoc {
-    /// The error text for a parameter `name` that block type `ty` does not have, listing the ones it has.
+    /// The error text for a parameter `name` that block type `ty` did not use: one it does not have
+    /// (listing the ones it has), or a documented one that the other settings leave out (saying what it
+    /// is for, e.g. a trapezoidal profile's `fraction` given with the quintic profile).
     pub fn unknown_param(&self, ty: &str, name: &str) -> String {
+        if let Some(d) = self.params.iter().find(|d| d.name == name) {
+            return format!(
+                "{ty}'s `{name}` does not apply with the other settings given ({}: {})",
+                d.name, d.meaning
+            );
+        }
         let known: Vec<&str> = self.params.iter().map(|d| d.name).collect();
         let known = if known.is_empty() {
             "none".to_string()
