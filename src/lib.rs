@@ -24,7 +24,7 @@ pub fn registry() -> Result<Registry, RegistryError> {
     glide_blocks::register(&mut reg)?;
     glide_multibody::block::register(&mut reg)?;
     glide_ig3::blocks::register(&mut reg)?;
-    glide_anim::register(&mut reg, Some(glide_ig3::blocks::mechanism_of))?;
+    glide_anim::register(&mut reg, Some(glide_ig3::blocks::drawn_mechanism))?;
     glide_fmi::register(&mut reg)?;
     for (name, doc) in glide_diagram::builtin_docs() {
         reg.reserve(name, doc)?;

@@ -367,8 +367,9 @@ fn applies_with(ty: &str, param: &str) -> Vec<(&'static str, ParamValue)> {
 
 /// The documented default is the factory's: a block built with a parameter left out is the block built
 /// with it set to the default its documentation states (compared by the blocks' full debug form), for
-/// every documented parameter whose default is a literal. This is the second, independent reading of each
-/// default: the documentation's text against the factory's code.
+/// every documented parameter whose default is a literal. Most factories read those defaults from the
+/// documentation itself (`Params::finite_default` and the like); for the rest (defaults a factory shares
+/// with other code, such as the motor data set) this compares the documentation's text with the code.
 #[test]
 fn every_documented_default_is_the_factory_s_default() {
     let reg: Registry = glide::registry().unwrap();

@@ -165,10 +165,10 @@ fn build(p: &Params, robot: Option<RobotMechanism>) -> Result<Box<dyn Block>, Pa
         }
     };
     let trace = p.string("trace")?.map(str::to_string);
-    let reference = p.bool_or("reference", false)?;
+    let reference = p.bool_default("reference")?;
     let scene = Scene::of_mechanism(&mech, "animation", trace.as_deref(), reference)
         .map_err(|e| ParamError::param("trace", p.span("trace"), e))?;
-    let fps = p.positive_or("fps", 50.0)?;
+    let fps = p.positive_default("fps")?;
     let view = match p.string("view")? {
         None => View::Hull,
         Some(s) => s
@@ -180,8 +180,8 @@ fn build(p: &Params, robot: Option<RobotMechanism>) -> Result<Box<dyn Block>, Pa
         Outputs3d {
             fps,
             view,
-            gltf: p.bool_or("gltf", false)?,
-            png: p.bool_or("png", false)?,
+            gltf: p.bool_default("gltf")?,
+            png: p.bool_default("png")?,
         },
     )))
 }

@@ -240,7 +240,7 @@ fn circle_with(b: Bencher, name: &str, method: Option<glide_core::Method>) {
     glide_blocks::register(&mut reg).expect("register");
     glide_multibody::block::register(&mut reg).expect("register");
     glide_ig3::blocks::register(&mut reg).expect("register");
-    glide_anim::register(&mut reg, Some(glide_ig3::blocks::mechanism_of)).expect("register");
+    glide_anim::register(&mut reg, Some(glide_ig3::blocks::drawn_mechanism)).expect("register");
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../diagrams")
         .join(name);

@@ -17,7 +17,7 @@ fn main() {
     glide_blocks::register(&mut reg).expect("register");
     glide_multibody::block::register(&mut reg).expect("register");
     glide_ig3::blocks::register(&mut reg).expect("register");
-    glide_anim::register(&mut reg, Some(glide_ig3::blocks::mechanism_of)).expect("register");
+    glide_anim::register(&mut reg, Some(glide_ig3::blocks::drawn_mechanism)).expect("register");
     let opts = glide_diagram::LoadOptions::default();
     let (l, mut sim) = match arg("--diagram") {
         Some(path) => {

@@ -602,7 +602,7 @@ pub(crate) fn ideal_actuator_doc() -> BlockDoc {
 
 pub(crate) fn build_ideal_actuator(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     Ok(Box::new(IdealActuator {
-        gain: p.finite_or("gain", 1.0)?,
+        gain: p.finite_default("gain")?,
         limit: force_limit(p)?,
     }))
 }
@@ -661,8 +661,8 @@ pub(crate) fn servo_doc() -> BlockDoc {
 
 pub(crate) fn build_servo(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     Ok(Box::new(FirstOrderServo {
-        gain: p.finite_or("gain", 1.0)?,
-        tau: p.positive_or("tau", 0.005)?,
+        gain: p.finite_default("gain")?,
+        tau: p.positive_default("tau")?,
         limit: force_limit(p)?,
     }))
 }
@@ -711,7 +711,7 @@ fn simple_actuator_doc(
 
 /// The force limit of the simple actuators: > 0, infinite by default.
 fn force_limit(p: &Params) -> Result<f64, ParamError> {
-    let limit = p.number_or("limit", f64::INFINITY)?;
+    let limit = p.number_default("limit")?;
     if limit.is_nan() || limit <= 0.0 {
         return Err(ParamError::param("limit", p.span("limit"), "must be > 0"));
     }

@@ -324,9 +324,9 @@ pub(crate) fn integrator_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_integrator(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let initial = p.vector_or("initial", &[0.0])?;
-    let upper = p.vector_or("upper", &[f64::INFINITY])?;
-    let lower = p.vector_or("lower", &[f64::NEG_INFINITY])?;
+    let initial = p.vector_default("initial")?;
+    let upper = p.vector_default("upper")?;
+    let lower = p.vector_default("lower")?;
     for (n, v) in [("initial", &initial), ("upper", &upper), ("lower", &lower)] {
         if v.is_empty() || v.iter().any(|x| x.is_nan()) {
             return Err(ParamError::param(
@@ -353,13 +353,13 @@ pub(crate) fn build_integrator(p: &Params) -> Result<Box<dyn Block>, ParamError>
             ));
         }
     }
-    let reset = match p.choice("reset", &["none", "rising", "falling", "either"], "none")? {
+    let reset = match p.choice_default("reset", &["none", "rising", "falling", "either"])? {
         "rising" => Reset::Rising,
         "falling" => Reset::Falling,
         "either" => Reset::Either,
         _ => Reset::None,
     };
-    let external_ic = p.choice("ic_source", &["internal", "external"], "internal")? == "external";
+    let external_ic = p.choice_default("ic_source", &["internal", "external"])? == "external";
     if external_ic && reset == Reset::None {
         return Err(ParamError::param(
             "ic_source",
@@ -582,8 +582,8 @@ pub(crate) fn transport_delay_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_transport_delay(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let delay = p.positive_or("delay", 1.0)?;
-    let capacity = p.count_or("buffer", 4096)?;
+    let delay = p.positive_default("delay")?;
+    let capacity = p.count_default("buffer")?;
     if !(2..=10_000_000).contains(&capacity) {
         return Err(ParamError::param(
             "buffer",
@@ -593,7 +593,7 @@ pub(crate) fn build_transport_delay(p: &Params) -> Result<Box<dyn Block>, ParamE
     }
     Ok(Box::new(TransportDelay {
         delay,
-        initial: p.finite_or("initial", 0.0)?,
+        initial: p.finite_default("initial")?,
         capacity,
     }))
 }

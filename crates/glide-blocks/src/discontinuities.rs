@@ -357,8 +357,8 @@ pub(crate) fn rate_limiter_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_rate_limiter(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let rising = p.positive_or("rising", 1.0)?;
-    let falling = p.finite_or("falling", -1.0)?;
+    let rising = p.positive_default("rising")?;
+    let falling = p.finite_default("falling")?;
     if falling >= 0.0 {
         return Err(ParamError::param(
             "falling",

@@ -90,7 +90,7 @@ pub(crate) fn unit_delay_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_unit_delay(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let initial = p.vector_or("initial", &[0.0])?;
+    let initial = p.vector_default("initial")?;
     if initial.is_empty() || initial.iter().any(|x| !x.is_finite()) {
         return Err(ParamError::param(
             "initial",
@@ -336,7 +336,7 @@ pub(crate) fn build_discrete_integrator(p: &Params) -> Result<Box<dyn Block>, Pa
             ));
         }
     };
-    let initial = p.vector_or("initial", &[0.0])?;
+    let initial = p.vector_default("initial")?;
     if initial.is_empty() || initial.iter().any(|x| !x.is_finite()) {
         return Err(ParamError::param(
             "initial",
@@ -346,7 +346,7 @@ pub(crate) fn build_discrete_integrator(p: &Params) -> Result<Box<dyn Block>, Pa
     }
     Ok(Box::new(DiscreteIntegrator {
         method,
-        gain: p.finite_or("gain", 1.0)?,
+        gain: p.finite_default("gain")?,
         initial,
         sample_time: st,
     }))
@@ -414,7 +414,7 @@ pub(crate) fn quantizer_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_quantizer(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let interval = p.positive_or("interval", 0.5)?;
+    let interval = p.positive_default("interval")?;
     Ok(Box::new(Quantizer {
         interval,
         sample_time: sample_time(p, SampleTime::Inherited)?,

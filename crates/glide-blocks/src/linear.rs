@@ -140,7 +140,7 @@ impl Lti {
         {
             return Err(ParamError::block("matrix entries must be finite"));
         }
-        let x0 = p.vector_or("initial", &[0.0])?;
+        let x0 = p.vector_default("initial")?;
         let x0 = match x0.len() {
             1 => vec![x0[0]; n],
             k if k == n => x0,
@@ -333,7 +333,7 @@ fn discrete_time(p: &Params) -> Result<SampleTime, ParamError> {
 }
 
 fn tf_from(p: &Params, default_den: &[f64]) -> Result<Lti, ParamError> {
-    let num = p.vector_or("num", &[1.0])?;
+    let num = p.vector_default("num")?;
     let den = p.vector_or("den", default_den)?;
     if num.iter().chain(&den).any(|v| !v.is_finite()) {
         return Err(ParamError::param(
@@ -356,7 +356,7 @@ fn tf_from(p: &Params, default_den: &[f64]) -> Result<Lti, ParamError> {
 
 /// The `initial` state of an `n`-state transfer function: one value for every state, or `n` values.
 fn initial_state(p: &Params, n: usize) -> Result<Vec<f64>, ParamError> {
-    let x0 = p.vector_or("initial", &[0.0])?;
+    let x0 = p.vector_default("initial")?;
     match x0.len() {
         1 => Ok(vec![x0[0]; n]),
         k if k == n => Ok(x0),
@@ -383,11 +383,11 @@ pub(crate) fn build_transfer_function(p: &Params) -> Result<Box<dyn Block>, Para
 }
 
 pub(crate) fn build_first_order_lag(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let k = p.finite_or("gain", 1.0)?;
-    let tau = p.positive_or("tau", 1.0)?;
+    let k = p.finite_default("gain")?;
+    let tau = p.positive_default("tau")?;
     let mut sys = Lti::from_tf(&[k], &[tau, 1.0]).map_err(ParamError::block)?;
     // The canonical realisation has y = (k / tau) x: start the state so that y(0) = initial.
-    let y0 = p.finite_or("initial", 0.0)?;
+    let y0 = p.finite_default("initial")?;
     sys.x0 = vec![if sys.c[0] != 0.0 { y0 / sys.c[0] } else { 0.0 }];
     Ok(Box::new(LtiBlock {
         sys,
@@ -412,7 +412,7 @@ pub(crate) fn build_discrete_tf(p: &Params) -> Result<Box<dyn Block>, ParamError
 /// Simulink's Discrete Filter: coefficients in ascending powers of z⁻¹, padded to equal length so that
 /// multiplying by z^n gives the same arrays in descending powers of z.
 pub(crate) fn build_discrete_filter(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let mut num = p.vector_or("num", &[1.0])?;
+    let mut num = p.vector_default("num")?;
     let mut den = p.vector_or("den", &[1.0, -0.5])?;
     if den.first().is_none_or(|&x| x == 0.0) {
         return Err(ParamError::param(

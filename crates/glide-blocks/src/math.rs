@@ -148,7 +148,7 @@ pub(crate) fn build_gain(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         let (r, c, data) = p.matrix("k")?.unwrap_or((1, 1, vec![1.0]));
         (data, Some((r, c)))
     } else {
-        (p.vector_or("k", &[1.0])?, None)
+        (p.vector_default("k")?, None)
     };
     if k.is_empty() || k.iter().any(|v| !v.is_finite()) {
         return Err(ParamError::param(
@@ -549,7 +549,7 @@ pub(crate) fn min_max_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_min_max(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let max = p.choice("function", &["min", "max"], "min")? == "max";
+    let max = p.choice_default("function", &["min", "max"])? == "max";
     let inputs = p.count_or("inputs", 1)?;
     if inputs == 0 {
         return Err(ParamError::param(

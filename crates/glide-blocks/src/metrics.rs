@@ -167,6 +167,6 @@ pub(crate) fn tracking_doc() -> BlockDoc {
 
 pub(crate) fn build_tracking(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     Ok(Box::new(TrackingMetrics {
-        from: p.finite_or("from", 1.0)?,
+        from: p.finite_default("from")?,
     }))
 }

@@ -503,16 +503,16 @@ pub(crate) fn pid_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_pid(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let form = if p.choice("form", &["parallel", "ideal"], "parallel")? == "ideal" {
+    let form = if p.choice_default("form", &["parallel", "ideal"])? == "ideal" {
         Form::Ideal
     } else {
         Form::Parallel
     };
     let gains = [
-        p.finite_or("p", 1.0)?,
-        p.finite_or("i", 1.0)?,
-        p.finite_or("d", 0.0)?,
-        p.finite_or("n", 100.0)?,
+        p.finite_default("p")?,
+        p.finite_default("i")?,
+        p.finite_default("d")?,
+        p.finite_default("n")?,
     ];
     if gains[3] <= 0.0 {
         return Err(ParamError::param(
@@ -548,10 +548,7 @@ pub(crate) fn build_pid(p: &Params) -> Result<Box<dyn Block>, ParamError> {
             ));
         }
     };
-    let limits = (
-        p.number_or("lower", f64::NEG_INFINITY)?,
-        p.number_or("upper", f64::INFINITY)?,
-    );
+    let limits = (p.number_default("lower")?, p.number_default("upper")?);
     if limits.0.is_nan() || limits.1.is_nan() || limits.0 > limits.1 {
         return Err(ParamError::param(
             "lower",
@@ -559,16 +556,13 @@ pub(crate) fn build_pid(p: &Params) -> Result<Box<dyn Block>, ParamError> {
             format!("need lower <= upper, got [{}, {}]", limits.0, limits.1),
         ));
     }
-    let anti_windup = match p.choice(
-        "anti_windup",
-        &["none", "clamping", "back_calculation"],
-        "none",
-    )? {
-        "clamping" => AntiWindup::Clamping,
-        "back_calculation" => AntiWindup::BackCalculation,
-        _ => AntiWindup::None,
-    };
-    let reset = match p.choice("reset", &["none", "rising", "falling", "either"], "none")? {
+    let anti_windup =
+        match p.choice_default("anti_windup", &["none", "clamping", "back_calculation"])? {
+            "clamping" => AntiWindup::Clamping,
+            "back_calculation" => AntiWindup::BackCalculation,
+            _ => AntiWindup::None,
+        };
+    let reset = match p.choice_default("reset", &["none", "rising", "falling", "either"])? {
         "rising" => Reset::Rising,
         "falling" => Reset::Falling,
         "either" => Reset::Either,
@@ -580,11 +574,11 @@ pub(crate) fn build_pid(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         discrete,
         limits,
         anti_windup,
-        kb: p.finite_or("kb", 1.0)?,
+        kb: p.finite_default("kb")?,
         reset,
         initial: (
-            p.finite_or("initial_integrator", 0.0)?,
-            p.finite_or("initial_filter", 0.0)?,
+            p.finite_default("initial_integrator")?,
+            p.finite_default("initial_filter")?,
         ),
     }))
 }

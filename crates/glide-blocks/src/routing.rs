@@ -82,7 +82,7 @@ pub(crate) fn mux_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_mux(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let inputs = p.count_or("inputs", 2)?;
+    let inputs = p.count_default("inputs")?;
     if inputs == 0 {
         return Err(ParamError::param(
             "inputs",
@@ -208,7 +208,7 @@ pub(crate) fn build_demux(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     };
     let outputs = match &widths {
         Some(w) => {
-            if p.get("outputs").is_some() && p.count_or("outputs", 0)? != w.len() {
+            if p.get("outputs").is_some() && p.count_default("outputs")? != w.len() {
                 return Err(ParamError::param(
                     "outputs",
                     p.span("outputs"),
@@ -217,7 +217,7 @@ pub(crate) fn build_demux(p: &Params) -> Result<Box<dyn Block>, ParamError> {
             }
             w.len()
         }
-        None => p.count_or("outputs", 2)?,
+        None => p.count_default("outputs")?,
     };
     if outputs == 0 {
         return Err(ParamError::param(
@@ -420,14 +420,14 @@ pub(crate) fn switch_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_switch(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let criterion = match p.choice("criterion", &[">=", ">", "!=0"], ">=")? {
+    let criterion = match p.choice_default("criterion", &[">=", ">", "!=0"])? {
         ">" => Criterion::Greater,
         "!=0" => Criterion::NonZero,
         _ => Criterion::GreaterEqual,
     };
     Ok(Box::new(Switch {
         criterion,
-        threshold: p.finite_or("threshold", 0.0)?,
+        threshold: p.finite_default("threshold")?,
         sample_time: sample_time(p, SampleTime::Inherited)?,
     }))
 }

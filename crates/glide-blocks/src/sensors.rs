@@ -106,8 +106,8 @@ pub(crate) fn encoder_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_encoder(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let cpr = p.positive_or("counts_per_rev", 2000.0)?;
-    let lead = p.number_or("lead", 0.01)?;
+    let cpr = p.positive_default("counts_per_rev")?;
+    let lead = p.number_default("lead")?;
     if !(lead.is_finite() && lead >= 0.0) {
         return Err(ParamError::param(
             "lead",
@@ -233,7 +233,7 @@ pub(crate) fn velocity_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_velocity(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let cutoff = p.number_or("cutoff", 200.0)?;
+    let cutoff = p.number_default("cutoff")?;
     if cutoff.is_nan() || cutoff <= 0.0 {
         return Err(ParamError::param(
             "cutoff",

@@ -100,9 +100,9 @@ pub(crate) fn ramp_doc() -> BlockDoc {
 
 pub(crate) fn build_ramp(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     Ok(Box::new(Ramp {
-        slope: p.finite_or("slope", 1.0)?,
-        start: p.finite_or("start", 0.0)?,
-        initial: p.finite_or("initial", 0.0)?,
+        slope: p.finite_default("slope")?,
+        start: p.finite_default("start")?,
+        initial: p.finite_default("initial")?,
     }))
 }
 
@@ -215,8 +215,8 @@ pub(crate) fn pulse_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_pulse(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let period = p.positive_or("period", 1.0)?;
-    let width = p.finite_or("width", 50.0)?;
+    let period = p.positive_default("period")?;
+    let width = p.finite_default("width")?;
     if !(width > 0.0 && width < 100.0) {
         return Err(ParamError::param(
             "width",
@@ -225,10 +225,10 @@ pub(crate) fn build_pulse(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         ));
     }
     Ok(Box::new(Pulse {
-        amplitude: p.finite_or("amplitude", 1.0)?,
+        amplitude: p.finite_default("amplitude")?,
         period,
         width,
-        delay: p.finite_or("delay", 0.0)?,
+        delay: p.finite_default("delay")?,
     }))
 }
 
@@ -332,7 +332,7 @@ pub(crate) fn chirp_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_chirp(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let target_time = p.finite_or("target_time", 100.0)?;
+    let target_time = p.finite_default("target_time")?;
     if target_time <= 0.0 {
         return Err(ParamError::param(
             "target_time",
@@ -341,9 +341,9 @@ pub(crate) fn build_chirp(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         ));
     }
     Ok(Box::new(Chirp {
-        amplitude: p.finite_or("amplitude", 1.0)?,
-        f0: p.finite_or("f0", 0.1)?,
-        f1: p.finite_or("f1", 1.0)?,
+        amplitude: p.finite_default("amplitude")?,
+        f0: p.finite_default("f0")?,
+        f1: p.finite_default("f1")?,
         target_time,
     }))
 }
@@ -535,7 +535,7 @@ fn noise_from(
             format!("must be a whole number in [0, 2^53], got {seed}"),
         ));
     }
-    let mean = if band { 0.0 } else { p.finite_or("mean", 0.0)? };
+    let mean = if band { 0.0 } else { p.finite_default("mean")? };
     Ok(Box::new(Noise {
         mean,
         variance,
@@ -791,8 +791,8 @@ pub(crate) fn build_signal_from_csv(p: &Params) -> Result<Box<dyn Block>, ParamE
     };
     let (names, times, values) = SignalFromCsv::read(&path, columns.as_deref())
         .map_err(|m| ParamError::param("file", p.span("file"), m))?;
-    let linear = p.choice("interpolation", &["linear", "zoh"], "linear")? == "linear";
-    let strict = p.choice("outside", &["hold", "error"], "hold")? == "error";
+    let linear = p.choice_default("interpolation", &["linear", "zoh"])? == "linear";
+    let strict = p.choice_default("outside", &["hold", "error"])? == "error";
     Ok(Box::new(SignalFromCsv {
         names,
         times,

@@ -343,7 +343,7 @@ pub(crate) fn scope_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_scope(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let inputs = p.count_or("inputs", 1)?;
+    let inputs = p.count_default("inputs")?;
     if inputs == 0 {
         return Err(ParamError::param(
             "inputs",
@@ -934,8 +934,8 @@ pub(crate) fn to_file_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_to_file(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let mat = p.choice("format", &["csv", "mat"], "csv")? == "mat";
-    let inputs = p.count_or("inputs", 1)?;
+    let mat = p.choice_default("format", &["csv", "mat"])? == "mat";
+    let inputs = p.count_default("inputs")?;
     if inputs == 0 {
         return Err(ParamError::param(
             "inputs",

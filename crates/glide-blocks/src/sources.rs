@@ -60,7 +60,7 @@ pub(crate) fn constant_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_constant(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let value = p.vector_or("value", &[1.0])?;
+    let value = p.vector_default("value")?;
     if value.is_empty() {
         return Err(ParamError::param(
             "value",
@@ -221,9 +221,9 @@ pub(crate) fn step_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_step(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let time = p.finite_or("time", 1.0)?;
-    let before = p.vector_or("before", &[0.0])?;
-    let after = p.vector_or("after", &[1.0])?;
+    let time = p.finite_default("time")?;
+    let before = p.vector_default("before")?;
+    let after = p.vector_default("after")?;
     if before.len() != after.len() && before.len() != 1 && after.len() != 1 {
         return Err(ParamError::param(
             "after",

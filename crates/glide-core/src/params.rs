@@ -3,8 +3,9 @@
 //! Values carry an opaque [`Span`] (byte offsets into whatever source text produced them) so that a front end
 //! can point at the offending text; the core never interprets spans.
 
-use std::cell::Cell;
+use std::cell::{Cell, RefCell};
 use std::fmt;
+use std::sync::Arc;
 
 use crate::sample::SampleTime;
 
@@ -132,6 +133,42 @@ pub struct Params {
     entries: Vec<(String, Spanned<ParamValue>)>,
     used: Vec<Cell<bool>>,
     base_dir: Option<std::path::PathBuf>,
+    /// The block type's documented defaults, `(name, default as written)`: the one place a parameter's
+    /// default is declared. The registry hands them over before calling the factory.
+    defaults: RefCell<Arc<[(&'static str, &'static str)]>>,
+}
+
+/// A documented default written as a literal: a number (`1`, `0.5`, `5e-3`, `inf`, `-inf`), `true` or
+/// `false`, a quoted string, or a list of numbers in `[...]` or `(...)`. Anything else (`required`, `from
+/// robot`, `see summary`) describes a default the factory works out, and gives `None`.
+pub fn literal_default(text: &str) -> Option<ParamValue> {
+    let t = text.trim();
+    if let Ok(x) = t.parse::<f64>() {
+        return Some(ParamValue::Number(x));
+    }
+    match t {
+        "true" => return Some(ParamValue::Bool(true)),
+        "false" => return Some(ParamValue::Bool(false)),
+        _ => {}
+    }
+    if let Some(inner) = t.strip_prefix('"').and_then(|r| r.strip_suffix('"')) {
+        return (!inner.contains(['"', '<'])).then(|| ParamValue::Str(inner.to_string()));
+    }
+    let inner = t
+        .strip_prefix('[')
+        .and_then(|r| r.strip_suffix(']'))
+        .or_else(|| t.strip_prefix('(').and_then(|r| r.strip_suffix(')')))?;
+    let items: Option<Vec<Spanned<ParamValue>>> = inner
+        .split(',')
+        .map(str::trim)
+        .filter(|x| !x.is_empty())
+        .map(|x| {
+            x.parse::<f64>()
+                .ok()
+                .map(|v| Spanned::new(ParamValue::Number(v), Span::default()))
+        })
+        .collect();
+    items.map(ParamValue::List)
 }
 
 impl Params {
@@ -142,7 +179,136 @@ impl Params {
             entries,
             used,
             base_dir: None,
+            defaults: RefCell::new(Arc::from(Vec::new())),
         }
+    }
+
+    /// Hands over the block type's documented defaults (the registry does, before calling a factory).
+    pub fn set_defaults(&self, defaults: Arc<[(&'static str, &'static str)]>) {
+        *self.defaults.borrow_mut() = defaults;
+    }
+
+    /// The documented default of `name` as a value; an error naming the parameter if its documentation
+    /// gives no literal default (a factory asked for a default that is not declared).
+    pub fn documented_default(&self, name: &str) -> Result<ParamValue, ParamError> {
+        let d = self.defaults.borrow();
+        d.iter()
+            .find(|(n, _)| *n == name)
+            .and_then(|(_, t)| literal_default(t))
+            .ok_or_else(|| {
+                ParamError::param(
+                    name,
+                    None,
+                    "is required but missing (its documentation gives no default)",
+                )
+            })
+    }
+
+    /// A number, or its documented default when absent.
+    pub fn number_default(&self, name: &str) -> Result<f64, ParamError> {
+        match self.number(name)? {
+            Some(x) => Ok(x),
+            None => match self.documented_default(name)? {
+                ParamValue::Number(x) => Ok(x),
+                other => Err(ParamError::param(
+                    name,
+                    None,
+                    format!("its documented default is {}, not a number", other.kind()),
+                )),
+            },
+        }
+    }
+
+    /// A finite number, or its documented default when absent.
+    pub fn finite_default(&self, name: &str) -> Result<f64, ParamError> {
+        let x = self.number_default(name)?;
+        self.finite_or(name, x)
+    }
+
+    /// A finite number > 0, or its documented default when absent.
+    pub fn positive_default(&self, name: &str) -> Result<f64, ParamError> {
+        let x = self.number_default(name)?;
+        self.positive_or(name, x)
+    }
+
+    /// A non-negative whole number, or its documented default when absent.
+    pub fn count_default(&self, name: &str) -> Result<usize, ParamError> {
+        let x = self.number_default(name)?;
+        if !(x >= 0.0 && x.fract() == 0.0 && x < 1e9) {
+            return Err(ParamError::param(
+                name,
+                self.span(name),
+                format!("expected a whole number >= 0, got {x}"),
+            ));
+        }
+        Ok(x as usize)
+    }
+
+    /// A vector of numbers, or its documented default when absent.
+    pub fn vector_default(&self, name: &str) -> Result<Vec<f64>, ParamError> {
+        match self.vector(name)? {
+            Some(v) => Ok(v),
+            None => {
+                let v = Spanned::new(self.documented_default(name)?, Span::default());
+                Self::to_vector(name, &v)
+            }
+        }
+    }
+
+    /// A boolean, or its documented default when absent.
+    pub fn bool_default(&self, name: &str) -> Result<bool, ParamError> {
+        let d = match self.span(name) {
+            Some(_) => false,
+            None => match self.documented_default(name)? {
+                ParamValue::Bool(b) => b,
+                other => {
+                    return Err(ParamError::param(
+                        name,
+                        None,
+                        format!(
+                            "its documented default is {}, not true or false",
+                            other.kind()
+                        ),
+                    ));
+                }
+            },
+        };
+        self.bool_or(name, d)
+    }
+
+    /// One of a fixed set of strings, or its documented default when absent.
+    pub fn choice_default<'a>(
+        &self,
+        name: &str,
+        choices: &[&'a str],
+    ) -> Result<&'a str, ParamError> {
+        if self.span(name).is_some() {
+            return self.choice(name, choices, "");
+        }
+        let d = match self.documented_default(name)? {
+            ParamValue::Str(s) => s,
+            other => {
+                return Err(ParamError::param(
+                    name,
+                    None,
+                    format!("its documented default is {}, not a string", other.kind()),
+                ));
+            }
+        };
+        choices
+            .iter()
+            .find(|c| c.eq_ignore_ascii_case(&d))
+            .copied()
+            .ok_or_else(|| {
+                ParamError::param(
+                    name,
+                    None,
+                    format!(
+                        "its documented default {d:?} is not one of {}",
+                        choices.join(", ")
+                    ),
+                )
+            })
     }
 
     /// Sets the directory relative paths in parameters are resolved against (the front end passes the

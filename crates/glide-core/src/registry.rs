@@ -149,6 +149,13 @@ impl Registry {
         if self.types.contains_key(name) {
             return Err(RegistryError::Duplicate(name.to_string()));
         }
+        // The documented defaults are the defaults: every call of the factory gets them.
+        let defaults: Arc<[(&'static str, &'static str)]> =
+            doc.params.iter().map(|d| (d.name, d.default)).collect();
+        let factory = move |p: &Params| {
+            p.set_defaults(Arc::clone(&defaults));
+            factory(p)
+        };
         self.types.insert(
             name.to_string(),
             BlockType {

@@ -204,7 +204,7 @@ fn build(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     let d = Limits::default();
     let limits = Limits {
         max_unpacked: p.count_or("max_unpacked", d.max_unpacked as usize)? as u64,
-        max_entries: p.count_or("max_entries", d.max_entries)?,
+        max_entries: p.count_default("max_entries")?,
     };
     FmuBlock::open_with(&path, kind, &given, step, limits)
         .map(|b| Box::new(b) as Box<dyn Block>)

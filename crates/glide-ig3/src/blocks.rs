@@ -273,14 +273,10 @@ fn point(p: &Params, name: &str, default: Option<[f64; 3]>) -> Result<[f64; 3], 
 
 /// The Isoglide3 mechanism a block describes: robot file and overrides, the pose it is assembled at, the
 /// initial velocity, and the motors' rotor inertia reflected through the screws onto the sliders.
-/// (Public for other crates' Isoglide3 blocks, e.g. `Animation(robot: ...)`.)
 #[cfg(feature = "dynamics")]
 pub fn mechanism_of(p: &Params) -> Result<glide_multibody::Mechanism, ParamError> {
-    let robot = robot_from(p)?;
-    let start = point(p, "initial", Some(robot.home))?;
-    let vel = point(p, "velocity", Some([0.0; 3]))?;
-    let rotor = p.number_or("rotor_inertia", 0.0)?;
-    let lead = p.positive_or("lead", 0.01)?;
+    let rotor = p.number_default("rotor_inertia")?;
+    let lead = p.positive_default("lead")?;
     if !(rotor.is_finite() && rotor >= 0.0) {
         return Err(ParamError::param(
             "rotor_inertia",
@@ -289,6 +285,22 @@ pub fn mechanism_of(p: &Params) -> Result<glide_multibody::Mechanism, ParamError
         ));
     }
     let ratio = std::f64::consts::TAU / lead;
+    mechanism_with(p, rotor * ratio * ratio)
+}
+
+/// The Isoglide3 mechanism as drawn, for other crates' blocks (`Animation(robot: ...)`): the robot file and
+/// overrides and the pose, with no motor inertia on the sliders (it changes no body's shape or place).
+#[cfg(feature = "dynamics")]
+pub fn drawn_mechanism(p: &Params) -> Result<glide_multibody::Mechanism, ParamError> {
+    mechanism_with(p, 0.0)
+}
+
+/// The mechanism with `armature` (kg) added to every slider.
+#[cfg(feature = "dynamics")]
+fn mechanism_with(p: &Params, armature: f64) -> Result<glide_multibody::Mechanism, ParamError> {
+    let robot = robot_from(p)?;
+    let start = point(p, "initial", Some(robot.home))?;
+    let vel = point(p, "velocity", Some([0.0; 3]))?;
     let mut spec = crate::dynamics::mechanism_spec(&robot, start)
         .map_err(|e| ParamError::param("initial", p.span("initial"), e.to_string()))?;
     for (i, j) in spec
@@ -298,7 +310,7 @@ pub fn mechanism_of(p: &Params) -> Result<glide_multibody::Mechanism, ParamError
         .enumerate()
     {
         j.initial_velocity = vel[i];
-        j.armature = rotor * ratio * ratio;
+        j.armature = armature;
     }
     glide_multibody::Mechanism::new(&spec)
         .map_err(|e| ParamError::block(format!("building the Isoglide3 mechanism: {e}")))
@@ -388,12 +400,12 @@ fn mech_doc() -> BlockDoc {
 }
 
 fn build_circle(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let axes = match p.choice("plane", &["xy", "yz", "zx"], "xy")? {
+    let axes = match p.choice_default("plane", &["xy", "yz", "zx"])? {
         "yz" => (1, 2),
         "zx" => (2, 0),
         _ => (0, 1),
     };
-    let ramp = p.number_or("ramp", 1.0)?;
+    let ramp = p.number_default("ramp")?;
     if !(ramp.is_finite() && ramp >= 0.0) {
         return Err(ParamError::param(
             "ramp",
@@ -401,7 +413,7 @@ fn build_circle(p: &Params) -> Result<Box<dyn Block>, ParamError> {
             format!("must be finite and >= 0, got {ramp}"),
         ));
     }
-    let radius = p.number_or("radius", 0.3)?;
+    let radius = p.number_default("radius")?;
     if !(radius.is_finite() && radius >= 0.0) {
         return Err(ParamError::param(
             "radius",
@@ -413,8 +425,8 @@ fn build_circle(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         center: point(p, "center", Some(Robot::default().home))?,
         radius,
         axes,
-        period: p.positive_or("period", 5.0)?,
-        phase: p.finite_or("phase", 0.0)?,
+        period: p.positive_default("period")?,
+        phase: p.finite_default("phase")?,
         ramp,
     })))
 }
@@ -469,9 +481,9 @@ impl Block for CircleBlock {
 }
 
 fn build_line(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let profile = match p.choice("profile", &["quintic", "trapezoidal"], "quintic")? {
+    let profile = match p.choice_default("profile", &["quintic", "trapezoidal"])? {
         "trapezoidal" => {
-            let f = p.number_or("fraction", 0.25)?;
+            let f = p.number_default("fraction")?;
             if !(f > 0.0 && f <= 0.5) {
                 return Err(ParamError::param(
                     "fraction",
@@ -486,8 +498,8 @@ fn build_line(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     Ok(Box::new(TrajectoryBlock(Line {
         from: point(p, "from", None)?,
         to: point(p, "to", None)?,
-        start: p.finite_or("start", 0.0)?,
-        duration: p.positive_or("duration", 1.0)?,
+        start: p.finite_default("start")?,
+        duration: p.positive_default("duration")?,
         profile,
     })))
 }
@@ -507,7 +519,7 @@ fn build_waypoints(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     let times = p
         .vector("times")?
         .ok_or_else(|| ParamError::param("times", None, "is required but missing"))?;
-    let stop = p.bool_or("stop_at_points", false)?;
+    let stop = p.bool_default("stop_at_points")?;
     let w = Waypoints::new(points, times, stop)
         .map_err(|m| ParamError::param("times", p.span("times"), m))?;
     Ok(Box::new(TrajectoryBlock(w)))

@@ -384,11 +384,11 @@ impl MechanismBlock {
                 opts.poses.push(b);
             }
         }
-        opts.bodies = p.bool_or("bodies", false)?;
-        opts.reactions = p.bool_or("reactions", false)?;
-        opts.accelerations = p.bool_or("accelerations", false)?;
-        opts.singular_warn = p.finite_or("singular_warn", 5e-3)?;
-        opts.stabilization = p.number_or("stabilization", 100.0)?;
+        opts.bodies = p.bool_default("bodies")?;
+        opts.reactions = p.bool_default("reactions")?;
+        opts.accelerations = p.bool_default("accelerations")?;
+        opts.singular_warn = p.finite_default("singular_warn")?;
+        opts.stabilization = p.number_default("stabilization")?;
         if !(opts.stabilization.is_finite() && opts.stabilization >= 0.0) {
             return Err(ParamError::param(
                 "stabilization",
