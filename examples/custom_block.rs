@@ -100,10 +100,11 @@ pub fn register(reg: &mut Registry) -> Result<(), RegistryError> {
         "Friction",
         doc,
         |p: &Params| -> Result<Box<dyn Block>, ParamError> {
+            // The defaults are the documented ones above: each is declared once, in its ParamDoc.
             let (fc, b, eps) = (
-                p.finite_or("fc", 1.0)?,
-                p.finite_or("b", 0.1)?,
-                p.finite_or("eps", 1e-3)?,
+                p.finite_default("fc")?,
+                p.finite_default("b")?,
+                p.finite_default("eps")?,
             );
             if eps <= 0.0 {
                 return Err(ParamError::param("eps", p.span("eps"), "must be > 0"));
