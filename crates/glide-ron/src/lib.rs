@@ -95,48 +95,65 @@ pub struct DuplicateKey {
 pub fn duplicate_keys(root: &Node) -> Vec<DuplicateKey> {
     let mut out = Vec::new();
     let mut stack = vec![root];
+    // One container's keys, borrowed (a number key is written out); reused from container to container.
+    let mut keys: Vec<(std::borrow::Cow<'_, str>, Span)> = Vec::new();
     while let Some(n) = stack.pop() {
-        // A hash map per container: linear in the document (a diagram may have 100 000 blocks).
-        let mut seen: std::collections::HashMap<String, Span> = std::collections::HashMap::new();
-        let mut note = |key: String, span: Span, out: &mut Vec<DuplicateKey>| {
-            if let Some(first) = seen.get(&key) {
-                out.push(DuplicateKey {
-                    key,
-                    first: *first,
-                    again: span,
-                });
-            } else {
-                seen.insert(key, span);
-            }
-        };
+        keys.clear();
         match &n.kind {
             Kind::Struct(_, fields) => {
                 for (k, span, v) in fields {
-                    note(k.clone(), *span, &mut out);
+                    keys.push((k.as_str().into(), *span));
                     stack.push(v);
                 }
             }
             Kind::Map(entries) => {
                 for (k, v) in entries {
-                    let key = match &k.kind {
-                        Kind::Str(s) | Kind::Ident(s) => s.clone(),
-                        Kind::Num(x) => x.to_string(),
-                        _ => {
-                            stack.push(k);
-                            stack.push(v);
-                            continue;
-                        }
-                    };
-                    note(key, k.span, &mut out);
+                    match &k.kind {
+                        Kind::Str(s) | Kind::Ident(s) => keys.push((s.as_str().into(), k.span)),
+                        Kind::Num(x) => keys.push((x.to_string().into(), k.span)),
+                        _ => stack.push(k),
+                    }
                     stack.push(v);
                 }
             }
             Kind::List(items) | Kind::Tuple(_, items) => stack.extend(items.iter()),
             _ => {}
         }
+        repeated_keys(&keys, &mut out);
     }
     out.sort_by_key(|d| d.again.start);
     out
+}
+
+/// Appends every key of one container that repeats an earlier one. A short container (a block's
+/// parameters) is scanned directly; a long one (a diagram's 100 000 blocks) goes through a hash map, so
+/// the check stays linear in the document.
+fn repeated_keys(keys: &[(std::borrow::Cow<'_, str>, Span)], out: &mut Vec<DuplicateKey>) {
+    let mut note = |i: usize, first: Span| {
+        out.push(DuplicateKey {
+            key: keys[i].0.to_string(),
+            first,
+            again: keys[i].1,
+        });
+    };
+    if keys.len() <= 16 {
+        for i in 1..keys.len() {
+            if let Some((_, first)) = keys[..i].iter().find(|(k, _)| *k == keys[i].0) {
+                note(i, *first);
+            }
+        }
+        return;
+    }
+    let mut seen: std::collections::HashMap<&str, Span> =
+        std::collections::HashMap::with_capacity(keys.len());
+    for (i, (k, span)) in keys.iter().enumerate() {
+        match seen.get(k.as_ref()) {
+            Some(first) => note(i, *first),
+            None => {
+                seen.insert(k.as_ref(), *span);
+            }
+        }
+    }
 }
 
 /// The largest text file a loader reads (a diagram, subsystem, mechanism or robot file, a signal table).
