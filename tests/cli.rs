@@ -365,6 +365,8 @@ fn a_run_that_diverges_fails_naming_the_signal_and_keeps_its_results() {
     assert_eq!(csv.lines().count() - 1, 1015, "rows up to the failure");
     let summary = std::fs::read_to_string(d.join("summary.json")).unwrap();
     assert!(summary.contains("\"status\": \"failed\""));
+    // One derivative evaluation per Euler step, 1015 steps taken before the failure.
+    assert!(summary.contains("\"rhs_evals\": 1015"), "{summary}");
 }
 
 #[test]
@@ -372,11 +374,12 @@ fn a_step_below_the_minimum_fails_naming_the_state() {
     let p = diagram(
         "Diagram(stop_time: 1.0, solver: (method: \"ode45\", rel_tol: 1e-10, abs_tol: 1e-12, min_step: 0.05), blocks: {\n  \"g\": Gain(k: -50.0),\n  \"x\": Integrator(initial: 1.0),\n}, connections: [(\"x\", \"g\"), (\"g\", \"x\")])\n",
     );
+    let d = tmpdir();
     let o = glide(&[
         "run",
         p.to_str().unwrap(),
         "--out",
-        tmpdir().to_str().unwrap(),
+        d.to_str().unwrap(),
         "--quiet",
     ]);
     let e = stderr(&o);
@@ -384,6 +387,12 @@ fn a_step_below_the_minimum_fails_naming_the_state() {
     assert!(
         e.contains("fell below the minimum") && e.contains("`x.x[0]`"),
         "{e}"
+    );
+    // The failed run's statistics say what it did: the derivative at t = 0, then no step.
+    let summary = std::fs::read_to_string(d.join("summary.json")).unwrap();
+    assert!(
+        summary.contains("\"rhs_evals\": 1,") && summary.contains("\"steps\": 0,"),
+        "{summary}"
     );
 }
 

@@ -383,7 +383,10 @@ fn every_documented_default_is_the_factory_s_default() {
             continue;
         }
         let base = example(&t.name, &csv);
-        if reg.build(&t.name, &Params::from_pairs(base.clone())).is_err() {
+        if reg
+            .build(&t.name, &Params::from_pairs(base.clone()))
+            .is_err()
+        {
             problems.push(format!("{}: cannot be built from its example", t.name));
             continue;
         }

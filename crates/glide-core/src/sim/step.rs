@@ -28,18 +28,18 @@ pub(super) fn step_loop(
     } else {
         p.h_fixed
     };
-    let mut rhs_evals = 0u64;
     let mut last_worst = 0;
     while t < p.stop {
         let target = step_target(major, b, variable);
         // k1 = f(t, x); the outputs at (t, x) are valid after the major step.
+        // Counted before the call: a run that fails keeps an honest count.
+        stats.rhs_evals += 1;
         derivs(m, b.sig, t, b.x, &mut b.w.k[0])?;
-        rhs_evals += 1;
         if variable && h == 0.0 {
             h = first_step(p, tab, t, target, b);
         }
         let step = error_controlled_step(m, p, tab, t, target, &mut h, &mut last_worst, b, stats);
-        rhs_evals += step.1;
+        stats.rhs_evals += step.1;
         let (h_step, t1) = step.0?;
         // Zero crossings inside the step: locate the first on the dense output.
         let theta_e = if m.n_zc > 0 {
@@ -67,11 +67,9 @@ pub(super) fn step_loop(
         *b.t = t;
         major.run(t, false, b.x, b.sig, b.ev, b.scr, b.rec, stats)?;
         if !obs.on_step(t) {
-            stats.rhs_evals = rhs_evals;
             return Err(Halt::Stop("cancelled".into()));
         }
     }
-    stats.rhs_evals = rhs_evals;
     if !variable {
         stats.step = p.h_fixed;
     }
