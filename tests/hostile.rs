@@ -231,7 +231,19 @@ fn zip_bombs_are_refused_at_once() {
     let overlap: Vec<(&str, u16, u32, Vec<u8>)> = (0..3)
         .map(|i| (["a.bin", "b.bin", "c.bin"][i], 8, 1 << 20, small.clone()))
         .collect();
+    // A modelDescription.xml of 129 MiB (129 KB deflated): more than is read into memory.
+    let huge_md = vec![(
+        "modelDescription.xml",
+        8,
+        129 << 20,
+        deflated_zeros(129 << 20),
+    )];
     for (name, bytes, why) in [
+        (
+            "huge-md.fmu",
+            raw_zip(&huge_md, false),
+            "at most 134217728 are read",
+        ),
         ("claims.fmu", raw_zip(&claims, false), "more than the limit"),
         ("liar.fmu", raw_zip(&liar, false), "`modelDescription.xml`"),
         ("overlap.fmu", raw_zip(&overlap, true), "overlap"),

@@ -13,6 +13,10 @@ use crate::md::{ModelDescription, Version};
 
 static NEXT: AtomicU64 = AtomicU64::new(0);
 
+/// The largest modelDescription.xml read into memory (the largest real ones, with tens of thousands of
+/// variables, are a few tens of megabytes).
+pub const MAX_MODEL_DESCRIPTION: u64 = 128 << 20;
+
 /// How much an FMU may unpack to: generous for real FMUs (a few hundred MB, a few thousand files), small
 /// enough that a hostile archive (a ZIP bomb, entries that claim terabytes) ends in an error at once.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -145,6 +149,12 @@ impl Fmu {
         let md_path = dir.path().join("modelDescription.xml");
         if !md_path.is_file() {
             return Err(fail("the archive has no modelDescription.xml".into()));
+        }
+        let md_len = std::fs::metadata(&md_path).map(|m| m.len()).unwrap_or(0);
+        if md_len > MAX_MODEL_DESCRIPTION {
+            return Err(fail(format!(
+                "modelDescription.xml is {md_len} bytes; at most {MAX_MODEL_DESCRIPTION} are read"
+            )));
         }
         let text = std::fs::read(&md_path)
             .map_err(|e| fail(format!("cannot read modelDescription.xml: {e}")))?;
@@ -281,6 +291,13 @@ fn check_archive<R: std::io::Read + std::io::Seek>(
             return Err(format!(
                 "the archive unpacks to more than the limit of {} bytes (`{name}` alone declares {})",
                 limits.max_unpacked,
+                f.size()
+            ));
+        }
+        // Its copy is cut at the size it declares, so the declared size bounds what is read into memory.
+        if name == "modelDescription.xml" && f.size() > MAX_MODEL_DESCRIPTION {
+            return Err(format!(
+                "modelDescription.xml declares {} bytes; at most {MAX_MODEL_DESCRIPTION} are read",
                 f.size()
             ));
         }
