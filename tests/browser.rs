@@ -93,7 +93,8 @@ impl Drop for TempDir {
     }
 }
 fn tempdir(tag: &str) -> TempDir {
-    let p = std::env::temp_dir().join(format!("glide-browser-{tag}-{}", std::process::id()));
+    let p = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-browser-{tag}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&p);
     std::fs::create_dir_all(&p).unwrap();
     TempDir(p)

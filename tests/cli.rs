@@ -15,7 +15,7 @@ fn glide(args: &[&str]) -> Output {
 }
 
 fn tmpdir() -> PathBuf {
-    let d = std::env::temp_dir().join(format!(
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!(
         "glide-cli-{}-{}",
         std::process::id(),
         N.fetch_add(1, Ordering::Relaxed)

@@ -353,7 +353,8 @@ fn connections_are_bounded_in_size_number_and_time() {
 
 /// A diagrams directory with the circle diagram, its robot file given by absolute path.
 fn diagrams_dir(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("glide-serve-{}-{tag}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-serve-{}-{tag}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).unwrap();
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("diagrams");

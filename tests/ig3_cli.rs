@@ -11,7 +11,8 @@ fn glide(args: &[&str]) -> Output {
 }
 
 fn out_dir(name: &str) -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("glide-ig3-{}-{name}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-ig3-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     d
 }

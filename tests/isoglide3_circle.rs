@@ -246,7 +246,8 @@ fn the_actuators_energy_balance_closes() {
 #[test]
 fn sweeping_the_circle_gives_the_same_bytes_on_one_and_two_threads() {
     // The mechanism keeps per-thread buffers; results must not depend on which thread ran which case.
-    let dir = std::env::temp_dir().join(format!("glide-circle-sweep-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-circle-sweep-{}", std::process::id()));
     std::fs::create_dir_all(dir.join("robots")).unwrap();
     std::fs::copy(
         diagrams().join("robots/isoglide3.ron"),

@@ -227,7 +227,8 @@ fn every_shipped_diagram_writes_the_same_csvs_with_and_without_inline_kernels() 
     // The CLI end to end: `glide run D` and `glide run D --no-inline-kernels` on every diagram of
     // diagrams/ (shortened), byte for byte the same CSV files.
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let tmp = std::env::temp_dir().join(format!("glide-kernels-{}", std::process::id()));
+    let tmp = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-kernels-{}", std::process::id()));
     let mut n = 0;
     let mut files: Vec<_> = std::fs::read_dir(root.join("diagrams"))
         .unwrap()

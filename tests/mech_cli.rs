@@ -155,7 +155,8 @@ fn the_isoglide3_mechanism_file_is_what_glide_ig3_mech_writes() {
 
 #[test]
 fn four_bar_diagram_runs_and_its_rocker_follows_the_closed_form() {
-    let dir = std::env::temp_dir().join(format!("glide-fourbar-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-fourbar-{}", std::process::id()));
     assert!(run_ok("diagrams/four_bar.ron", &dir).contains("3 redundant constraints"));
     let mut rd = csv::Reader::from_path(dir.join("angles.csv")).unwrap();
     let (a, b, c, d) = (0.4f64, 0.1f64, 0.35f64, 0.3f64);
@@ -183,7 +184,8 @@ fn four_bar_diagram_runs_and_its_rocker_follows_the_closed_form() {
 
 #[test]
 fn rssr_diagram_runs_with_ball_joints_and_its_rocker_follows_the_closed_form() {
-    let dir = std::env::temp_dir().join(format!("glide-rssr-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-rssr-{}", std::process::id()));
     let out = run_ok("diagrams/rssr.ron", &dir);
     // One ball joint in the tree (three coordinates), one closing the loop (three rows).
     assert!(out.contains("5 coordinates, 3 constraint rows of rank 3: 2 degrees of freedom"));
@@ -216,7 +218,8 @@ fn a_ball_joint_swinging_into_its_gimbal_singularity_warns() {
     // A ball-joint pendulum started with its middle angle at 89.5° (|cos β| = 8.7e-3), turning towards 90° at
     // 0.2 rad/s without gravity: within 0.02 s |cos β| falls below the default warning level 5e-3 (89.71°), not
     // at the start.
-    let dir = std::env::temp_dir().join(format!("glide-gimbal-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-gimbal-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(
         dir.join("ball.mech.ron"),
@@ -254,7 +257,8 @@ fn a_ball_joint_swinging_into_its_gimbal_singularity_warns() {
 fn a_mechanism_near_a_leg_singularity_warns_and_one_far_from_it_does_not() {
     // Leg 2 of the default design stretches at z = 0.8933 (x = 0.5): at z = 0.892 its margin is 0.086 and the
     // conditioning of the loop closure 4.6e-3, below the default warning level 5e-3 (docs/multibody.md).
-    let dir = std::env::temp_dir().join(format!("glide-sing-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-sing-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let diagram = dir.join("near.ron");
     std::fs::write(

@@ -57,7 +57,8 @@ fn sprung_isoglide3(dir: &std::path::Path, stabilization: f64) -> glide::diagram
 #[test]
 fn isoglide3_free_motion_conserves_energy_and_closes_its_loops() {
     // The robot oscillates about the spring-gravity equilibrium and sweeps a few cm of workspace.
-    let dir = std::env::temp_dir().join(format!("glide-free-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-free-{}", std::process::id()));
     let l = sprung_isoglide3(&dir, 100.0);
     let mut ctx = Context::new(&l.model);
     let out = simulate(&l.model, &mut ctx, &rk4(10.0, 1e-3), &mut ());
@@ -99,7 +100,8 @@ fn the_mechanism_keeps_each_solvers_order_through_its_loop_closure() {
     // are a different function from the major time's: with the stages falling back to their own correction
     // once their points are 1e-6 off the constraints (at 8 ms steps the stage points are that far off, by
     // the curvature of the constraint manifold), rk4 measured 2.2 here.
-    let dir = std::env::temp_dir().join(format!("glide-order-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-order-{}", std::process::id()));
     let l = sprung_isoglide3(&dir, 0.0);
     let platform = |method: Method, h: f64| {
         let mut o = rk4(0.5, h);
@@ -184,7 +186,8 @@ fn the_singularity_warning_is_the_same_whether_or_not_the_conditioning_is_logged
         lb >= 1.01 * 5e-3 && lb <= exact,
         "bound {lb}, indicator {exact}"
     );
-    let dir = std::env::temp_dir().join(format!("glide-condlog-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-condlog-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let notes = |log: &str| {
         let diagram = format!(

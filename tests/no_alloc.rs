@@ -99,7 +99,8 @@ fn fmu_blocks_allocate_nothing_per_step() {
     // An FMU's instance is created (and allocated) when a run starts; its steps allocate nothing: runs of
     // 0.5 s and 2 s allocate the same. Model exchange with events (bouncing ball, stair) and co-simulation.
     let reg = glide::registry().unwrap();
-    let dir = std::env::temp_dir().join(format!("glide-noalloc-fmu-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-noalloc-fmu-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for (model, iface, solver) in [
         (

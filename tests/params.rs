@@ -142,7 +142,8 @@ fn documents(doc: &str, name: &str) -> bool {
 #[test]
 fn every_block_declares_the_parameters_and_ports_it_documents() {
     let reg: Registry = glide::registry().unwrap();
-    let dir = std::env::temp_dir().join(format!("glide-params-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-params-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("signal.csv");
     std::fs::write(&csv, "time,y\n0,0\n1,1\n").unwrap();
@@ -261,7 +262,8 @@ fn a_block_built_through_the_registry_with_an_unknown_parameter_is_an_error() {
 /// zero; both routes must honour the name (the sweep draws its own per-case seed, so the values differ).
 #[test]
 fn run_set_and_sweep_param_take_the_documented_name() {
-    let dir = std::env::temp_dir().join(format!("glide-params-cli-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-params-cli-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let d = dir.join("noise.ron");
@@ -373,7 +375,8 @@ fn applies_with(ty: &str, param: &str) -> Vec<(&'static str, ParamValue)> {
 #[test]
 fn every_documented_default_is_the_factory_s_default() {
     let reg: Registry = glide::registry().unwrap();
-    let dir = std::env::temp_dir().join(format!("glide-defaults-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-defaults-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let csv = dir.join("signal.csv");
     std::fs::write(&csv, "time,y\n0,0\n1,1\n").unwrap();

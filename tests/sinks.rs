@@ -5,7 +5,8 @@ use std::path::PathBuf;
 use std::process::Command;
 
 fn run(text: &str, name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("glide-sinks-{}-{name}", std::process::id()));
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-sinks-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
     let f = d.join("d.ron");
     std::fs::write(&f, text).unwrap();
@@ -158,7 +159,8 @@ fn a_legend_names_the_curves_and_a_wrong_count_is_an_error_at_the_block() {
         "legend names in the SVG"
     );
     let bad = ok.replace(r#"legend: ["time", "sine"]"#, r#"legend: ["only one"]"#);
-    let dir = std::env::temp_dir().join(format!("glide-sinks-{}-badlegend", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-sinks-{}-badlegend", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     std::fs::write(dir.join("d.ron"), bad).unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_glide"))

@@ -174,7 +174,8 @@ fn noise_is_reproducible_and_has_the_specified_statistics() {
 
 #[test]
 fn csv_tables_play_back_and_bad_tables_are_located() {
-    let dir = std::env::temp_dir().join(format!("glide-csv-{}", std::process::id()));
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(format!("glide-csv-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let f = dir.join("t.csv");
     std::fs::write(&f, "time,a,b\n0,0,1\n1,2,1\n3,2,-1\n").unwrap();
