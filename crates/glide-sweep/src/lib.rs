@@ -485,6 +485,10 @@ pub fn header<'a>(params: impl IntoIterator<Item = &'a str>, metrics: &'a [Metri
 }
 
 /// One summary line per result (CSV; messages quoted).
+///
+/// Written by hand, not with the `csv` crate every other table uses: the summary's bytes are the contract
+/// between a single-machine sweep, its shards and their merge, and its `message` field is always quoted
+/// (with `"` written as `'`), which the crate's writer cannot do for one field alone.
 pub fn rows(results: &[CaseResult]) -> String {
     let mut s = String::new();
     for r in results {
