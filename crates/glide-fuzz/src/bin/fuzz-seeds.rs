@@ -48,10 +48,20 @@ fn write_seeds(out: &Path) -> std::io::Result<usize> {
             let fmu = glide_fmi_testfmus::fmu(model, version);
             let bytes = std::fs::read(&fmu)?;
             let name = format!("{model}-fmi{version}");
-            put("fmu", &format!("{name}.fmu"), &bytes)?;
+            // The fmu target's first byte: odd, the archive itself; even, a model description to wrap.
+            put(
+                "fmu",
+                &format!("{name}.fmu"),
+                &[&[1u8][..], &bytes].concat(),
+            )?;
             let entries = glide_fmi::zipfile::read(&bytes).map_err(std::io::Error::other)?;
             if let Some(md) = entries.iter().find(|e| e.name == "modelDescription.xml") {
                 put("model-description", &format!("{name}.xml"), &md.data)?;
+                put(
+                    "fmu",
+                    &format!("{name}.xml"),
+                    &[&[0u8][..], &md.data].concat(),
+                )?;
             }
         }
     }
