@@ -285,22 +285,34 @@ pub fn mechanism_of(p: &Params) -> Result<glide_multibody::Mechanism, ParamError
         ));
     }
     let ratio = std::f64::consts::TAU / lead;
-    mechanism_with(p, rotor * ratio * ratio)
+    mechanism_with(p, rotor * ratio * ratio, true)
 }
 
 /// The Isoglide3 mechanism as drawn, for other crates' blocks (`Animation(robot: ...)`): the robot file and
-/// overrides and the pose, with no motor inertia on the sliders (it changes no body's shape or place).
+/// overrides, assembled at home, at rest, with no motor inertia on the sliders (none of which changes a
+/// body's shape; the poses drawn are the ones logged).
 #[cfg(feature = "dynamics")]
 pub fn drawn_mechanism(p: &Params) -> Result<glide_multibody::Mechanism, ParamError> {
-    mechanism_with(p, 0.0)
+    mechanism_with(p, 0.0, false)
 }
 
-/// The mechanism with `armature` (kg) added to every slider.
+/// The mechanism with `armature` (kg) added to every slider, at the block's `initial` pose and `velocity`
+/// when `motion`, else at home and at rest.
 #[cfg(feature = "dynamics")]
-fn mechanism_with(p: &Params, armature: f64) -> Result<glide_multibody::Mechanism, ParamError> {
+fn mechanism_with(
+    p: &Params,
+    armature: f64,
+    motion: bool,
+) -> Result<glide_multibody::Mechanism, ParamError> {
     let robot = robot_from(p)?;
-    let start = point(p, "initial", Some(robot.home))?;
-    let vel = point(p, "velocity", Some([0.0; 3]))?;
+    let (start, vel) = if motion {
+        (
+            point(p, "initial", Some(robot.home))?,
+            point(p, "velocity", Some([0.0; 3]))?,
+        )
+    } else {
+        (robot.home, [0.0; 3])
+    };
     let mut spec = crate::dynamics::mechanism_spec(&robot, start)
         .map_err(|e| ParamError::param("initial", p.span("initial"), e.to_string()))?;
     for (i, j) in spec
