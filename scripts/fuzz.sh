@@ -3,7 +3,8 @@
 # rustc's sancov pass emits the trace-pc-guard coverage that AFL++'s compiler runtime reads
 # (crates/glide-fuzz says why not cargo-fuzz). Targets: diagram (the RON diagram loader), mechanism (the
 # mechanism loader), model-description (the modelDescription.xml parser), fmu (the ZIP reader, archive
-# checks and unpacking). Each runs for SECONDS; the script prints each target's executions, paths,
+# checks and unpacking), each with a dictionary of its format's tokens (crates/glide-fuzz/dict). Each
+# runs for SECONDS; the script prints each target's executions, paths,
 # crashes and hangs, and fails if any target crashed or hung.
 # Usage: scripts/fuzz.sh [SECONDS per target, default 60] [TARGET...]
 set -euo pipefail
@@ -41,7 +42,8 @@ printf '%-18s %12s %8s %8s %6s %6s\n' target executions exec/s paths crashes han
 for t in "${targets[@]}"; do
   out=$work/out/$t
   mkdir -p "$out"
-  afl-fuzz -i "$work/seeds/$t" -o "$out" -V "$secs" -t 2000 -m none -- "$work/afl/$host/release/fuzz-$t" \
+  afl-fuzz -i "$work/seeds/$t" -o "$out" -x "crates/glide-fuzz/dict/$t.dict" -V "$secs" -t 2000 -m none \
+    -- "$work/afl/$host/release/fuzz-$t" \
     >"$out.log" 2>&1 || { echo "afl-fuzz failed on $t:"; tail -30 "$out.log"; exit 1; }
   stats=$out/default/fuzzer_stats
   get() { sed -n "s/^$1 *: *//p" "$stats"; }
