@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use glide::core::{ParamValue, Params, Registry, Span, Spanned};
+use glide::core::{ParamValue, Params, Registry, Span, Spanned, literal_default};
 
 fn num(v: f64) -> ParamValue {
     ParamValue::Number(v)
@@ -328,35 +328,6 @@ fn run_set_and_sweep_param_take_the_documented_name() {
     assert!((rms[1] * rms[1] / 40.0 - 1.0).abs() < 0.2, "{summary}");
 }
 
-/// A documented default written as a literal (a number, `inf`, `true`/`false`, a quoted string, a list of
-/// numbers), as the value a block gets when it is given explicitly; `None` for descriptions such as
-/// `from robot` or `required`.
-fn literal(text: &str) -> Option<ParamValue> {
-    let t = text.trim();
-    if let Ok(v) = t.parse::<f64>() {
-        return Some(num(v));
-    }
-    match t {
-        "true" => return Some(ParamValue::Bool(true)),
-        "false" => return Some(ParamValue::Bool(false)),
-        _ => {}
-    }
-    if let Some(inner) = t.strip_prefix('"').and_then(|r| r.strip_suffix('"')) {
-        return (!inner.contains(['"', '<'])).then(|| s(inner));
-    }
-    let inner = t
-        .strip_prefix('[')
-        .and_then(|r| r.strip_suffix(']'))
-        .or_else(|| t.strip_prefix('(').and_then(|r| r.strip_suffix(')')))?;
-    let items: Option<Vec<f64>> = inner
-        .split(',')
-        .map(str::trim)
-        .filter(|x| !x.is_empty())
-        .map(|x| x.parse().ok())
-        .collect();
-    items.map(|v| row(&v))
-}
-
 /// The setting a parameter needs to apply at all (documented with it): a trapezoidal profile's `fraction`,
 /// a discrete PID's integration methods.
 fn applies_with(ty: &str, param: &str) -> Vec<(&'static str, ParamValue)> {
@@ -369,9 +340,11 @@ fn applies_with(ty: &str, param: &str) -> Vec<(&'static str, ParamValue)> {
 
 /// The documented default is the factory's: a block built with a parameter left out is the block built
 /// with it set to the default its documentation states (compared by the blocks' full debug form), for
-/// every documented parameter whose default is a literal. Most factories read those defaults from the
-/// documentation itself (`Params::finite_default` and the like); for the rest (defaults a factory shares
-/// with other code, such as the motor data set) this compares the documentation's text with the code.
+/// every documented parameter whose default is a literal. The given value is the documentation's text as
+/// `literal_default` reads it (that reading is tested against hand-written values in `glide-core`). For
+/// the defaults a factory works out in code (the motor data set, say) this compares that code with the
+/// documentation. For those it reads from the documentation (`Params::finite_default` and the like) it
+/// checks that the absent and the given paths agree.
 #[test]
 fn every_documented_default_is_the_factory_s_default() {
     let reg: Registry = glide::registry().unwrap();
@@ -397,7 +370,7 @@ fn every_documented_default_is_the_factory_s_default() {
             if base.iter().any(|(n, _)| *n == p.name) {
                 continue;
             }
-            let Some(v) = literal(p.default) else {
+            let Some(v) = literal_default(p.default) else {
                 continue;
             };
             // A parameter that applies only with another setting is compared with that setting on.

@@ -221,27 +221,55 @@ impl Params {
 
     /// A finite number, or its documented default when absent.
     pub fn finite_default(&self, name: &str) -> Result<f64, ParamError> {
-        let x = self.number_default(name)?;
-        self.finite_or(name, x)
+        self.finite(name, self.number_default(name)?)
     }
 
     /// A finite number > 0, or its documented default when absent.
     pub fn positive_default(&self, name: &str) -> Result<f64, ParamError> {
-        let x = self.number_default(name)?;
-        self.positive_or(name, x)
+        self.positive(name, self.number_default(name)?)
     }
 
     /// A non-negative whole number, or its documented default when absent.
     pub fn count_default(&self, name: &str) -> Result<usize, ParamError> {
-        let x = self.number_default(name)?;
-        if !(x >= 0.0 && x.fract() == 0.0 && x < 1e9) {
+        self.whole(name, self.number_default(name)?)
+    }
+
+    /// `x`, the value of `name`, if it is finite.
+    fn finite(&self, name: &str, x: f64) -> Result<f64, ParamError> {
+        if !x.is_finite() {
             return Err(ParamError::param(
                 name,
                 self.span(name),
-                format!("expected a whole number >= 0, got {x}"),
+                format!("must be finite, got {x}"),
             ));
         }
-        Ok(x as usize)
+        Ok(x)
+    }
+
+    /// `x`, the value of `name`, if it is finite and > 0.
+    fn positive(&self, name: &str, x: f64) -> Result<f64, ParamError> {
+        let x = self.finite(name, x)?;
+        if x <= 0.0 {
+            return Err(ParamError::param(
+                name,
+                self.span(name),
+                format!("must be > 0, got {x}"),
+            ));
+        }
+        Ok(x)
+    }
+
+    /// `x`, the value of `name`, as a whole number >= 0.
+    fn whole(&self, name: &str, x: f64) -> Result<usize, ParamError> {
+        if x >= 0.0 && x.fract() == 0.0 && x < 1e9 {
+            Ok(x as usize)
+        } else {
+            Err(ParamError::param(
+                name,
+                self.span(name),
+                format!("expected a whole number >= 0, got {x}"),
+            ))
+        }
     }
 
     /// A vector of numbers, or its documented default when absent.
@@ -417,28 +445,12 @@ impl Params {
 
     /// A finite number, or `default` when absent.
     pub fn finite_or(&self, name: &str, default: f64) -> Result<f64, ParamError> {
-        let x = self.number_or(name, default)?;
-        if !x.is_finite() {
-            return Err(ParamError::param(
-                name,
-                self.span(name),
-                format!("must be finite, got {x}"),
-            ));
-        }
-        Ok(x)
+        self.finite(name, self.number_or(name, default)?)
     }
 
     /// A finite number > 0 (a period, a time constant, an interval), or the default.
     pub fn positive_or(&self, name: &str, default: f64) -> Result<f64, ParamError> {
-        let x = self.finite_or(name, default)?;
-        if x <= 0.0 {
-            return Err(ParamError::param(
-                name,
-                self.span(name),
-                format!("must be > 0, got {x}"),
-            ));
-        }
-        Ok(x)
+        self.positive(name, self.number_or(name, default)?)
     }
 
     /// A required number.
@@ -608,12 +620,7 @@ impl Params {
     pub fn count_or(&self, name: &str, default: usize) -> Result<usize, ParamError> {
         match self.number(name)? {
             None => Ok(default),
-            Some(x) if x >= 0.0 && x.fract() == 0.0 && x < 1e9 => Ok(x as usize),
-            Some(x) => Err(ParamError::param(
-                name,
-                self.span(name),
-                format!("expected a whole number >= 0, got {x}"),
-            )),
+            Some(x) => self.whole(name, x),
         }
     }
 
@@ -650,5 +657,46 @@ impl Params {
         st.validate()
             .map_err(|m| ParamError::param(name, self.span(name), m))?;
         Ok(st)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn nums(v: &[f64]) -> ParamValue {
+        ParamValue::List(
+            v.iter()
+                .map(|&x| Spanned::new(ParamValue::Number(x), Span::default()))
+                .collect(),
+        )
+    }
+
+    /// The literal defaults the block documentation writes, read by hand; descriptions are not literals.
+    #[test]
+    fn documented_defaults_read_as_the_values_they_write() {
+        for (text, want) in [
+            ("1", ParamValue::Number(1.0)),
+            ("5e-3", ParamValue::Number(0.005)),
+            ("-inf", ParamValue::Number(f64::NEG_INFINITY)),
+            ("false", ParamValue::Bool(false)),
+            ("\"forward_euler\"", ParamValue::Str("forward_euler".into())),
+            ("\"\"", ParamValue::Str(String::new())),
+            ("[1, -0.5]", nums(&[1.0, -0.5])),
+            ("(0, 0, 0)", nums(&[0.0, 0.0, 0.0])),
+            ("[]", nums(&[])),
+        ] {
+            assert_eq!(literal_default(text), Some(want), "{text}");
+        }
+        for text in [
+            "required",
+            "from robot",
+            "see summary",
+            "\"<name>.csv\"",
+            "[1, x]",
+            "",
+        ] {
+            assert_eq!(literal_default(text), None, "{text}");
+        }
     }
 }

@@ -150,12 +150,7 @@ impl Fmu {
         if !md_path.is_file() {
             return Err(fail("the archive has no modelDescription.xml".into()));
         }
-        let md_len = std::fs::metadata(&md_path).map(|m| m.len()).unwrap_or(0);
-        if md_len > MAX_MODEL_DESCRIPTION {
-            return Err(fail(format!(
-                "modelDescription.xml is {md_len} bytes; at most {MAX_MODEL_DESCRIPTION} are read"
-            )));
-        }
+        // Its size is at most MAX_MODEL_DESCRIPTION: `check_archive` bounds what it declares, the copy what it is.
         let text = std::fs::read(&md_path)
             .map_err(|e| fail(format!("cannot read modelDescription.xml: {e}")))?;
         let md = ModelDescription::parse(&String::from_utf8_lossy(&text))
