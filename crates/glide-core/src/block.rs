@@ -148,6 +148,9 @@ pub struct Interface {
     /// Whether the engine calls [`Block::major_step`] after every major step (for work memory that follows
     /// the solution, e.g. a delay line).
     pub major_steps: bool,
+    /// Whether the block reads when the blocks feeding its inputs last ran ([`Cx::input_last_run`]), as a
+    /// `Merge` of conditional subsystems' outputs does.
+    pub merges: bool,
 }
 
 impl Interface {
@@ -163,6 +166,7 @@ impl Interface {
             time_only: false,
             time_events: false,
             major_steps: false,
+            merges: false,
         }
     }
 
@@ -209,6 +213,12 @@ impl Interface {
     /// Asks for [`Block::major_step`] calls after every major step.
     pub fn with_major_steps(mut self) -> Self {
         self.major_steps = true;
+        self
+    }
+
+    /// Marks the block as reading when its inputs' sources last ran (see [`Interface::merges`]).
+    pub fn merging(mut self) -> Self {
+        self.merges = true;
         self
     }
 }
@@ -401,6 +411,25 @@ impl<'a> Cx<'a> {
     #[inline(always)]
     pub fn scalar(&self, i: usize) -> f64 {
         self.b.p[self.s.pars[i].0]
+    }
+
+    /// When the block feeding input `i` last ran, for a block declared [`Interface::merging`]: the current
+    /// time for a block that runs unconditionally or in an enabled subsystem enabled now, the last major
+    /// time its enabled subsystem was enabled or its triggered subsystem fired otherwise, and −∞ before
+    /// it first ran. For any other block, the current time.
+    #[inline]
+    pub fn input_last_run(&self, i: usize) -> f64 {
+        match self.s.in_conds.get(i) {
+            Some(&g) if g != crate::model::NO_COND => {
+                let g = g as usize;
+                if self.b.cond.running[g] {
+                    self.t
+                } else {
+                    self.b.cond.last[g]
+                }
+            }
+            _ => self.t,
+        }
     }
 
     /// The block's per-run state (made by [`Block::new_run_state`] when the context was created), borrowed

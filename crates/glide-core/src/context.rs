@@ -66,6 +66,47 @@ pub(crate) struct Bufs {
     pub work: Vec<f64>,
     pub p: Vec<f64>,
     pub run: Vec<Option<RunState>>,
+    /// The conditional groups' state in this run.
+    pub cond: CondRun,
+}
+
+/// The conditional groups' state during a run (`sim::major::Major::conditions`).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct CondRun {
+    /// Per group, whether it executes now: its enable is positive (or it has none) and its parent's
+    /// group is active. Fixed between major times.
+    pub active: Vec<bool>,
+    /// Per group, `active` for a group without a trigger (one that runs at every step while enabled).
+    pub running: Vec<bool>,
+    /// Per group, the last major time it ran (−∞: never).
+    pub last: Vec<f64>,
+    /// Per trigger element, its value at the last major time (NaN: none yet).
+    pub prev: Vec<f64>,
+    /// Per trigger element, +1 (−1) if it reached zero by a rise (fall) that counted, else 0.
+    pub at_zero: Vec<i8>,
+}
+
+impl CondRun {
+    /// State for `model`'s groups.
+    pub fn new(model: &Model) -> Self {
+        let n = model.conds.len();
+        CondRun {
+            active: vec![false; n],
+            running: vec![false; n],
+            last: vec![f64::NEG_INFINITY; n],
+            prev: vec![f64::NAN; model.trig_width],
+            at_zero: vec![0; model.trig_width],
+        }
+    }
+
+    /// Back to the start of a run: nothing active, nothing run, no trigger value seen.
+    pub fn reset(&mut self) {
+        self.active.fill(false);
+        self.running.fill(false);
+        self.last.fill(f64::NEG_INFINITY);
+        self.prev.fill(f64::NAN);
+        self.at_zero.fill(0);
+    }
 }
 
 /// Event bookkeeping.
@@ -139,6 +180,7 @@ impl Context {
                         .iter()
                         .map(|s| s.block.new_run_state().map(RefCell::new))
                         .collect(),
+                    cond: CondRun::new(model),
                 },
                 out_t: vec![f64::NAN; model.slots.len()],
                 out_full: vec![false; model.slots.len()],
@@ -155,7 +197,7 @@ impl Context {
                 fired: vec![None; nz],
                 te: vec![f64::INFINITY; n_te],
                 te_handled: vec![false; n_te],
-                hits: vec![false; nr],
+                hits: vec![false; model.n_hits],
                 next_k: vec![0; nr],
             },
             scr: Scratch {

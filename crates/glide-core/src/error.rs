@@ -37,6 +37,8 @@ pub enum CompileErrorKind {
     AlgebraicLoop,
     /// A parameter problem.
     Param,
+    /// A conditional (enabled or triggered) group that is not well formed.
+    Conditional,
 }
 
 /// A problem found while compiling a diagram.

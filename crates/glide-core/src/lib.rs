@@ -26,7 +26,7 @@ pub use block::{
     Block, BlockError, BlockNote, Cx, Event, Interface, Layout, Metric, Outputs, ParamDecl,
     PortDecl, StateMut, VarDecl, Width, ZcDirection,
 };
-pub use compile::{DiagramBuilder, Endpoint};
+pub use compile::{CondOutput, Conditional, DiagramBuilder, Edge, Endpoint};
 pub use context::Context;
 pub use error::{CompileError, CompileErrorKind, SimError, Subject};
 pub use model::{BlockInfo, Model, ParamRef};

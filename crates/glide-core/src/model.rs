@@ -28,6 +28,8 @@ pub(crate) struct Slot {
     pub(crate) kout: Option<(u32, u32)>,
     pub(crate) kder: Option<(u32, u32)>,
     pub(crate) rate: Rate,
+    /// The innermost conditional group the block is in ([`NO_COND`]: none).
+    pub(crate) cond: u32,
     pub(crate) gather: Range<usize>,
     /// Where each input port is read from.
     pub(crate) pins: Box<[Pin]>,
@@ -56,7 +58,13 @@ pub(crate) struct Slot {
     pub(crate) iface: Interface,
     pub(crate) layout: Layout,
     pub(crate) input_widths: Vec<usize>,
+    /// For a block that merges ([`Interface::merges`]), per input port the conditional group of the block
+    /// feeding it ([`NO_COND`]: none); empty otherwise.
+    pub(crate) in_conds: Box<[u32]>,
 }
+
+/// [`Slot::cond`] of a block outside every conditional group.
+pub(crate) const NO_COND: u32 = u32::MAX;
 
 /// One entry of an evaluation plan: a batch of kernel operations, or a block called through its methods.
 #[derive(Clone, Copy, Debug)]
@@ -133,6 +141,12 @@ pub struct Model {
     pub(crate) log_groups: Vec<(String, Option<usize>, Range<usize>)>,
     /// Sinks logged at their own interval: each its own table.
     pub(crate) log_own: Vec<OwnLog>,
+    /// The conditional groups (enabled and triggered subsystems), outermost first.
+    pub(crate) conds: Vec<crate::compile::CondGroup>,
+    /// The sample-hit flags: one per periodic rate (`rates`), then one per triggered group.
+    pub(crate) n_hits: usize,
+    /// The trigger signals' total width (their previous values' places in the context).
+    pub(crate) trig_width: usize,
 }
 
 /// An algebraic loop solved at every evaluation: the `Tear` blocks standing in for its torn connections
@@ -239,6 +253,7 @@ impl Model {
     /// due time event then only computes the continuous outputs, checks them and logs.
     pub(crate) fn is_lean(&self) -> bool {
         self.rates.is_empty()
+            && self.conds.is_empty()
             && self.n_zc == 0
             && self.with_work.is_empty()
             && self.update_blocks.is_empty()
@@ -304,6 +319,7 @@ impl Model {
         match self.slots[i].rate {
             Rate::Continuous => SampleTime::Continuous,
             Rate::Constant => SampleTime::Constant,
+            Rate::Discrete(r) if r >= self.rates.len() => SampleTime::Triggered,
             Rate::Discrete(r) => SampleTime::Discrete {
                 period: self.rates[r].0,
                 offset: self.rates[r].1,

@@ -18,6 +18,9 @@ pub enum SampleTime {
     Inherited,
     /// Computed once at initialisation and never again (Simulink `inf`).
     Constant,
+    /// Run at the triggers of the triggered subsystem the block is in (Simulink's triggered sample time):
+    /// what compilation resolves such a block to; a block never declares it.
+    Triggered,
 }
 
 impl SampleTime {
@@ -29,8 +32,12 @@ impl SampleTime {
         }
     }
 
-    /// Checks that a discrete period and offset are usable.
+    /// Checks that a discrete period and offset are usable (and that a block does not declare
+    /// [`SampleTime::Triggered`], which only compilation gives).
     pub fn validate(&self) -> Result<(), String> {
+        if *self == SampleTime::Triggered {
+            return Err("a block cannot declare a triggered sample time; it inherits it from its triggered subsystem".into());
+        }
         if let SampleTime::Discrete { period, offset } = *self {
             if !(period.is_finite() && period > 0.0) {
                 return Err(format!(
@@ -57,6 +64,7 @@ impl fmt::Display for SampleTime {
             SampleTime::Discrete { period, offset } => write!(f, "discrete [{period}, {offset}] s"),
             SampleTime::Inherited => write!(f, "inherited"),
             SampleTime::Constant => write!(f, "constant"),
+            SampleTime::Triggered => write!(f, "triggered"),
         }
     }
 }

@@ -137,32 +137,80 @@ fn van_der_pol(_t: f64, x: &[f64], dx: &mut [f64]) {
     dx[1] = 1e3 * (1.0 - x[0] * x[0]) * x[1] - x[0];
 }
 
+/// Van der Pol with μ = 10⁶ in the scaled form of the IVP test set's VDPOL, time τ = t / μ and ε = μ⁻²:
+/// `y1' = y2`, `ε y2' = (1 − y1²) y2 − y1`. (In unscaled time its jumps would be 10⁻⁶ s long at t ≈ 10⁶ s,
+/// a few hundred rounding units of the time itself.)
+fn van_der_pol_scaled_1e6(_t: f64, y: &[f64], dy: &mut [f64]) {
+    dy[0] = y[1];
+    dy[1] = ((1.0 - y[0] * y[0]) * y[1] - y[0]) / 1e-12;
+}
+
 /// The relaxation oscillation's period for large μ is `(3 − 2 ln 2) μ + 3 a μ^(−1/3) + O(ln μ / μ)`, with
 /// `a = 2.338...` the first zero of Ai(−z) (Dorodnitsyn's asymptotics, e.g. Grasman, "Asymptotic Methods
-/// for Relaxation Oscillations", 1987): 1613.706 + 0.701 = 1614.41 s for μ = 1000. The period between two
-/// downward zero crossings of x1, measured on the dense output, agrees within 0.1 %.
+/// for Relaxation Oscillations", 1987): 1613.706 + 0.701 = 1614.41 s for μ = 1000; in the scaled time of
+/// μ = 10⁶, `(3 − 2 ln 2) + 3 a μ^(−4/3)` = 1.613 705 7. The period between two downward zero crossings of
+/// x1, measured on the dense output, agrees within 0.1 %.
 #[test]
-fn ode23s_and_ode15s_give_van_der_pol_s_asymptotic_period_at_mu_1000() {
-    for method in [Method::Ode23s, Method::Ode15s] {
-        let tol = variable(method, 1e-6, 1e-8);
-        let (t, x, out) = solve(&[2.0, 0.0], van_der_pol, 3500.0, 0.01, tol);
-        assert!(out.error.is_none(), "{method}: {:?}", out.error);
-        let down: Vec<f64> = (1..t.len())
-            .filter(|&i| x[0][i - 1] > 0.0 && x[0][i] <= 0.0)
-            .map(|i| {
-                let (a, b) = (x[0][i - 1], x[0][i]);
-                t[i - 1] + (t[i] - t[i - 1]) * a / (a - b)
-            })
-            .collect();
-        assert!(down.len() >= 2, "{method}: {down:?}");
-        let period = down[1] - down[0];
-        let want = (3.0 - 2.0 * 2f64.ln()) * 1e3 + 3.0 * 2.338_107_410_5 * 1e3f64.powf(-1.0 / 3.0);
-        assert!(
-            (period / want - 1.0).abs() < 1e-3,
-            "{method}: period {period}, asymptotic {want}"
-        );
-        // An explicit method cannot afford this problem: the steps stay in the thousands, not millions.
-        assert!(out.stats.steps < 20_000, "{method}: {:?}", out.stats);
+fn the_stiff_solvers_give_van_der_pol_s_asymptotic_period_at_mu_1000_and_a_million() {
+    let a = 2.338_107_410_5;
+    let ln2 = 2f64.ln();
+    // The scaled form starts on the slow manifold, as the test set's VDPOL does: y2(0) = −2/3 + 10 ε / 81
+    // + O(ε²), not inside the initial layer of width ε.
+    let slow = -2.0 / 3.0 + 10.0 / 81.0 * 1e-12;
+    #[allow(clippy::type_complexity)]
+    let cases: [(
+        &str,
+        fn(f64, &[f64], &mut [f64]),
+        [f64; 2],
+        f64,
+        f64,
+        &[Method],
+    ); 2] = [
+        (
+            "μ = 1000",
+            van_der_pol,
+            [2.0, 0.0],
+            3500.0,
+            (3.0 - 2.0 * ln2) * 1e3 + 3.0 * a * 1e3f64.powf(-1.0 / 3.0),
+            &[Method::Ode23s, Method::Ode15s],
+        ),
+        (
+            "μ = 10⁶ (scaled)",
+            van_der_pol_scaled_1e6,
+            [2.0, slow],
+            3.5,
+            (3.0 - 2.0 * ln2) + 3.0 * a * 1e6f64.powf(-4.0 / 3.0),
+            // ode23s, second order, asks for steps below the time's rounding floor (16 ε t) in the jumps
+            // of width 10⁻¹², and stops with StepTooSmall there; ode15s at order 1–2 passes them.
+            &[Method::Ode15s],
+        ),
+    ];
+    for (name, f, y0, stop, want, methods) in cases {
+        for &method in methods {
+            let tol = variable(method, 1e-6, 1e-8);
+            let (t, x, out) = solve(&y0, f, stop, stop / 350_000.0, tol);
+            assert!(out.error.is_none(), "{name}, {method}: {:?}", out.error);
+            let down: Vec<f64> = (1..t.len())
+                .filter(|&i| x[0][i - 1] > 0.0 && x[0][i] <= 0.0)
+                .map(|i| {
+                    let (a, b) = (x[0][i - 1], x[0][i]);
+                    t[i - 1] + (t[i] - t[i - 1]) * a / (a - b)
+                })
+                .collect();
+            assert!(down.len() >= 2, "{name}, {method}: {down:?}");
+            let period = down[1] - down[0];
+            assert!(
+                (period / want - 1.0).abs() < 1e-3,
+                "{name}, {method}: period {period}, asymptotic {want}"
+            );
+            // An explicit method cannot afford this problem: the steps stay in the thousands, not
+            // millions.
+            assert!(
+                out.stats.steps < 20_000,
+                "{name}, {method}: {:?}",
+                out.stats
+            );
+        }
     }
 }
 

@@ -185,6 +185,8 @@ pub(super) fn lay_out(
             time_only,
             stage_full: false,
             rate: rates[b],
+            cond: crate::model::NO_COND,
+            in_conds: Box::default(),
             out_ports: port_offsets[b].windows(2).map(|w| (w[0], w[1])).collect(),
             // Set once every block's inputs are known (`plans::mark_read_ports`).
             stage_ports: Box::default(),

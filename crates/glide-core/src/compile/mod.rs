@@ -3,12 +3,15 @@
 //! algebraic loops (`order`), buffer layout and the logging plan (`layout`), inline kernels, read ports and
 //! evaluation plans (`plans`).
 
+mod cond;
 mod layout;
 mod order;
 mod plans;
 mod rates;
 mod tear;
 
+pub(crate) use cond::CondGroup;
+pub use cond::{CondOutput, Conditional, Edge};
 pub(crate) use tear::TornLoop;
 mod widths;
 
@@ -110,6 +113,8 @@ pub struct DiagramBuilder {
     no_kernels: bool,
     /// Whether algebraic loops are solved (torn and iterated) rather than reported.
     solve_loops: bool,
+    /// Groups of blocks executed on a condition (enabled and triggered subsystems).
+    conds: Vec<Conditional>,
 }
 
 /// A connection resolved to block and port indices.
@@ -185,6 +190,14 @@ impl DiagramBuilder {
         self
     }
 
+    /// Declares a group of blocks executed on a condition: an enabled, triggered, or enabled-and-triggered
+    /// subsystem ([`Conditional`]). Groups nest; their members are called through their [`Block`]
+    /// methods (no inline kernels). Returns the group's index.
+    pub fn conditional(&mut self, group: Conditional) -> usize {
+        self.conds.push(group);
+        self.conds.len() - 1
+    }
+
     /// Whether blocks' inline kernels are used (default: yes). Off, every block is called through its
     /// [`Block`] methods; results are bitwise the same, only slower (a check on the kernels).
     pub fn inline_kernels(&mut self, on: bool) -> &mut Self {
@@ -228,22 +241,61 @@ impl DiagramBuilder {
         let ifaces = self.interfaces(&mut errs);
         let by_name = self.check_names(&ifaces, &mut errs);
         let wiring = self.resolve_wiring(&ifaces, &by_name, &mut errs);
+        let conds = cond::resolve(&self.conds, &by_name, &ifaces, self.blocks.len(), &mut errs);
         drop(by_name);
         if !errs.is_empty() {
             return Err(errs);
         }
+        let mut conds = conds.unwrap_or(cond::Resolved {
+            groups: Vec::new(),
+            of_block: vec![None; self.blocks.len()],
+        });
         let Some(widths) = widths::propagate(&self, &ifaces, &wiring, &mut errs) else {
             return Err(errs);
         };
+        let names: Vec<String> = self.blocks.iter().map(|(n, _)| n.clone()).collect();
+        cond::check_layouts(
+            &conds,
+            &names,
+            &ifaces,
+            &widths.layouts,
+            &widths.out,
+            &mut errs,
+        );
+        if !errs.is_empty() {
+            return Err(errs);
+        }
+        // Each triggered group's ordinal, for its members' rate.
+        let mut n_trig = 0;
+        let mut trig_of_group = vec![None; conds.groups.len()];
+        for (gi, g) in conds.groups.iter().enumerate() {
+            if g.trigger.is_some() {
+                trig_of_group[gi] = Some(n_trig);
+                n_trig += 1;
+            }
+        }
+        let triggered: Vec<Option<usize>> = (0..self.blocks.len())
+            .map(|b| innermost_triggered(&conds, b).and_then(|g| trig_of_group[g]))
+            .collect();
+        let mut varying = vec![false; self.blocks.len()];
+        for g in &conds.groups {
+            for (b, _, _) in &g.outputs {
+                varying[*b] = true;
+            }
+        }
         let Some((block_rate, rates)) = rates::resolve_rates(
             &self.blocks,
             &ifaces,
             &widths.layouts,
             &wiring.links,
+            (&triggered, &varying),
             &mut errs,
         ) else {
             return Err(errs);
         };
+        for (gi, g) in conds.groups.iter_mut().enumerate() {
+            g.rate = trig_of_group[gi].map(|k| rates.len() + k);
+        }
         let order = order::execution_order(&self, &ifaces, &wiring.links)?;
         let DiagramBuilder {
             blocks,
@@ -261,7 +313,8 @@ impl DiagramBuilder {
         let (kernels, n_scratch) = if no_kernels {
             (Kernels::default(), 0)
         } else {
-            plans::compile_kernels(&mut buf)
+            let conditional: Vec<bool> = conds.of_block.iter().map(Option::is_some).collect();
+            plans::compile_kernels(&mut buf, &conditional)
         };
         let loop_blocks: Vec<usize> = torn
             .iter()
@@ -270,9 +323,31 @@ impl DiagramBuilder {
         let stage_needed = plans::mark_read_ports(&mut buf, &log, &loop_blocks);
         let mut model = plans::assemble(buf, kernels, n_scratch, log, order, rates, &stage_needed);
         model.set_loops(torn);
+        cond::install(
+            &mut model,
+            conds.groups,
+            &conds.of_block,
+            &wiring.links,
+            n_trig,
+        );
         Ok(model)
     }
+}
 
+/// The innermost triggered group containing block `b`: a block of an enabled group inside a triggered one
+/// runs at the triggered group's triggers too.
+fn innermost_triggered(c: &cond::Resolved, b: usize) -> Option<usize> {
+    let mut g = c.of_block[b];
+    while let Some(gi) = g {
+        if c.groups[gi].trigger.is_some() {
+            return Some(gi);
+        }
+        g = c.groups[gi].parent;
+    }
+    None
+}
+
+impl DiagramBuilder {
     /// Maps each block name to its first block, reporting duplicate names and invalid sample times.
     fn check_names(
         &self,

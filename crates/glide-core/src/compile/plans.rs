@@ -10,12 +10,16 @@ use crate::model::{Exec, Gather, Model, Rate, Slot, next_model_id};
 /// Compiles each block's inline kernel into operations (a block whose kernel is incomplete or out of
 /// range stays called); returns them and the number of hidden signal slots their intermediate values
 /// take after the blocks' outputs. Literal coefficients are appended to the parameters.
-pub(super) fn compile_kernels(buf: &mut Buffers) -> (Kernels, usize) {
+pub(super) fn compile_kernels(buf: &mut Buffers, skip: &[bool]) -> (Kernels, usize) {
     let mut kernels = Kernels::default();
     let mut n_scratch = 0;
     let mut lits = Literals::default();
     let (ny, np) = (buf.n_y, buf.params.len());
     for s in &mut buf.slots {
+        // A conditionally executed block is called, so the engine can skip it.
+        if skip[s.index] {
+            continue;
+        }
         let mut kb = KernelBuilder {
             pins: &s.pins,
             gathers: &buf.gathers[s.gather.clone()],
@@ -184,6 +188,9 @@ pub(super) fn assemble(
         log_src: log.src,
         log_groups: log.groups,
         log_own: log.own,
+        conds: Vec::new(),
+        n_hits: 0,
+        trig_width: 0,
     }
 }
 

@@ -7,22 +7,38 @@ use crate::error::{CompileError, CompileErrorKind as K, Subject};
 use crate::model::Rate;
 use crate::sample::SampleTime;
 
-/// Each block's rate and the distinct discrete rates `(period, offset)`.
+/// Each block's rate and the distinct periodic discrete rates `(period, offset)`. The rate of a block of
+/// the `k`-th triggered group is `Discrete(periodic.len() + k)`: triggered rates follow the periodic ones
+/// and have no hit times (they hit when their trigger fires).
 pub(super) type ResolvedRates = (Vec<Rate>, Vec<(f64, f64)>);
 
 /// Resolves every block's sample time from its declaration and its neighbours'; `None` (with the errors
-/// pushed) if a rate conflicts or cannot be resolved.
+/// pushed) if a rate conflicts or cannot be resolved. `triggered[b]` is the ordinal of the triggered group
+/// block `b` runs in: the blocks around it see it as continuous (its outputs hold between triggers).
+/// A block with `varying[b]` (a conditional group's output) is continuous unless it has a rate of its own:
+/// its value changes when its group is enabled or disabled, so it and what it feeds are never constant.
 pub(super) fn resolve_rates(
     blocks: &[(String, Box<dyn Block>)],
     ifaces: &[Interface],
     layouts: &[Layout],
     res: &[Resolved],
+    (triggered, varying): (&[Option<usize>], &[bool]),
     errs: &mut Vec<CompileError>,
 ) -> Option<ResolvedRates> {
     let n = blocks.len();
     let mut st: Vec<Option<SampleTime>> = ifaces
         .iter()
-        .map(|f| (f.sample_time != SampleTime::Inherited).then_some(f.sample_time))
+        .zip(triggered)
+        .zip(varying)
+        .map(|((f, t), &v)| {
+            if t.is_some()
+                || (v && matches!(f.sample_time, SampleTime::Inherited | SampleTime::Constant))
+            {
+                Some(SampleTime::Continuous)
+            } else {
+                (f.sample_time != SampleTime::Inherited).then_some(f.sample_time)
+            }
+        })
         .collect();
     let mut sources: Vec<Vec<usize>> = vec![Vec::new(); n];
     let mut sinks: Vec<Vec<usize>> = vec![Vec::new(); n];
@@ -107,8 +123,18 @@ pub(super) fn resolve_rates(
                     });
                 Rate::Discrete(r)
             }
-            Some(SampleTime::Inherited) => Rate::Continuous,
+            Some(SampleTime::Inherited | SampleTime::Triggered) => Rate::Continuous,
         };
+        out.push(rate);
+    }
+    // The triggered groups' rates, after the periodic ones.
+    for b in 0..n {
+        if let Some(k) = triggered[b] {
+            out[b] = Rate::Discrete(rates.len() + k);
+        }
+    }
+    for (b, &rate) in out.iter().enumerate() {
+        let name = &blocks[b].0;
         if layouts[b].n_discrete() > 0 && !matches!(rate, Rate::Discrete(_)) {
             errs.push(CompileError::new(
                 K::SampleTime,
@@ -132,7 +158,6 @@ pub(super) fn resolve_rates(
                 ),
             ));
         }
-        out.push(rate);
     }
     if errs.is_empty() {
         Some((out, rates))

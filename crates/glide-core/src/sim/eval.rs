@@ -7,7 +7,7 @@ use crate::block::{BlockError, Cx, Outputs, StateMut};
 use crate::context::{Bufs, Scratch, Signals};
 use crate::error::SimError;
 use crate::kernel::{self, Reads};
-use crate::model::{Exec, Model, Rate, Slot};
+use crate::model::{Exec, Model, NO_COND, Rate, Slot};
 use crate::record::Recording;
 
 /// The halt a block's error makes: a stop it asked for, or a failure naming it.
@@ -21,6 +21,12 @@ pub(super) fn block_err(s: &Slot, t: f64, e: BlockError) -> Halt {
             message: e.message,
         })
     }
+}
+
+/// Whether block `s` is in a conditional group that is not executing now (disabled, or its parent is).
+#[inline(always)]
+pub(super) fn idle(s: &Slot, b: &Bufs) -> bool {
+    s.cond != NO_COND && !b.cond.active[s.cond as usize]
 }
 
 #[inline(always)]
@@ -59,6 +65,25 @@ pub(super) fn make_cx<'a>(
 
 #[inline(always)]
 pub(super) fn eval_outputs(
+    m: &Model,
+    b: usize,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    major: bool,
+    stage: bool,
+) -> Result<(), Halt> {
+    if idle(&m.slots[b], &sig.b) {
+        // Disabled: the outputs hold (or were reset when it was disabled).
+        return Ok(());
+    }
+    eval_outputs_always(m, b, sig, t, x, major, stage)
+}
+
+/// [`eval_outputs`] whether or not the block's conditional group runs now (a constant block's outputs at
+/// the start of a run).
+#[inline(always)]
+pub(super) fn eval_outputs_always(
     m: &Model,
     b: usize,
     sig: &mut Signals,
@@ -405,6 +430,11 @@ fn derivs_plan(
             Exec::Block(b) => b,
         };
         let s = &m.slots[b];
+        if idle(s, &sig.b) {
+            // Disabled: its continuous states are frozen.
+            dx[s.x.clone()].fill(0.0);
+            continue;
+        }
         let Signals { y, b: bufs, .. } = sig;
         gather(m, s, &mut bufs.u, y);
         let cx = make_cx(s, t, false, bufs, x, y);
@@ -418,6 +448,10 @@ fn derivs_plan(
 pub(super) fn zcs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], z: &mut [f64]) {
     for &b in &m.with_zc {
         let s = &m.slots[b];
+        if idle(s, &sig.b) {
+            // Disabled: its functions keep their values, so nothing crosses.
+            continue;
+        }
         let Signals { y, b: bufs, .. } = sig;
         gather(m, s, &mut bufs.u, y);
         let cx = make_cx(s, t, false, bufs, x, y);

@@ -1,9 +1,12 @@
 //! The major time: sample hits, event iteration over time events and zero crossings, the finiteness
 //! check, logging on the output grid, discrete updates, major-step hooks and the next time events.
 
-use super::eval::{check_finite, log_row, make_cx, outputs_cont, outputs_major, with_states, zcs};
+use super::eval::{
+    check_finite, gather, idle, log_row, make_cx, outputs_cont, outputs_major, with_states, zcs,
+};
 use super::{Halt, Plan, RunStats};
 use crate::block::{Event, ZcDirection};
+use crate::compile::{CondGroup, Edge};
 use crate::context::{Events, Scratch, Signals};
 use crate::error::SimError;
 use crate::model::{Model, Rate};
@@ -180,6 +183,16 @@ impl Major<'_> {
                 }
                 let ti = m.with_te.iter().position(|&k| k == b);
                 let due = te_due && ti.is_some_and(|i| ev.te[i] <= t + snap);
+                if idle(s, &sig.b) {
+                    // A disabled block's time event passes unhandled; it is asked for its next one.
+                    if let Some(i) = ti
+                        && due
+                    {
+                        ev.te[i] = f64::INFINITY;
+                        ev.te_handled[i] = true;
+                    }
+                    continue;
+                }
                 let fired = &ev.fired[s.zc.clone()];
                 if !due && fired.iter().all(Option::is_none) {
                     continue;
@@ -207,6 +220,68 @@ impl Major<'_> {
                     Some(ZcDirection::Falling) => ev.sign[i] = JUST_FELL,
                     _ => {}
                 }
+            }
+            outputs_major(m, sig, t, x, &ev.hits)?;
+            if !m.conds.is_empty() {
+                self.conditions(t, first, x, sig, ev, scr)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The conditional groups at a major time `t`, after its outputs: each group's enable read from its
+    /// control block's input (outermost group first, so a group inside a disabled one is disabled), the
+    /// transitions applied (states reset on enabling where asked, outputs reset on disabling where asked),
+    /// each trigger's edges detected (its rate hits when one fires while the group is enabled), and the
+    /// outputs evaluated again after any change, until nothing changes.
+    #[allow(clippy::too_many_arguments)]
+    fn conditions(
+        &mut self,
+        t: f64,
+        first: bool,
+        x: &mut [f64],
+        sig: &mut Signals,
+        ev: &mut Events,
+        scr: &mut Scratch,
+    ) -> Result<(), Halt> {
+        let m = self.m;
+        for _round in 0..COND_ROUNDS {
+            let mut changed = false;
+            for (g, c) in m.conds.iter().enumerate() {
+                let parent = c.parent.is_none_or(|p| sig.b.cond.active[p]);
+                let own = c
+                    .enable
+                    .is_none_or(|b| control(m, b, sig).iter().any(|&v| v > 0.0));
+                let now = own && parent;
+                if now != sig.b.cond.active[g] {
+                    changed = true;
+                    sig.b.cond.active[g] = now;
+                    sig.b.cond.running[g] = now && c.trigger.is_none();
+                    if now && c.reset_states && !first {
+                        reset_members(m, c, t, x, sig, scr)?;
+                    }
+                    if !now {
+                        for (b, init, reset) in &c.outputs {
+                            if *reset {
+                                write_initial(m, *b, init, &mut sig.y);
+                            }
+                        }
+                    }
+                }
+                if now && c.trigger.is_none() {
+                    sig.b.cond.last[g] = t;
+                }
+                if let (Some((b, edge)), Some(r)) = (c.trigger, c.rate) {
+                    let fired = triggered(m, b, edge, c.trig_at, sig);
+                    if fired && now && !ev.hits[r] {
+                        ev.hits[r] = true;
+                        sig.b.cond.last[g] = t;
+                        changed = true;
+                    }
+                }
+            }
+            if !changed {
+                return Ok(());
             }
             outputs_major(m, sig, t, x, &ev.hits)?;
         }
@@ -241,7 +316,12 @@ impl Major<'_> {
             ev.hits[r] = self.next_hit(ev, r) <= t + snap;
             stats.sample_hits += u64::from(ev.hits[r]);
         }
+        // Triggered groups hit when their trigger fires (`conditions`).
+        ev.hits[m.rates.len()..].fill(false);
         outputs_major(m, sig, t, x, &ev.hits)?;
+        if !m.conds.is_empty() {
+            self.conditions(t, first, x, sig, ev, scr)?;
+        }
         // Event iteration, when a function may have crossed or a time event is due.
         if m.n_zc > 0 || ev.te.iter().any(|&te| te <= t + snap) {
             self.events(t, first, snap, x, sig, ev, scr, stats)?;
@@ -260,7 +340,7 @@ impl Major<'_> {
         for &b in &m.update_blocks {
             let s = &m.slots[b];
             let Rate::Discrete(r) = s.rate else { continue };
-            if !ev.hits[r] {
+            if !ev.hits[r] || idle(s, &sig.b) {
                 continue;
             }
             with_states(m, b, t, x, sig, scr, &mut |cx, st| {
@@ -272,6 +352,9 @@ impl Major<'_> {
             if let Rate::Discrete(r) = s.rate
                 && !ev.hits[r]
             {
+                continue;
+            }
+            if idle(s, &sig.b) {
                 continue;
             }
             with_states(m, b, t, x, sig, scr, &mut |cx, st| {
@@ -303,5 +386,88 @@ impl Major<'_> {
             };
         }
         Ok(())
+    }
+}
+
+/// Rounds of [`Major::conditions`] at one major time: a group's enable may come from another group's
+/// outputs, so a change can change another; a cycle of them stops here.
+const COND_ROUNDS: usize = 8;
+
+/// The values at a control block's first input (an enable or trigger signal).
+fn control<'a>(m: &Model, b: usize, sig: &'a mut Signals) -> &'a [f64] {
+    let s = &m.slots[b];
+    let Signals { y, b: bufs, .. } = sig;
+    gather(m, s, &mut bufs.u, y);
+    let p = s.pins[0];
+    if p.direct {
+        &y[p.a..p.b]
+    } else {
+        &bufs.u[p.a..p.b]
+    }
+}
+
+/// Whether the trigger signal at block `b`'s first input has an edge of kind `edge` since the last major
+/// time, in any element (Simulink's rules: a rise from negative to zero or positive, or from zero to
+/// positive unless that zero was reached by a rise; a fall likewise). Keeps the values for the next time.
+fn triggered(m: &Model, b: usize, edge: Edge, at: usize, sig: &mut Signals) -> bool {
+    let n = m.slots[b].input_widths.first().copied().unwrap_or(0);
+    let mut fired = false;
+    for i in 0..n {
+        let now = control(m, b, sig)[i];
+        let c = &mut sig.b.cond;
+        let (prev, z) = (c.prev[at + i], &mut c.at_zero[at + i]);
+        c.prev[at + i] = now;
+        if prev.is_nan() {
+            continue;
+        }
+        let rise = (prev < 0.0 && now >= 0.0) || (prev == 0.0 && now > 0.0 && *z != 1);
+        let fall = (prev > 0.0 && now <= 0.0) || (prev == 0.0 && now < 0.0 && *z != -1);
+        if now != 0.0 {
+            *z = 0;
+        } else if rise {
+            *z = 1;
+        } else if fall {
+            *z = -1;
+        }
+        fired |= match edge {
+            Edge::Rising => rise,
+            Edge::Falling => fall,
+            Edge::Either => rise || fall,
+        };
+    }
+    fired
+}
+
+/// Sets every member of group `c` back to its initial states, as at the start of a run (on enabling a
+/// group whose states reset).
+fn reset_members(
+    m: &Model,
+    c: &CondGroup,
+    t: f64,
+    x: &mut [f64],
+    sig: &mut Signals,
+    scr: &mut Scratch,
+) -> Result<(), Halt> {
+    for &b in &c.members {
+        let s = &m.slots[b];
+        x[s.x.clone()].fill(0.0);
+        sig.b.xd[s.xd.clone()].fill(0.0);
+        sig.b.work[s.work.clone()].fill(0.0);
+        sig.out_t[b] = f64::NAN;
+        with_states(m, b, t, x, sig, scr, &mut |cx, st| {
+            s.block.initialize(cx, st)
+        })?;
+    }
+    Ok(())
+}
+
+/// Writes a group output's initial value (one value for every element, or one per element) into block
+/// `b`'s outputs.
+pub(super) fn write_initial(m: &Model, b: usize, init: &[f64], y: &mut [f64]) {
+    let r = m.slots[b].y.clone();
+    if init.len() == 1 {
+        y[r].fill(init[0]);
+    } else {
+        y[r].copy_from_slice(init);
     }
 }

@@ -14,7 +14,7 @@ use crate::error::SimError;
 use crate::model::Model;
 use crate::record::Recording;
 use crate::solver::{self, Method, SolverOptions};
-use eval::{eval_outputs, make_cx, with_states};
+use eval::{make_cx, with_states};
 use major::Major;
 
 /// What to simulate: time span, solver and output grid.
@@ -317,6 +317,12 @@ fn reset(
     sig.b.u.fill(0.0);
     sig.b.xd.fill(0.0);
     sig.b.work.fill(0.0);
+    sig.b.cond.reset();
+    for c in &m.conds {
+        for (b, init, _) in &c.outputs {
+            major::write_initial(m, *b, init, &mut sig.y);
+        }
+    }
     ev.sign.fill(0);
     ev.fired.fill(None);
     ev.te.fill(f64::INFINITY);
@@ -365,7 +371,8 @@ fn start_blocks(
         })?;
     }
     for &b in &m.const_order {
-        eval_outputs(m, b, sig, t, x, true, false)?;
+        // A constant in a conditional subsystem is the same constant whenever the subsystem runs.
+        eval::eval_outputs_always(m, b, sig, t, x, true, false)?;
     }
     for (i, &b) in m.with_te.iter().enumerate() {
         let s = &m.slots[b];
