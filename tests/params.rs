@@ -52,7 +52,9 @@ fn example(ty: &str, csv: &Path) -> Vec<(&'static str, ParamValue)> {
     let mech = |f: &str| path(&root().join("diagrams/mechanisms").join(f));
     match ty {
         "Animation" => vec![("mechanism", mech("pendulum.mech.ron"))],
-        "DiscreteIntegrator" | "ZeroOrderHold" => vec![("sample_time", num(0.1))],
+        "DiscreteIntegrator" | "ZeroOrderHold" | "RateTransition" => {
+            vec![("sample_time", num(0.1))]
+        }
         "StateSpace" => vec![
             ("A", list(vec![row(&[-1.0])])),
             ("B", list(vec![row(&[1.0])])),
@@ -90,6 +92,20 @@ fn example(ty: &str, csv: &Path) -> Vec<(&'static str, ParamValue)> {
             ("table", list(vec![row(&[0.0, 1.0]), row(&[2.0, 3.0])])),
         ],
         "SignalFromCsv" => vec![("file", path(csv))],
+        "LookupND" => vec![
+            (
+                "breakpoints",
+                list(vec![row(&[0.0, 1.0]), row(&[0.0, 1.0])]),
+            ),
+            ("table", list(vec![row(&[0.0, 1.0]), row(&[2.0, 3.0])])),
+        ],
+        "BusCreator" | "BusSelector" => vec![(
+            "elements",
+            ParamValue::Map(vec![
+                ("a".into(), Spanned::new(num(1.0), Span::default())),
+                ("b".into(), Spanned::new(num(2.0), Span::default())),
+            ]),
+        )],
         "Sum" => vec![("signs", s("+-"))],
         _ => vec![],
     }
@@ -165,7 +181,10 @@ fn every_block_declares_the_parameters_and_ports_it_documents() {
     let mut problems = Vec::new();
     let mut checked = 0;
     for t in reg.types() {
-        if matches!(t.name.as_str(), "Subsystem" | "Inport" | "Outport") {
+        if matches!(
+            t.name.as_str(),
+            "Subsystem" | "Inport" | "Outport" | "EnablePort" | "TriggerPort" | "Goto" | "From"
+        ) {
             continue; // handled by the diagram loader, not built through the registry
         }
         checked += 1;
@@ -239,8 +258,8 @@ fn every_block_declares_the_parameters_and_ports_it_documents() {
             }
         }
     }
-    // Every type but the loader's three was built and checked.
-    assert_eq!(checked, reg.len() - 3, "{problems:#?}");
+    // Every type but the loader's seven was built and checked.
+    assert_eq!(checked, reg.len() - 7, "{problems:#?}");
     assert!(problems.is_empty(), "{problems:#?}");
 }
 
@@ -365,7 +384,10 @@ fn every_documented_default_is_the_factory_s_default() {
     let csv = signal_csv("glide-defaults");
     let (mut problems, mut compared) = (Vec::new(), 0);
     for t in reg.types() {
-        if matches!(t.name.as_str(), "Subsystem" | "Inport" | "Outport") {
+        if matches!(
+            t.name.as_str(),
+            "Subsystem" | "Inport" | "Outport" | "EnablePort" | "TriggerPort" | "Goto" | "From"
+        ) {
             continue;
         }
         let base = example(&t.name, &csv);

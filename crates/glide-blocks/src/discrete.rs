@@ -1,4 +1,4 @@
-//! Discrete blocks: UnitDelay and ZeroOrderHold.
+//! Discrete blocks: UnitDelay, ZeroOrderHold, DiscreteIntegrator, Quantizer, RateTransition.
 
 use glide_core::{
     Block, BlockDoc, BlockError, Check, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
@@ -425,5 +425,121 @@ pub(crate) fn build_quantizer(p: &Params) -> Result<Box<dyn Block>, ParamError> 
     Ok(Box::new(Quantizer {
         interval,
         sample_time: sample_time(p, SampleTime::Inherited)?,
+    }))
+}
+
+/// Moves a signal between rates deterministically (Simulink's Rate Transition, data integrity and
+/// determinism on): at its own rate, the slower of the two, it either samples its input and holds it
+/// (`hold`: a fast signal read by a slow block, or a slow signal read without delay), or outputs what it
+/// sampled one period before (`delay`: a slow signal handed to a fast block a whole slow period late,
+/// as a real-time multitasking system must).
+#[derive(Debug, Clone)]
+pub struct RateTransition {
+    /// Output the previous hit's sample (else the current one).
+    pub delay: bool,
+    /// Output before the first sample arrives, with `delay` (scalar or one per element).
+    pub initial: Vec<f64>,
+    /// Sample time; must be discrete.
+    pub sample_time: SampleTime,
+}
+
+impl Block for RateTransition {
+    fn interface(&self) -> Interface {
+        crate::siso(!self.delay)
+            .sample_time(self.sample_time)
+            .param("initial", self.initial.clone())
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        expand_width("`initial`", self.initial.len(), w[0])?;
+        let l = Layout::outputs(vec![w[0]]);
+        Ok(if self.delay { l.discrete("x", w[0]) } else { l })
+    }
+
+    fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        let x0 = cx.param(0);
+        for (i, x) in s.xd.iter_mut().enumerate() {
+            *x = crate::at(x0, i);
+        }
+        Ok(())
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        if self.delay {
+            y.port(0).copy_from_slice(cx.xd());
+        } else {
+            y.port(0).copy_from_slice(cx.input(0));
+        }
+        Ok(())
+    }
+
+    fn update(&self, cx: &Cx<'_>, xd: &mut [f64]) -> Result<(), BlockError> {
+        xd.copy_from_slice(cx.input(0));
+        Ok(())
+    }
+}
+
+pub(crate) fn rate_transition_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Discrete",
+        summary: "Moves a signal between sample rates deterministically (Simulink's Rate Transition). It runs at \
+                  its own discrete rate, which should be the slower of the two: `mode: \"hold\"` samples the \
+                  input at each hit and holds it (fast to slow, or slow to fast without delay); `mode: \
+                  \"delay\"` outputs the sample of the previous hit, `initial` before it (slow to fast with the \
+                  one-period delay a multitasking real-time target needs). Glide runs every rate in one \
+                  thread, so data integrity needs no buffers; the choice is only about timing.",
+        params: vec![
+            ParamDoc {
+                name: "mode",
+                kind: "string",
+                default: "\"hold\"",
+                units: "",
+                meaning: "hold or delay",
+                tunable: false,
+                check: Check::Any,
+            },
+            ParamDoc {
+                name: "initial",
+                kind: "number or vector",
+                default: "0",
+                units: "",
+                meaning: "output before the first sample, with delay",
+                tunable: true,
+                check: Check::Finite,
+            },
+            sample_time_doc("required, discrete"),
+        ],
+        inputs: vec![PortDoc {
+            name: "u",
+            width: "n",
+            meaning: "the signal at its rate",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "the signal at the block's rate",
+        }],
+        sample_time: "discrete",
+        feedthrough: "u with hold, none with delay",
+        other_tunables: "",
+    }
+}
+
+pub(crate) fn build_rate_transition(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let delay = p.choice_default("mode", &["hold", "delay"])? == "delay";
+    let sample_time = match p.sample_time_or("sample_time", SampleTime::Inherited)? {
+        st @ SampleTime::Discrete { .. } => st,
+        _ => {
+            return Err(ParamError::param(
+                "sample_time",
+                p.span("sample_time"),
+                "a rate transition needs the discrete rate it runs at (the slower one), e.g. `sample_time: 0.01`",
+            ));
+        }
+    };
+    Ok(Box::new(RateTransition {
+        delay,
+        initial: p.vector_default("initial")?,
+        sample_time,
     }))
 }

@@ -1,7 +1,7 @@
 //! Element-wise functions as Simulink's Math Operations and Logic libraries have them: `Bias`, `Sign`,
 //! `Rounding`, `Math` (exp, log, sqrt, pow, ...), `Trigonometry`, `RelationalOperator` and `Logic` (whose
 //! outputs are 1 for true and 0 for false: Glide keeps every signal in f64, so a Boolean is 0 or 1 and an
-//! input counts as true when it is nonzero), and `CoulombViscousFriction`.
+//! input counts as true when it is nonzero), `CoulombViscousFriction`, and `DataTypeConversion`.
 
 use glide_core::{
     Block, BlockDoc, BlockError, Check, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
@@ -635,6 +635,188 @@ pub(crate) fn build_friction(p: &Params) -> Result<Box<dyn Block>, ParamError> {
     Ok(Box::new(CoulombViscousFriction {
         offset: p.number_default("offset")?,
         gain: p.number_default("gain")?,
+        sample_time: sample_time(p, SampleTime::Inherited)?,
+    }))
+}
+
+/// A target type of [`DataTypeConversion`]: what values it can hold.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum NumType {
+    /// f64: unchanged.
+    Double,
+    /// f32: rounded to single precision.
+    Single,
+    /// An integer type from `min` to `max`.
+    Int {
+        /// Smallest value.
+        min: f64,
+        /// Largest value.
+        max: f64,
+    },
+    /// 0 or 1: nonzero is 1.
+    Boolean,
+}
+
+/// How [`DataTypeConversion`] rounds to an integer type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IntRounding {
+    /// Towards −∞.
+    Floor,
+    /// Towards +∞.
+    Ceil,
+    /// To the nearest, halves away from zero.
+    Nearest,
+    /// Towards zero.
+    Zero,
+}
+
+/// Converts its input to the values of another numeric type (Simulink's Data Type Conversion). Glide keeps
+/// every signal in f64, so the output is still f64 but holds exactly what the target type could: an
+/// integer type's value after rounding and saturation or wrap-around (so a discrete controller's integer
+/// arithmetic is reproduced), a single-precision value, or a Boolean 0/1.
+#[derive(Debug, Clone)]
+pub struct DataTypeConversion {
+    /// The target type.
+    pub to: NumType,
+    /// Rounding to an integer type.
+    pub rounding: IntRounding,
+    /// Saturate on integer overflow (else wrap around, as the integer would).
+    pub saturate: bool,
+    /// Sample time.
+    pub sample_time: SampleTime,
+}
+
+impl DataTypeConversion {
+    /// One value converted.
+    pub fn convert(&self, u: f64) -> f64 {
+        match self.to {
+            NumType::Double => u,
+            NumType::Single => u as f32 as f64,
+            NumType::Boolean => f64::from(u8::from(u != 0.0 && !u.is_nan())),
+            NumType::Int { min, max } => {
+                if u.is_nan() {
+                    return 0.0;
+                }
+                let r = match self.rounding {
+                    IntRounding::Floor => u.floor(),
+                    IntRounding::Ceil => u.ceil(),
+                    IntRounding::Nearest => u.round(),
+                    IntRounding::Zero => u.trunc(),
+                };
+                if self.saturate || r.is_infinite() {
+                    r.clamp(min, max)
+                } else {
+                    // Two's complement wrap-around over the type's 2^bits values.
+                    let span = max - min + 1.0;
+                    let w = (r - min).rem_euclid(span) + min;
+                    if w > max { w - span } else { w }
+                }
+            }
+        }
+    }
+}
+
+impl Block for DataTypeConversion {
+    fn interface(&self) -> Interface {
+        siso(true).sample_time(self.sample_time)
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        for (yi, &u) in y.port(0).iter_mut().zip(cx.input(0)) {
+            *yi = self.convert(u);
+        }
+        Ok(())
+    }
+}
+
+/// The type names DataTypeConversion takes.
+const NUM_TYPES: [&str; 9] = [
+    "double", "single", "int8", "uint8", "int16", "uint16", "int32", "uint32", "boolean",
+];
+
+pub(crate) fn data_type_conversion_doc() -> BlockDoc {
+    let (inputs, outputs) = siso_ports("the converted value");
+    BlockDoc {
+        category: "Math",
+        summary: "Converts its input to the values another numeric type can hold (Simulink's Data Type \
+                  Conversion). Every signal in Glide is f64, so the output is f64 holding exactly the target \
+                  type's value: an integer type's after rounding and saturation or wrap-around, a single's, \
+                  or a Boolean's 0/1 (NaN becomes 0). A discrete controller written for integer arithmetic \
+                  gets its results bit for bit.",
+        params: vec![
+            ParamDoc {
+                name: "type",
+                kind: "string",
+                default: "\"double\"",
+                units: "",
+                meaning: "double, single, int8, uint8, int16, uint16, int32, uint32 or boolean",
+                tunable: false,
+                check: Check::Any,
+            },
+            ParamDoc {
+                name: "rounding",
+                kind: "string",
+                default: "\"floor\"",
+                units: "",
+                meaning: "to an integer type: floor, ceil, nearest (halves away from zero) or zero",
+                tunable: false,
+                check: Check::Any,
+            },
+            ParamDoc {
+                name: "saturate",
+                kind: "boolean",
+                default: "false",
+                units: "",
+                meaning: "on integer overflow, saturate (else wrap around as the integer would)",
+                tunable: false,
+                check: Check::Any,
+            },
+            sample_time_doc("-1"),
+        ],
+        inputs,
+        outputs,
+        sample_time: "inherited",
+        feedthrough: "u",
+        other_tunables: "",
+    }
+}
+
+pub(crate) fn build_data_type_conversion(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let int = |bits: i32, signed: bool| {
+        let n = 2f64.powi(bits);
+        if signed {
+            NumType::Int {
+                min: -n / 2.0,
+                max: n / 2.0 - 1.0,
+            }
+        } else {
+            NumType::Int {
+                min: 0.0,
+                max: n - 1.0,
+            }
+        }
+    };
+    let to = match p.choice_default("type", &NUM_TYPES)? {
+        "single" => NumType::Single,
+        "int8" => int(8, true),
+        "uint8" => int(8, false),
+        "int16" => int(16, true),
+        "uint16" => int(16, false),
+        "int32" => int(32, true),
+        "uint32" => int(32, false),
+        "boolean" => NumType::Boolean,
+        _ => NumType::Double,
+    };
+    let rounding = match p.choice_default("rounding", &["floor", "ceil", "nearest", "zero"])? {
+        "ceil" => IntRounding::Ceil,
+        "nearest" => IntRounding::Nearest,
+        "zero" => IntRounding::Zero,
+        _ => IntRounding::Floor,
+    };
+    Ok(Box::new(DataTypeConversion {
+        to,
+        rounding,
+        saturate: p.bool_default("saturate")?,
         sample_time: sample_time(p, SampleTime::Inherited)?,
     }))
 }

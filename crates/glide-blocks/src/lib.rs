@@ -4,6 +4,7 @@
 #![forbid(unsafe_code)]
 
 pub mod actuators;
+pub mod bus;
 pub mod continuous;
 pub mod discontinuities;
 pub mod discrete;
@@ -11,6 +12,7 @@ pub mod fcn;
 pub mod functions;
 pub mod linear;
 pub mod lookup;
+pub mod lookup_nd;
 pub mod math;
 pub mod memory;
 pub mod metrics;
@@ -82,6 +84,11 @@ fn entries() -> Vec<Entry> {
         ("Lookup1D", lookup::lookup_1d_doc, lookup::build_lookup_1d),
         ("Lookup2D", lookup::lookup_2d_doc, lookup::build_lookup_2d),
         (
+            "LookupND",
+            lookup_nd::lookup_nd_doc,
+            lookup_nd::build_lookup_nd,
+        ),
+        (
             "RepeatingSequence",
             lookup::repeating_sequence_doc,
             lookup::build_repeating_sequence,
@@ -120,6 +127,28 @@ fn entries() -> Vec<Entry> {
         ("Demux", routing::demux_doc, routing::build_demux),
         ("Selector", routing::selector_doc, routing::build_selector),
         ("Switch", routing::switch_doc, routing::build_switch),
+        ("Merge", routing::merge_doc, routing::build_merge),
+        (
+            "RateTransition",
+            discrete::rate_transition_doc,
+            discrete::build_rate_transition,
+        ),
+        (
+            "DataTypeConversion",
+            functions::data_type_conversion_doc,
+            functions::build_data_type_conversion,
+        ),
+        (
+            "SignalGenerator",
+            signals::signal_generator_doc,
+            signals::build_signal_generator,
+        ),
+        ("BusCreator", bus::bus_creator_doc, bus::build_bus_creator),
+        (
+            "BusSelector",
+            bus::bus_selector_doc,
+            bus::build_bus_selector,
+        ),
         (
             "Integrator",
             continuous::integrator_doc,

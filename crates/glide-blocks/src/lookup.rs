@@ -1,6 +1,7 @@
 //! Lookup tables as Simulink's 1-D and 2-D Lookup Table blocks: `Lookup1D` (linear, nearest, previous
-//! or natural cubic spline interpolation) and `Lookup2D` (bilinear or nearest), each clipping at the
-//! table's ends or extrapolating linearly; and `RepeatingSequence`, a table over time repeated.
+//! or natural cubic spline interpolation; inline or from two columns of a CSV file) and `Lookup2D`
+//! (bilinear or nearest), each clipping at the table's ends or extrapolating linearly; and
+//! `RepeatingSequence`, a table over time repeated. (`LookupND` is in `lookup_nd`.)
 //! Breakpoints are checked strictly increasing when the block is built.
 
 use glide_core::{
@@ -41,13 +42,13 @@ pub struct Lookup1D {
 }
 
 /// The index `i` of the interval `[x[i], x[i + 1]]` holding `u` (clamped to the first and last).
-fn interval(x: &[f64], u: f64) -> usize {
+pub(crate) fn interval(x: &[f64], u: f64) -> usize {
     let i = x.partition_point(|&b| b <= u);
     i.clamp(1, x.len() - 1) - 1
 }
 
 /// The natural cubic spline's second derivatives at the breakpoints (tridiagonal solve).
-fn spline_moments(x: &[f64], y: &[f64]) -> Vec<f64> {
+pub(crate) fn spline_moments(x: &[f64], y: &[f64]) -> Vec<f64> {
     let n = x.len();
     let mut m = vec![0.0; n];
     if n < 3 {
@@ -183,12 +184,13 @@ pub(crate) fn lookup_1d_doc() -> BlockDoc {
         category: "Lookup Tables",
         summary: "A 1-D lookup table, element-wise: y = table(u) between strictly increasing breakpoints, by linear, \
                   nearest, previous or natural cubic spline interpolation, clipping or extrapolating linearly \
-                  beyond them.",
+                  beyond them. The table is given inline (`breakpoints`, `table`) or read from two columns \
+                  of a CSV file (`file`, `x`, `y`).",
         params: vec![
             ParamDoc {
                 name: "breakpoints",
                 kind: "vector",
-                default: "required",
+                default: "required unless file",
                 units: "",
                 meaning: "the input values, strictly increasing, at least two",
                 tunable: false,
@@ -197,11 +199,38 @@ pub(crate) fn lookup_1d_doc() -> BlockDoc {
             ParamDoc {
                 name: "table",
                 kind: "vector",
-                default: "required",
+                default: "required unless file",
                 units: "",
                 meaning: "the output at each breakpoint",
                 tunable: false,
                 check: Check::Finite,
+            },
+            ParamDoc {
+                name: "file",
+                kind: "string",
+                default: "none",
+                units: "",
+                meaning: "CSV file with a header row, relative to the diagram: the table's columns `x` and `y`",
+                tunable: false,
+                check: Check::Any,
+            },
+            ParamDoc {
+                name: "x",
+                kind: "string",
+                default: "required with file",
+                units: "",
+                meaning: "the breakpoints' column, strictly increasing",
+                tunable: false,
+                check: Check::Any,
+            },
+            ParamDoc {
+                name: "y",
+                kind: "string",
+                default: "required with file",
+                units: "",
+                meaning: "the table's column",
+                tunable: false,
+                check: Check::Any,
             },
             ParamDoc {
                 name: "method",
@@ -231,11 +260,50 @@ pub(crate) fn lookup_1d_doc() -> BlockDoc {
     }
 }
 
+/// A 1-D table from columns `x` and `y` of CSV file `file` (`x` strictly increasing).
+fn csv_table(p: &Params, file: &std::path::Path) -> Result<(Vec<f64>, Vec<f64>), ParamError> {
+    for given in ["breakpoints", "table"] {
+        if p.get(given).is_some() {
+            return Err(ParamError::param(
+                given,
+                p.span(given),
+                "give either `file` (with `x` and `y`) or `breakpoints` and `table`, not both",
+            ));
+        }
+    }
+    let col = |name: &str| -> Result<String, ParamError> {
+        p.string(name)?.map(str::to_string).ok_or_else(|| {
+            ParamError::param(
+                name,
+                None,
+                format!("is required with `file`: the name of the {name} column"),
+            )
+        })
+    };
+    let (xc, yc) = (col("x")?, col("y")?);
+    let (_, x, y) = crate::signals::SignalFromCsv::read_keyed(file, &xc, Some(&[yc]))
+        .map_err(|m| ParamError::param("file", p.span("file"), m))?;
+    if x.len() < 2 {
+        return Err(ParamError::param(
+            "file",
+            p.span("file"),
+            format!("needs at least two rows, got {}", x.len()),
+        ));
+    }
+    Ok((x, y))
+}
+
 pub(crate) fn build_lookup_1d(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let x = breakpoints(p, "breakpoints")?;
-    let y = p
-        .vector("table")?
-        .ok_or_else(|| ParamError::param("table", None, "is required but missing"))?;
+    let (x, y) = match p.path("file")? {
+        Some(f) => csv_table(p, &f)?,
+        None => {
+            let x = breakpoints(p, "breakpoints")?;
+            let y = p
+                .vector("table")?
+                .ok_or_else(|| ParamError::param("table", None, "is required but missing"))?;
+            (x, y)
+        }
+    };
     if y.len() != x.len() {
         return Err(ParamError::param(
             "table",

@@ -1,4 +1,4 @@
-//! Routing blocks: Mux, Demux, Selector, Switch.
+//! Routing blocks: Mux, Demux, Selector, Switch, Merge.
 
 use glide_core::{
     Block, BlockDoc, BlockError, Check, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
@@ -446,4 +446,127 @@ pub(crate) fn build_switch(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         threshold: p.number_default("threshold")?,
         sample_time: sample_time(p, SampleTime::Inherited)?,
     }))
+}
+
+/// Passes the input whose source ran most recently (Simulink's Merge): the outputs of mutually exclusive
+/// conditional subsystems combined into one signal. A source outside every conditional subsystem, or in
+/// an enabled one enabled now, counts as running now; of inputs that ran at the same time, the later port
+/// wins; before any ran, the output is `initial`.
+#[derive(Debug, Clone)]
+pub struct Merge {
+    /// Number of inputs.
+    pub inputs: usize,
+    /// The output before any input's source ran (one value, or one per element).
+    pub initial: Vec<f64>,
+}
+
+impl Block for Merge {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            crate::numbered_inputs(self.inputs, true),
+            vec![PortDecl::output("y", Width::Inherited)],
+        )
+        .merging()
+    }
+
+    fn configure(&self, w: &[usize]) -> Result<Layout, String> {
+        let n = w[0];
+        for (i, &wi) in w.iter().enumerate() {
+            if wi != n {
+                return Err(format!(
+                    "input in{} has width {wi} but in1 has width {n}; merged signals have one width",
+                    i + 1
+                ));
+            }
+        }
+        if self.initial.len() != 1 && self.initial.len() != n {
+            return Err(format!(
+                "initial has {} values for signals of width {n}",
+                self.initial.len()
+            ));
+        }
+        Ok(Layout::outputs(vec![n]))
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let mut best = None;
+        let mut when = f64::NEG_INFINITY;
+        for i in 0..self.inputs {
+            let t = cx.input_last_run(i);
+            if t >= when && t > f64::NEG_INFINITY {
+                when = t;
+                best = Some(i);
+            }
+        }
+        let y = y.port(0);
+        match best {
+            Some(i) => y.copy_from_slice(cx.input(i)),
+            None if self.initial.len() == 1 => y.fill(self.initial[0]),
+            None => y.copy_from_slice(&self.initial),
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn merge_doc() -> BlockDoc {
+    BlockDoc {
+        category: "Routing",
+        summary: "Passes the input whose source ran most recently: the outputs of mutually exclusive \
+                  enabled or triggered subsystems combined into one signal (Simulink's Merge). A source \
+                  that runs unconditionally, or in an enabled subsystem enabled now, counts as running now; \
+                  of inputs that ran at the same time the later port wins.",
+        params: vec![
+            ParamDoc {
+                name: "inputs",
+                kind: "whole number",
+                default: "2",
+                units: "",
+                meaning: "number of inputs",
+                tunable: false,
+                check: Check::Whole,
+            },
+            ParamDoc {
+                name: "initial",
+                kind: "number or vector",
+                default: "0",
+                units: "",
+                meaning: "output before any input's source ran",
+                tunable: false,
+                check: Check::Finite,
+            },
+        ],
+        inputs: vec![PortDoc {
+            name: "in1, in2, ...",
+            width: "n",
+            meaning: "outputs of conditional subsystems",
+        }],
+        outputs: vec![PortDoc {
+            name: "y",
+            width: "n",
+            meaning: "the input that ran last",
+        }],
+        sample_time: "inherited",
+        feedthrough: "all inputs",
+        other_tunables: "",
+    }
+}
+
+pub(crate) fn build_merge(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let inputs = p.count_default("inputs")?;
+    if inputs < 2 {
+        return Err(ParamError::param(
+            "inputs",
+            p.span("inputs"),
+            "must be at least 2",
+        ));
+    }
+    let initial = p.vector_default("initial")?;
+    if initial.is_empty() || initial.iter().any(|v| !v.is_finite()) {
+        return Err(ParamError::param(
+            "initial",
+            p.span("initial"),
+            "must be finite numbers",
+        ));
+    }
+    Ok(Box::new(Merge { inputs, initial }))
 }

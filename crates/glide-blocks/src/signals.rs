@@ -1,4 +1,4 @@
-//! More sources: Ramp, Pulse, Clock, Chirp, RandomNumber, BandLimitedWhiteNoise, SignalFromCsv.
+//! More sources: Ramp, Pulse, Clock, Chirp, RandomNumber, BandLimitedWhiteNoise, SignalFromCsv, SignalGenerator.
 
 use std::path::Path;
 
@@ -575,8 +575,14 @@ pub struct SignalFromCsv {
 }
 
 impl SignalFromCsv {
-    /// Reads a CSV table; errors name the file and line.
+    /// Reads a CSV table with a `time` column; errors name the file and line.
     pub fn read(path: &Path, columns: Option<&[String]>) -> Result<Table, String> {
+        Self::read_keyed(path, "time", columns)
+    }
+
+    /// Reads a CSV table keyed by column `key` (strictly increasing): the other columns' names (or
+    /// `columns`), the keys, and the rows of the other columns; errors name the file and line.
+    pub fn read_keyed(path: &Path, key: &str, columns: Option<&[String]>) -> Result<Table, String> {
         let shown = path.display();
         // A regular file of bounded size, checked before reading (not `/dev/zero`, not a FIFO).
         let text = glide_ron::read_text(path, glide_ron::MAX_FILE_BYTES)
@@ -590,9 +596,9 @@ impl SignalFromCsv {
             .iter()
             .map(str::to_string)
             .collect();
-        let tcol = header.iter().position(|h| h == "time").ok_or_else(|| {
+        let tcol = header.iter().position(|h| h == key).ok_or_else(|| {
             format!(
-                "{shown}:1: no `time` column (columns: {})",
+                "{shown}:1: no `{key}` column (columns: {})",
                 header.join(", ")
             )
         })?;
@@ -611,7 +617,7 @@ impl SignalFromCsv {
             None => (0..header.len()).filter(|&i| i != tcol).collect(),
         };
         if pick.is_empty() {
-            return Err(format!("{shown}:1: no data columns besides `time`"));
+            return Err(format!("{shown}:1: no data columns besides `{key}`"));
         }
         let (mut times, mut values) = (Vec::new(), Vec::new());
         for (k, rec) in r.records().enumerate() {
@@ -634,7 +640,7 @@ impl SignalFromCsv {
                 && t <= last
             {
                 return Err(format!(
-                    "{shown}:{line}: time goes backwards or repeats ({last} then {t})"
+                    "{shown}:{line}: {key} goes backwards or repeats ({last} then {t})"
                 ));
             }
             times.push(t);
@@ -809,5 +815,206 @@ pub(crate) fn build_signal_from_csv(p: &Params) -> Result<Box<dyn Block>, ParamE
         values,
         linear,
         strict,
+    }))
+}
+
+/// A waveform of [`SignalGenerator`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Waveform {
+    /// `A sin(2π f t)`.
+    Sine,
+    /// `+A` for the first half of each period, `−A` for the second.
+    Square,
+    /// Rising from `−A` to `A` over each period, `0` at `t = 0`.
+    Sawtooth,
+    /// A uniform random value in `[−A, A]`, a new one each period, reproducible from `seed`.
+    Random,
+}
+
+/// Simulink's Signal Generator: a sine, square, sawtooth or random wave of an amplitude and a frequency.
+/// Discontinuities (edges, the sawtooth's drops, the random wave's new values) are time events, and the
+/// piece in force is kept in the work memory, so a solver stage at a step's end sees the piece that led
+/// up to it.
+#[derive(Debug, Clone)]
+pub struct SignalGenerator {
+    /// The waveform.
+    pub wave: Waveform,
+    /// Amplitude.
+    pub amplitude: f64,
+    /// Frequency in Hz.
+    pub hz: f64,
+    /// Seed of the random wave.
+    pub seed: u64,
+}
+
+impl SignalGenerator {
+    /// Pieces per period: the square's halves, the sawtooth's and random wave's periods.
+    fn pieces(&self) -> f64 {
+        match self.wave {
+            Waveform::Square => 2.0,
+            _ => 1.0,
+        }
+    }
+
+    /// The piece in force at `t` (right-continuous, within rounding of an edge counting as past it). The
+    /// sawtooth's pieces start half a period late, so it passes 0 at `t = 0`.
+    fn piece(&self, t: f64) -> f64 {
+        let shift = if self.wave == Waveform::Sawtooth {
+            0.5
+        } else {
+            0.0
+        };
+        (t * self.hz * self.pieces() + shift + 1e-9).floor()
+    }
+}
+
+impl Block for SignalGenerator {
+    fn interface(&self) -> Interface {
+        let i = source(1, SampleTime::Continuous).param("amplitude", vec![self.amplitude]);
+        if self.wave == Waveform::Sine {
+            i.time_only()
+        } else {
+            i.with_time_events()
+        }
+    }
+
+    fn configure(&self, _: &[usize]) -> Result<Layout, String> {
+        Ok(Layout::outputs(vec![1]).work(usize::from(self.wave != Waveform::Sine)))
+    }
+
+    fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        if let Some(w) = s.work.first_mut() {
+            *w = self.piece(cx.t());
+        }
+        Ok(())
+    }
+
+    fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        let (a, t) = (cx.scalar(0), cx.t());
+        y.port(0)[0] = match self.wave {
+            Waveform::Sine => a * (2.0 * std::f64::consts::PI * self.hz * t).sin(),
+            Waveform::Square => {
+                if cx.work()[0].rem_euclid(2.0) == 0.0 {
+                    a
+                } else {
+                    -a
+                }
+            }
+            // Within tooth k (from (k − ½)/f): −A at its start, A at its end.
+            Waveform::Sawtooth => a * (2.0 * (self.hz * t + 0.5 - cx.work()[0]) - 1.0),
+            Waveform::Random => {
+                let k = cx.work()[0] as i64 as u64;
+                let u = (splitmix(splitmix(self.seed) ^ k) >> 11) as f64 / (1u64 << 53) as f64;
+                a * (2.0 * u - 1.0)
+            }
+        };
+        Ok(())
+    }
+
+    fn next_time_event(&self, cx: &Cx<'_>) -> Option<f64> {
+        if self.wave == Waveform::Sine {
+            return None;
+        }
+        let shift = if self.wave == Waveform::Sawtooth {
+            0.5
+        } else {
+            0.0
+        };
+        Some((self.piece(cx.t()) + 1.0 - shift) / (self.hz * self.pieces()))
+    }
+
+    fn event(&self, cx: &Cx<'_>, ev: &Event<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
+        if ev.time_event
+            && let Some(w) = s.work.first_mut()
+        {
+            *w = self.piece(cx.t());
+        }
+        Ok(())
+    }
+}
+
+pub(crate) fn signal_generator_doc() -> BlockDoc {
+    no_inputs_doc(
+        "Sources",
+        "Simulink's Signal Generator: `sine` A sin(ω t), `square` +A for the first half of each period and −A \
+         for the second, `sawtooth` rising from −A to A over each period (0 at t = 0, dropping at half \
+         periods), `random` a uniform value in [−A, A] held for each period (reproducible from `seed`). \
+         Edges are time events.",
+        vec![
+            ParamDoc {
+                name: "waveform",
+                kind: "string",
+                default: "\"sine\"",
+                units: "",
+                meaning: "sine, square, sawtooth or random",
+                tunable: false,
+                check: Check::Any,
+            },
+            ParamDoc {
+                name: "amplitude",
+                kind: "number",
+                default: "1",
+                units: "",
+                meaning: "amplitude A",
+                tunable: true,
+                check: Check::Finite,
+            },
+            ParamDoc {
+                name: "frequency",
+                kind: "number",
+                default: "1",
+                units: "",
+                meaning: "frequency, > 0, in `units`",
+                tunable: false,
+                check: Check::Positive,
+            },
+            ParamDoc {
+                name: "units",
+                kind: "string",
+                default: "\"rad/s\"",
+                units: "",
+                meaning: "of the frequency: rad/s (Simulink's default) or hz",
+                tunable: false,
+                check: Check::Any,
+            },
+            ParamDoc {
+                name: "seed",
+                kind: "whole number",
+                default: "0",
+                units: "",
+                meaning: "seed of the random wave",
+                tunable: false,
+                check: Check::Whole,
+            },
+        ],
+        "1",
+        "continuous",
+    )
+}
+
+pub(crate) fn build_signal_generator(p: &Params) -> Result<Box<dyn Block>, ParamError> {
+    let wave = match p.choice_default("waveform", &["sine", "square", "sawtooth", "random"])? {
+        "square" => Waveform::Square,
+        "sawtooth" => Waveform::Sawtooth,
+        "random" => Waveform::Random,
+        _ => Waveform::Sine,
+    };
+    let f = p.number_default("frequency")?;
+    if !(f.is_finite() && f > 0.0) {
+        return Err(ParamError::param(
+            "frequency",
+            p.span("frequency"),
+            format!("must be finite and > 0, got {f}"),
+        ));
+    }
+    let hz = match p.choice_default("units", &["rad/s", "hz"])? {
+        "hz" => f,
+        _ => f / (2.0 * std::f64::consts::PI),
+    };
+    Ok(Box::new(SignalGenerator {
+        wave,
+        amplitude: p.number_default("amplitude")?,
+        hz,
+        seed: p.count_default("seed")? as u64,
     }))
 }

@@ -14,6 +14,6 @@ pub use glide_ron as tree;
 
 pub use error::{Diagnostic, LoadError, Sources};
 pub use load::{
-    FlatBlock, FlatLink, INPORT, LoadOptions, Loaded, OUTPORT, Override, SUBSYSTEM, builtin_docs,
-    load_file, load_str,
+    ENABLE_PORT, FROM, FlatBlock, FlatLink, GOTO, INPORT, LoadOptions, Loaded, OUTPORT, Override,
+    SUBSYSTEM, TRIGGER_PORT, builtin_docs, load_file, load_str,
 };

@@ -14,7 +14,12 @@ use glide_core::{
 use crate::error::{Diagnostic, LoadError, Sources};
 use crate::tree::{self, Kind, Node};
 
+mod conditional;
+mod goto;
 mod subsystem;
+pub use conditional::{ENABLE_PORT, TRIGGER_PORT};
+use conditional::{control_block, control_doc};
+pub use goto::{FROM, GOTO};
 use subsystem::{endpoint, port_block, port_doc, subsystem};
 
 /// Deepest subsystem nesting accepted (guards against runaway includes).
@@ -117,6 +122,7 @@ struct Ctx<'r> {
     overrides: Vec<Override>,
     replacements: Vec<Replacement>,
     sizes: crate::size::Sizes,
+    cond: conditional::Pending,
 }
 
 /// One scope while flattening: a file and its prefix.
@@ -278,6 +284,7 @@ fn load_source(
         overrides: Vec::new(),
         replacements: Vec::new(),
         sizes: Default::default(),
+        cond: Default::default(),
     };
     let file = ctx.sources.add(name.clone(), text);
     parse_overrides(&mut ctx, &opts.overrides);
@@ -353,6 +360,7 @@ fn load_source(
             ctx.diags.push(Diagnostic::new(o.file, o.value.span, msg));
         }
     }
+    goto::resolve(&mut ctx);
     if !ctx.diags.is_empty() {
         return Err(ctx.fail());
     }
@@ -366,6 +374,8 @@ fn load_source(
         let mut declared = None;
         let block: Option<Box<dyn Block>> = match fb.type_name.as_str() {
             INPORT | OUTPORT => port_block(&mut ctx, fb, params),
+            ENABLE_PORT | TRIGGER_PORT => control_block(&mut ctx, fb, params),
+            GOTO | FROM => goto::block(&mut ctx, fb, params),
             t => match ctx.reg.get(t) {
                 Err(e) => {
                     ctx.diags.push(chain_notes(
@@ -434,6 +444,9 @@ fn load_source(
     }
     if !ctx.diags.is_empty() {
         return Err(ctx.fail());
+    }
+    for c in conditional::groups(&ctx) {
+        builder.conditional(c);
     }
     let links = std::mem::take(&mut ctx.links);
     for l in &links {
@@ -1032,7 +1045,9 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                     }
                     continue;
                 }
-                if (type_name == INPORT || type_name == OUTPORT) && sc.prefix.is_empty() {
+                if [INPORT, OUTPORT, ENABLE_PORT, TRIGGER_PORT].contains(&type_name.as_str())
+                    && sc.prefix.is_empty()
+                {
                     ctx.diags.push(Diagnostic::new(
                         file,
                         bnode.span,
@@ -1063,6 +1078,7 @@ fn flatten(ctx: &mut Ctx<'_>, sc: &mut Scope, top: &Node) {
                             overrides: Vec::new(),
                             replacements: Vec::new(),
                             sizes: Default::default(),
+                            cond: Default::default(),
                         };
                         to_value(&mut tmp, f, &v)
                     };
@@ -1173,5 +1189,9 @@ pub fn builtin_docs() -> Vec<(&'static str, BlockDoc)> {
         ),
         (INPORT, port_doc(true)),
         (OUTPORT, port_doc(false)),
+        (ENABLE_PORT, control_doc(true)),
+        (TRIGGER_PORT, control_doc(false)),
+        (GOTO, goto::doc(true)),
+        (FROM, goto::doc(false)),
     ]
 }

@@ -249,11 +249,13 @@ pub(super) fn subsystem(
         inports: Vec::new(),
         outports: Vec::new(),
     };
+    let mut controls = (None, None);
     if let Some(Node {
         kind: Kind::Map(items),
         ..
     }) = doc.field("blocks")
     {
+        controls = super::conditional::control_ports(ctx, sub_file, items);
         let mut ports: Vec<(f64, bool, String)> = Vec::new();
         for (k, b) in items {
             let t = match &b.kind {
@@ -277,15 +279,27 @@ pub(super) fn subsystem(
         ports.sort_by(|a, b| a.0.total_cmp(&b.0));
         info.inports = ports.iter().filter(|p| p.1).map(|p| p.2.clone()).collect();
         info.outports = ports.iter().filter(|p| !p.1).map(|p| p.2.clone()).collect();
+        // The enable and trigger ports are input ports after the Inports.
+        info.inports
+            .extend(controls.0.iter().chain(&controls.1).cloned());
+    }
+    let first = ctx.blocks.len();
+    let conditional = controls.0.is_some() || controls.1.is_some();
+    if conditional {
+        // Recorded before flattening, so its Outports know they are a conditional subsystem's.
+        super::conditional::record(ctx, full, controls, &info.outports);
     }
     flatten(ctx, &mut inner, &doc);
+    if conditional {
+        super::conditional::members(ctx, full, first);
+    }
     Some(info)
 }
 
-/// A subsystem port: passes its input through unchanged.
+/// A subsystem port (or a Goto or From): passes its input through unchanged.
 #[derive(Debug)]
-struct PortBlock {
-    width: Option<usize>,
+pub(super) struct PortBlock {
+    pub(super) width: Option<usize>,
 }
 
 impl Block for PortBlock {
@@ -320,14 +334,23 @@ pub(super) fn port_block(
         }
     };
     let _ = params.number("index");
+    let outport = fb.type_name == OUTPORT;
+    if outport {
+        super::conditional::outport_settings(ctx, fb, params);
+    }
     for (p, span) in params.unused() {
         ctx.diags.push(
             Diagnostic::new(
                 fb.origin.0,
                 span,
                 format!(
-                    "{} has no parameter `{p}`; its parameters: index, width",
-                    fb.type_name
+                    "{} has no parameter `{p}`; its parameters: index, width{}",
+                    fb.type_name,
+                    if outport {
+                        ", initial, when_disabled"
+                    } else {
+                        ""
+                    }
                 ),
             )
             .block(&fb.name),
@@ -378,7 +401,29 @@ pub(super) fn port_doc(input: bool) -> BlockDoc {
                 tunable: false,
                 check: Check::Whole,
             },
-        ],
+        ]
+        .into_iter()
+        .chain((!input).then_some([
+            ParamDoc {
+                name: "initial",
+                kind: "number or vector",
+                default: "0",
+                units: "",
+                meaning: "in an enabled or triggered subsystem: the output before the subsystem first runs",
+                tunable: false,
+                check: Check::Finite,
+            },
+            ParamDoc {
+                name: "when_disabled",
+                kind: "string",
+                default: "\"held\"",
+                units: "",
+                meaning: "in an enabled subsystem: \"held\" keeps the last output while disabled, \"reset\" sets it to initial",
+                tunable: false,
+                check: Check::Any,
+            },
+        ]).into_iter().flatten())
+        .collect(),
         inputs: if input { vec![] } else { vec![port.clone()] },
         outputs: if input { vec![port] } else { vec![] },
         sample_time: "inherited",
