@@ -104,6 +104,26 @@ fn a_nonlinear_loop_satisfies_its_equation() {
     );
 }
 
+/// atan y = c closed as a loop (y = c + y − atan y), c stepping from 1.4 to 0 at t = 1: the root is
+/// tan c, 5.797 883 715 then 0. From the first root, Newton's plain iteration for the second diverges
+/// (5.8 → −42.7 → 2775 → ...); the line search and the Levenberg–Marquardt fallback bring it home.
+#[test]
+fn a_loop_where_plain_newton_diverges_is_solved_by_the_globalised_iteration() {
+    let (o, out) = run(
+        "atan",
+        r#"Diagram(stop_time: 2.0, algebraic_loops: "solve", output: (interval: 0.5),
+        blocks: { "c": Step(time: 1.0, before: 1.4, after: 0.0), "sum": Sum(signs: "++"),
+                  "f": Fcn(expr: "u[0] - atan(u[0])"), "out": Scope() },
+        connections: [("c", "sum.in1"), ("f", "sum.in2"), ("sum", ["f", "out"])])"#,
+    );
+    assert!(o.status.success(), "{}", text(&o));
+    let c = columns(&out.join("out.csv"));
+    for (t, y) in c[0].iter().zip(&c[1]) {
+        let want = if *t < 1.0 { 1.4f64.tan() } else { 0.0 };
+        assert!((y - want).abs() < 1e-8, "t = {t}: y = {y}, want {want}");
+    }
+}
+
 /// A loop feeding dynamics: y = x − 0.5 y, x' = −y, so y = x / 1.5 and x = e^(−t/1.5) from x(0) = 1.
 #[test]
 fn a_loop_inside_the_dynamics_integrates_to_the_closed_form() {

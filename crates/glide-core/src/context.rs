@@ -31,6 +31,10 @@ pub(crate) struct LoopBufs {
     pub r1: Vec<f64>,
     pub jac: Vec<f64>,
     pub piv: Vec<usize>,
+    /// A trial point, the step, and the matrix factored for it (`jac`'s copy, or `JᵀJ + μI`).
+    pub zt: Vec<f64>,
+    pub dz: Vec<f64>,
+    pub a: Vec<f64>,
 }
 
 impl LoopBufs {
@@ -42,6 +46,9 @@ impl LoopBufs {
             r1: vec![0.0; n],
             jac: vec![0.0; n * n],
             piv: vec![0; n],
+            zt: vec![0.0; n],
+            dz: vec![0.0; n],
+            a: vec![0.0; n * n],
         }
     }
 }

@@ -209,14 +209,21 @@ fn run_plan_once(
 
 /// Newton iterations of one loop solve before it fails.
 const LOOP_ITERATIONS: usize = 50;
+/// Halvings of a Newton step tried before the Levenberg–Marquardt fallback.
+const LINE_SEARCH: usize = 8;
+/// Tenfold increases of the Levenberg–Marquardt damping tried before the solve stalls.
+const LM_TRIES: usize = 12;
 
 /// Solves every algebraic loop at `(t, x)`: Newton's method on the guesses `z` (the `Tear` blocks'
 /// outputs) for `F(z) = value(z) − z = 0`, where `value` is what the torn connections carry when the loop's
-/// blocks are evaluated from `z`, with a forward-difference Jacobian of `F`. Starts from the last
-/// solution; converged when every residual is below 1e-10 of its guess's size (or of 1). Leaves the
-/// guesses at the solution and the loop's blocks evaluated from it. A discrete block on a loop is
-/// evaluated only at its sample hits (`hits`, at a major time), as everywhere: between them it holds.
-/// Out of line and cold: a model without loops never calls it, and its passes stay as compact as before.
+/// blocks are evaluated from `z`, with a forward-difference Jacobian of `F`. Globalised as a trust-region
+/// method would be: a Newton step that does not reduce `‖F‖` is halved (backtracking line search), and if
+/// no halving helps or the Jacobian is singular, a Levenberg–Marquardt step `(JᵀJ + μI) Δz = −JᵀF` with
+/// growing damping `μ` (a gradient step in the limit) is taken instead. Starts from the last solution;
+/// converged when every residual is below 1e-10 of its guess's size (or of 1). Leaves the guesses at the
+/// solution and the loop's blocks evaluated from it. A discrete block on a loop is evaluated only at its
+/// sample hits (`hits`, at a major time), as everywhere: between them it holds. Out of line and cold: a
+/// model without loops never calls it, and its passes stay as compact as before.
 #[cold]
 #[inline(never)]
 pub(super) fn solve_loops(
@@ -227,62 +234,148 @@ pub(super) fn solve_loops(
     hits: Option<&[bool]>,
 ) -> Result<(), Halt> {
     for l in &m.loops {
-        let w = l.width;
-        let mut z = std::mem::take(&mut sig.loops.z);
-        let mut r = std::mem::take(&mut sig.loops.r);
-        let mut r1 = std::mem::take(&mut sig.loops.r1);
-        let mut jac = std::mem::take(&mut sig.loops.jac);
-        let mut piv = std::mem::take(&mut sig.loops.piv);
-        let result = (|| -> Result<(), Halt> {
-            read_guesses(m, l, sig, &mut z[..w]);
-            let mut worst = f64::INFINITY;
-            for it in 0..LOOP_ITERATIONS {
-                evaluate_loop(m, l, sig, (t, major, stage), x, hits)?;
-                worst = residual(m, l, sig, &z[..w], &mut r[..w]);
-                if worst <= 1e-10 {
-                    return Ok(());
-                }
-                // The Jacobian of F by columns: each guess moved alone.
-                for k in 0..w {
-                    let zk = z[k];
-                    let del = (zk + 1.490_116_119_384_765_6e-8 * zk.abs().max(1.0)) - zk;
-                    z[k] = zk + del;
-                    write_guesses(m, l, sig, &z[..w]);
-                    evaluate_loop(m, l, sig, (t, major, stage), x, hits)?;
-                    residual(m, l, sig, &z[..w], &mut r1[..w]);
-                    for i in 0..w {
-                        jac[i * w + k] = (r1[i] - r[i]) / del;
-                    }
-                    z[k] = zk;
-                }
-                if !glide_math::linalg::lu(&mut jac[..w * w], w, &mut piv[..w]) {
-                    return Err(Halt::Fail(SimError::AlgebraicLoop {
-                        blocks: l.names.clone(),
-                        time: t,
-                        residual: worst,
-                        iterations: it,
-                    }));
-                }
-                for i in 0..w {
-                    r[i] = -r[i];
-                }
-                glide_math::linalg::lu_solve(&jac[..w * w], w, &piv[..w], &mut r[..w]);
-                for i in 0..w {
-                    z[i] += r[i];
-                }
-                write_guesses(m, l, sig, &z[..w]);
-            }
-            Err(Halt::Fail(SimError::AlgebraicLoop {
-                blocks: l.names.clone(),
-                time: t,
-                residual: worst,
-                iterations: LOOP_ITERATIONS,
-            }))
-        })();
-        sig.loops = crate::context::LoopBufs { z, r, r1, jac, piv };
+        let mut b = std::mem::take(&mut sig.loops);
+        let result = solve_loop(m, l, sig, &mut b, (t, major, stage), x, hits);
+        sig.loops = b;
         result?;
     }
     Ok(())
+}
+
+/// `‖v‖²`.
+fn norm2(v: &[f64]) -> f64 {
+    v.iter().map(|a| a * a).sum()
+}
+
+/// Solves loop `l` (see [`solve_loops`]) with the buffers `b`.
+#[allow(clippy::too_many_arguments)]
+fn solve_loop(
+    m: &Model,
+    l: &crate::model::AlgLoop,
+    sig: &mut Signals,
+    b: &mut crate::context::LoopBufs,
+    (t, major, stage): (f64, bool, bool),
+    x: &[f64],
+    hits: Option<&[bool]>,
+) -> Result<(), Halt> {
+    let w = l.width;
+    let fail = |residual: f64, iterations: usize| {
+        Halt::Fail(SimError::AlgebraicLoop {
+            blocks: l.names.clone(),
+            time: t,
+            residual,
+            iterations,
+        })
+    };
+    let crate::context::LoopBufs {
+        z,
+        r,
+        r1,
+        jac,
+        piv,
+        zt,
+        dz,
+        a,
+    } = b;
+    let (z, r, r1, zt, dz) = (
+        &mut z[..w],
+        &mut r[..w],
+        &mut r1[..w],
+        &mut zt[..w],
+        &mut dz[..w],
+    );
+    let (jac, a, piv) = (&mut jac[..w * w], &mut a[..w * w], &mut piv[..w]);
+    read_guesses(m, l, sig, z);
+    evaluate_loop(m, l, sig, (t, major, stage), x, hits)?;
+    let mut worst = residual(m, l, sig, z, r);
+    for it in 0..LOOP_ITERATIONS {
+        if worst <= 1e-10 {
+            return Ok(());
+        }
+        // The Jacobian of F by columns: each guess moved alone.
+        for k in 0..w {
+            let zk = z[k];
+            let del = (zk + 1.490_116_119_384_765_6e-8 * zk.abs().max(1.0)) - zk;
+            z[k] = zk + del;
+            write_guesses(m, l, sig, z);
+            evaluate_loop(m, l, sig, (t, major, stage), x, hits)?;
+            residual(m, l, sig, z, r1);
+            for i in 0..w {
+                jac[i * w + k] = (r1[i] - r[i]) / del;
+            }
+            z[k] = zk;
+        }
+        let f0 = norm2(r);
+        // A trial point z + λ Δz: evaluated, its residual in r1; whether it reduces ‖F‖ enough.
+        let mut trial = |sig: &mut Signals, lambda: f64, z: &[f64], dz: &[f64], r1: &mut [f64]| {
+            for i in 0..w {
+                zt[i] = z[i] + lambda * dz[i];
+            }
+            write_guesses(m, l, sig, zt);
+            evaluate_loop(m, l, sig, (t, major, stage), x, hits)?;
+            let wt = residual(m, l, sig, zt, r1);
+            let ok = norm2(r1) <= (1.0 - 1e-4 * lambda) * f0 || wt <= 1e-10;
+            Ok::<_, Halt>((ok, wt))
+        };
+        let mut accepted = None;
+        // Newton's step, halved until ‖F‖ decreases.
+        a.copy_from_slice(jac);
+        if glide_math::linalg::lu(a, w, piv) {
+            for i in 0..w {
+                dz[i] = -r[i];
+            }
+            glide_math::linalg::lu_solve(a, w, piv, dz);
+            let mut lambda = 1.0;
+            for _ in 0..LINE_SEARCH {
+                let (ok, wt) = trial(sig, lambda, z, dz, r1)?;
+                if ok {
+                    accepted = Some((lambda, wt));
+                    break;
+                }
+                lambda *= 0.5;
+            }
+        }
+        // Levenberg–Marquardt: (JᵀJ + μI) Δz = −JᵀF, μ growing until ‖F‖ decreases.
+        if accepted.is_none() {
+            let scale = (0..w)
+                .map(|k| (0..w).map(|i| jac[i * w + k].powi(2)).sum::<f64>())
+                .fold(0.0, f64::max)
+                .max(1e-300);
+            let mut mu = 1e-3 * scale;
+            for _ in 0..LM_TRIES {
+                for i in 0..w {
+                    for j in 0..w {
+                        a[i * w + j] = (0..w).map(|k| jac[k * w + i] * jac[k * w + j]).sum::<f64>()
+                            + if i == j { mu } else { 0.0 };
+                    }
+                    dz[i] = -(0..w).map(|k| jac[k * w + i] * r[k]).sum::<f64>();
+                }
+                if glide_math::linalg::lu(a, w, piv) {
+                    glide_math::linalg::lu_solve(a, w, piv, dz);
+                    let (ok, wt) = trial(sig, 1.0, z, dz, r1)?;
+                    if ok {
+                        accepted = Some((1.0, wt));
+                        break;
+                    }
+                }
+                mu *= 10.0;
+            }
+        }
+        let Some((_, wt)) = accepted else {
+            // No step reduces the residual: a local minimum of ‖F‖ that is no root.
+            write_guesses(m, l, sig, z);
+            evaluate_loop(m, l, sig, (t, major, stage), x, hits)?;
+            return Err(fail(worst, it));
+        };
+        // The trial point is the new guess, its blocks evaluated from it and its residual known.
+        z.copy_from_slice(zt);
+        r.copy_from_slice(r1);
+        worst = wt;
+    }
+    if worst <= 1e-10 {
+        return Ok(());
+    }
+    Err(fail(worst, LOOP_ITERATIONS))
 }
 
 /// Evaluates the loop's blocks in order from the current guesses: the continuous ones, and the discrete
