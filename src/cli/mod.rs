@@ -232,6 +232,29 @@ fn dispatch(cli: Cli) -> Exit {
                     l.options.solver.method,
                     if fast { " (inline step loop)" } else { "" }
                 );
+                if l.options.solver.method.is_implicit() && l.model.n_continuous_states() > 0 {
+                    let j = glide::core::solver::jacobian_info(&l.model);
+                    outln!(
+                        "  Jacobian: {} states, {} nonzeros, {} evaluations per Jacobian, {}",
+                        j.states,
+                        j.nonzeros,
+                        j.column_groups,
+                        if j.banded {
+                            format!(
+                                "band LU (bandwidths {}, {}){}",
+                                j.band.0,
+                                j.band.1,
+                                if j.reordered {
+                                    " after reverse Cuthill-McKee reordering"
+                                } else {
+                                    ""
+                                }
+                            )
+                        } else {
+                            "dense LU".into()
+                        }
+                    );
+                }
                 Exit::Ok
             }
             Err(code) => code,

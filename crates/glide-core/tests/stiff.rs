@@ -322,3 +322,84 @@ fn ode15s_solves_ten_thousand_diffusion_states_with_three_evaluations_per_jacobi
     }
     assert!(worst < 2e-5, "largest error {worst}, {s:?}");
 }
+
+/// Points per side of the 2-D diffusion grid.
+const M: usize = 40;
+
+/// Where grid point `k` (row-major) is stored: a fixed scrambling (k · 7919 mod M², 7919 prime to M²), so
+/// the Jacobian in the states' own order has no narrow band.
+fn scrambled(k: usize) -> usize {
+    (k * 7919) % (M * M)
+}
+
+/// The heat equation u_t = u_xx + u_yy on the unit square, u = 0 on the edges, by the five-point stencil
+/// on M × M interior points, the states stored scrambled.
+fn diffusion_2d(_t: f64, u: &[f64], du: &mut [f64]) {
+    let h = 1.0 / (M as f64 + 1.0);
+    let k = 1.0 / (h * h);
+    let at = |a: isize, b: isize| {
+        if a < 0 || b < 0 || a >= M as isize || b >= M as isize {
+            0.0
+        } else {
+            u[scrambled(a as usize * M + b as usize)]
+        }
+    };
+    for a in 0..M as isize {
+        for b in 0..M as isize {
+            let c = at(a, b);
+            du[scrambled(a as usize * M + b as usize)] =
+                k * (at(a - 1, b) + at(a + 1, b) + at(a, b - 1) + at(a, b + 1) - 4.0 * c);
+        }
+    }
+}
+
+/// The 2-D diffusion problem with its states scrambled: its declared five-point sparsity has a band of
+/// nearly the whole matrix in the states' own order, so the solver reorders them (reverse Cuthill–McKee)
+/// to a band of about one grid side and factors that band. From u(0) = sin(πx) sin(πy) the semi-discrete
+/// solution is e^{λt} u(0) with λ = −(8/h²) sin²(πh/2) (an eigenvector of the five-point Laplacian); at
+/// t = 0.05 the computed solution agrees to the tolerance.
+#[test]
+fn ode15s_reorders_a_scrambled_grid_into_a_band() {
+    let h = 1.0 / (M as f64 + 1.0);
+    let pi = std::f64::consts::PI;
+    let mut x0 = vec![0.0; M * M];
+    for a in 0..M {
+        for b in 0..M {
+            x0[scrambled(a * M + b)] =
+                (pi * (a + 1) as f64 * h).sin() * (pi * (b + 1) as f64 * h).sin();
+        }
+    }
+    let mut pattern = Vec::new();
+    for a in 0..M as isize {
+        for b in 0..M as isize {
+            let i = scrambled(a as usize * M + b as usize);
+            for (da, db) in [(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)] {
+                let (p, q) = (a + da, b + db);
+                if p >= 0 && q >= 0 && p < M as isize && q < M as isize {
+                    pattern.push((i, scrambled(p as usize * M + q as usize)));
+                }
+            }
+        }
+    }
+    let model = ode_model_sparse(&x0, diffusion_2d, Some(pattern)).unwrap();
+    let info = glide_core::solver::jacobian_info(&model);
+    assert!(info.reordered && info.banded, "{info:?}");
+    assert!(info.band.0 <= 2 * M && info.band.1 <= 2 * M, "{info:?}");
+    let mut ctx = Context::new(&model);
+    let opts = SimOptions {
+        stop_time: 0.05,
+        solver: variable(Method::Ode15s, 1e-6, 1e-9),
+        output_interval: Some(0.05),
+        ..SimOptions::default()
+    };
+    let out = simulate(&model, &mut ctx, &opts, &mut ());
+    assert!(out.error.is_none(), "{:?}", out.error);
+    let lambda = -8.0 / (h * h) * (pi * h / 2.0).sin().powi(2);
+    let rec = ctx.recording();
+    let mut worst: f64 = 0.0;
+    for i in (0..M * M).step_by(37) {
+        let u = rec.column(&format!("ode.x[{i}]")).unwrap();
+        worst = worst.max((u[1] - (lambda * 0.05).exp() * x0[i]).abs());
+    }
+    assert!(worst < 1e-5, "largest error {worst}, {:?}", out.stats);
+}

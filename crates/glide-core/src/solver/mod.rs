@@ -8,6 +8,7 @@
 
 pub(crate) mod bdf;
 pub(crate) mod pattern;
+pub use pattern::{JacobianInfo, jacobian_info};
 pub(crate) mod stiff;
 
 use std::fmt;

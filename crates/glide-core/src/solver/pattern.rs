@@ -16,18 +16,91 @@ pub(crate) struct Pattern {
     pub rows: Vec<Vec<u32>>,
     /// Groups of columns that share no row, each perturbed in one evaluation.
     pub groups: Vec<Vec<u32>>,
-    /// `(lower, upper)` bandwidths: every entry has `j − lower ≤ i ≤ j + upper`.
+    /// `(lower, upper)` bandwidths: every entry has `j − lower ≤ i ≤ j + upper`, in the reordered
+    /// positions when `pos` is set.
     pub band: (usize, usize),
+    /// A reordering of the states (each state's position, reverse Cuthill–McKee) under which the matrix
+    /// is banded though it is not in the states' own order; `None` when the own order is used.
+    pub pos: Option<Vec<u32>>,
 }
 
 impl Pattern {
     /// Whether the band is narrow enough that band storage beats dense (LAPACK's band LU needs
     /// `2 lower + upper + 1` rows per column).
     pub fn banded(&self) -> bool {
-        let n = self.rows.len();
-        let (l, u) = self.band;
-        n >= 16 && 2 * l + u < n / 4
+        banded(self.rows.len(), self.band)
     }
+}
+
+/// Whether an `n`×`n` matrix of bandwidths `(l, u)` is better stored as a band.
+fn banded(n: usize, (l, u): (usize, usize)) -> bool {
+    n >= 16 && 2 * l + u < n / 4
+}
+
+/// The `(lower, upper)` bandwidths of the pattern `rows` with state `i` at position `pos(i)`.
+fn bandwidths(rows: &[Vec<u32>], pos: &dyn Fn(usize) -> usize) -> (usize, usize) {
+    let mut band = (0, 0);
+    for (j, r) in rows.iter().enumerate() {
+        let pj = pos(j);
+        for &i in r {
+            let pi = pos(i as usize);
+            if pi > pj {
+                band.0 = band.0.max(pi - pj);
+            } else {
+                band.1 = band.1.max(pj - pi);
+            }
+        }
+    }
+    band
+}
+
+/// The reverse Cuthill–McKee order of the symmetrised pattern `rows` (Cuthill & McKee 1969, reversed as
+/// George 1971): breadth first from a lowest-degree state of each connected part, neighbours by
+/// increasing degree, the whole order reversed. Gives each state's position.
+fn reverse_cuthill_mckee(rows: &[Vec<u32>]) -> Vec<u32> {
+    let n = rows.len();
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (j, r) in rows.iter().enumerate() {
+        for &i in r {
+            if i as usize != j {
+                adj[j].push(i);
+                adj[i as usize].push(j as u32);
+            }
+        }
+    }
+    for a in &mut adj {
+        a.sort_unstable();
+        a.dedup();
+    }
+    let mut by_degree: Vec<u32> = (0..n as u32).collect();
+    by_degree.sort_by_key(|&v| (adj[v as usize].len(), v));
+    let mut seen = vec![false; n];
+    let mut order: Vec<u32> = Vec::with_capacity(n);
+    let mut next = Vec::new();
+    for &start in &by_degree {
+        if seen[start as usize] {
+            continue;
+        }
+        seen[start as usize] = true;
+        let mut head = order.len();
+        order.push(start);
+        while head < order.len() {
+            let v = order[head] as usize;
+            head += 1;
+            next.clear();
+            next.extend(adj[v].iter().copied().filter(|&w| !seen[w as usize]));
+            next.sort_by_key(|&w| (adj[w as usize].len(), w));
+            for &w in &next {
+                seen[w as usize] = true;
+                order.push(w);
+            }
+        }
+    }
+    let mut pos = vec![0u32; n];
+    for (k, &v) in order.iter().rev().enumerate() {
+        pos[v as usize] = k as u32;
+    }
+    pos
 }
 
 /// The blocks (by index) whose outputs reach each input port of each block, from the gather table.
@@ -128,19 +201,59 @@ pub(crate) fn state_pattern(m: &Model) -> Pattern {
         r.sort_unstable();
         r.dedup();
     }
-    let mut band = (0, 0);
-    for (j, r) in rows.iter().enumerate() {
-        for &i in r {
-            let i = i as usize;
-            if i > j {
-                band.0 = band.0.max(i - j);
-            } else {
-                band.1 = band.1.max(j - i);
+    let mut band = bandwidths(&rows, &|i| i);
+    let mut pos = None;
+    // Sparse but not banded in the states' own order (a grid numbered across, states of many blocks):
+    // banded after reordering, it is stored and factored as a band in the new order.
+    if n >= 16 && !banded(n, band) {
+        let nnz: usize = rows.iter().map(Vec::len).sum();
+        if nnz * 8 < n * n {
+            let p = reverse_cuthill_mckee(&rows);
+            let b = bandwidths(&rows, &|i| p[i] as usize);
+            if banded(n, b) {
+                band = b;
+                pos = Some(p);
             }
         }
     }
     let groups = colour(&rows, n);
-    Pattern { rows, groups, band }
+    Pattern {
+        rows,
+        groups,
+        band,
+        pos,
+    }
+}
+
+/// What a model's Jacobian ∂ẋ/∂x looks like to the implicit solvers: its size, the column groups a
+/// finite-difference Jacobian takes (one derivative evaluation each), and how it is stored and factored.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct JacobianInfo {
+    /// Continuous states.
+    pub states: usize,
+    /// Structurally nonzero entries.
+    pub nonzeros: usize,
+    /// Column groups: derivative evaluations per Jacobian.
+    pub column_groups: usize,
+    /// Stored and factored as a band matrix (else dense).
+    pub banded: bool,
+    /// The band's `(lower, upper)` widths, in the factored order.
+    pub band: (usize, usize),
+    /// Whether the states are reordered (reverse Cuthill–McKee) to make the band.
+    pub reordered: bool,
+}
+
+/// The Jacobian structure the implicit solvers find for `m`.
+pub fn jacobian_info(m: &Model) -> JacobianInfo {
+    let p = state_pattern(m);
+    JacobianInfo {
+        states: p.rows.len(),
+        nonzeros: p.rows.iter().map(Vec::len).sum(),
+        column_groups: p.groups.len(),
+        banded: p.banded(),
+        band: p.band,
+        reordered: p.pos.is_some(),
+    }
 }
 
 /// Greedy colouring of the columns: each column joins the first group none of whose columns shares a
@@ -189,5 +302,25 @@ mod tests {
         let groups = colour(&rows, n);
         assert_eq!(groups.len(), 3, "{groups:?}");
         assert_eq!(groups[0], vec![0, 3, 6, 9]);
+    }
+
+    /// A path graph numbered out of order (0, 50, 1, 51, ...: neighbours 50 apart) has band 50 as given;
+    /// reverse Cuthill–McKee walks it end to end, band 1.
+    #[test]
+    fn reverse_cuthill_mckee_recovers_a_scrambled_path() {
+        let n = 100;
+        // Path order: state s(k) is the k-th along the path.
+        let s = |k: usize| if k.is_multiple_of(2) { k / 2 } else { 50 + k / 2 };
+        let mut rows: Vec<Vec<u32>> = vec![Vec::new(); n];
+        for k in 0..n {
+            rows[s(k)].push(s(k) as u32);
+            if k > 0 {
+                rows[s(k)].push(s(k - 1) as u32);
+                rows[s(k - 1)].push(s(k) as u32);
+            }
+        }
+        assert!(bandwidths(&rows, &|i| i).0 >= 49);
+        let p = reverse_cuthill_mckee(&rows);
+        assert_eq!(bandwidths(&rows, &|i| p[i] as usize), (1, 1));
     }
 }

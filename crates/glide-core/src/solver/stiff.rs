@@ -5,8 +5,10 @@
 //! ∂f/∂x is formed from it by forward differences, one evaluation per group of columns that share no
 //! row (the model's [`Pattern`]: one per state for a dense model, three for a tridiagonal one). It is
 //! stored and factored dense (the allocation-free LU of `glide_math::linalg`, which the mechanism
-//! dynamics uses too), or as a band matrix when its band is narrow. The band LU is written here (no crate
-//! in the tree has one that factors in place in buffers sized once before the step loop).
+//! dynamics uses too), or as a band matrix when its band is narrow, in the states' own order or, for a
+//! sparse matrix whose band only a reordering makes narrow (a grid numbered across, the states of many
+//! blocks), in reverse Cuthill–McKee order: a profile-reducing sparse LU. The band LU is written here (no
+//! crate in the tree has one that factors in place in buffers sized once before the step loop).
 
 use glide_math::linalg::{lu as lu_factor, lu_solve};
 
@@ -49,6 +51,11 @@ pub(crate) struct StiffWork {
     jac_current: bool,
     /// Whether `jac` holds a Jacobian at all.
     jac_valid: bool,
+    /// Each state's place in the factored matrix when the band needs the states reordered (reverse
+    /// Cuthill–McKee), and a vector in that order (a cell: solving only reads the factors, and callers
+    /// hold other borrows of the work meanwhile).
+    pos: Option<Vec<u32>>,
+    perm: std::cell::RefCell<Vec<f64>>,
     /// A perturbed state and its derivative, and the derivative at the unperturbed state.
     xp: Vec<f64>,
     fp: Vec<f64>,
@@ -77,6 +84,7 @@ impl StiffWork {
         if self.n != n || self.model != m.id || self.xp.len() != n {
             let pattern = state_pattern(m);
             let band = pattern.banded().then_some(pattern.band);
+            let pos = pattern.pos.clone().filter(|_| band.is_some());
             let size = match band {
                 Some((l, u)) => (2 * l + u + 1) * n,
                 None => n * n,
@@ -91,6 +99,8 @@ impl StiffWork {
                 dfdt: vec![0.0; n],
                 lu: vec![0.0; size],
                 piv: vec![0; n],
+                perm: std::cell::RefCell::new(vec![0.0; if pos.is_some() { n } else { 0 }]),
+                pos,
                 xp: vec![0.0; n],
                 fp: vec![0.0; n],
                 f_at: vec![0.0; n],
@@ -177,9 +187,12 @@ impl StiffWork {
                 for &i in &self.pattern.rows[j] {
                     let i = i as usize;
                     let v = (self.fp[i] - f0[i]) / self.del[j];
-                    match self.band {
-                        Some(b) => self.jac[band_at(b, i, j)] = v,
-                        None => self.jac[i * n + j] = v,
+                    match (self.band, &self.pos) {
+                        (Some(b), Some(p)) => {
+                            self.jac[band_at(b, p[i] as usize, p[j] as usize)] = v;
+                        }
+                        (Some(b), None) => self.jac[band_at(b, i, j)] = v,
+                        (None, _) => self.jac[i * n + j] = v,
                     }
                 }
             }
@@ -241,11 +254,22 @@ impl StiffWork {
         ok
     }
 
-    /// Solves `(I − gh J) v = b` in place with the current factors.
+    /// Solves `(I − gh J) v = b` in place with the current factors (in the reordered positions when the
+    /// band needed a reordering).
     pub fn solve(&self, b: &mut [f64]) {
-        match self.band {
-            Some(bw) => band_lu_solve(&self.lu, self.n, bw, &self.piv, b),
-            None => lu_solve(&self.lu, self.n, &self.piv, b),
+        match (self.band, &self.pos) {
+            (Some(bw), Some(p)) => {
+                let mut perm = self.perm.borrow_mut();
+                for (i, &v) in b.iter().enumerate() {
+                    perm[p[i] as usize] = v;
+                }
+                band_lu_solve(&self.lu, self.n, bw, &self.piv, &mut perm);
+                for (i, v) in b.iter_mut().enumerate() {
+                    *v = perm[p[i] as usize];
+                }
+            }
+            (Some(bw), None) => band_lu_solve(&self.lu, self.n, bw, &self.piv, b),
+            (None, _) => lu_solve(&self.lu, self.n, &self.piv, b),
         }
     }
 }
