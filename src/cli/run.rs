@@ -210,8 +210,8 @@ pub(crate) fn run(
         if opts.solver.method.is_implicit() {
             let _ = writeln!(
                 o,
-                "  Jacobians {}, LU factorisations {}",
-                s.jacobians, s.lu_factorizations
+                "  Jacobians {} ({} derivative evaluations for them), LU factorisations {}",
+                s.jacobians, s.jacobian_evals, s.lu_factorizations
             );
         }
         let rtf = if wall > 0.0 {
@@ -344,6 +344,7 @@ pub(crate) fn summary_json(
     // An implicit method's linear-algebra work (absent for the explicit methods, which do none).
     if o.solver.method.is_implicit() {
         summary["jacobians"] = s.jacobians.into();
+        summary["jacobian_evals"] = s.jacobian_evals.into();
         summary["lu_factorizations"] = s.lu_factorizations.into();
     }
     summary

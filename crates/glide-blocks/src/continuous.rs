@@ -2,7 +2,7 @@
 
 use glide_core::{
     Block, BlockDoc, BlockError, Check, Cx, Event, Interface, Layout, Outputs, ParamDoc,
-    ParamError, Params, PortDecl, PortDoc, SampleTime, StateMut, Width, ZcDirection,
+    ParamError, Params, PortDecl, PortDoc, SampleTime, StateMut, Tangent, Width, ZcDirection,
 };
 
 use glide_core::kernel::KernelBuilder;
@@ -190,6 +190,26 @@ impl Block for Integrator {
             };
         }
         Ok(())
+    }
+
+    fn tangent(&self, cx: &Cx<'_>, t: &Tangent<'_>, dy: &mut Outputs<'_>, ddx: &mut [f64]) -> bool {
+        // y = x (clamped to the limits: 1 inside, 0 at a limit), x' = u (0 where a limit holds it).
+        let (x, u, dx, du) = (cx.x(), cx.input(0), t.x(), t.input(0));
+        let limited = self.has_upper() || self.has_lower();
+        let (up, lo) = if limited {
+            (cx.param(1), cx.param(2))
+        } else {
+            (&[f64::INFINITY][..], &[f64::NEG_INFINITY][..])
+        };
+        for (i, yi) in dy.port(0).iter_mut().enumerate() {
+            let inside = x[i] < at(up, i) && x[i] > at(lo, i);
+            *yi = if inside || !limited { dx[i] } else { 0.0 };
+        }
+        for (i, d) in ddx.iter_mut().enumerate() {
+            let held = (x[i] >= at(up, i) && u[i] > 0.0) || (x[i] <= at(lo, i) && u[i] < 0.0);
+            *d = if held { 0.0 } else { du[i] };
+        }
+        true
     }
 
     fn zero_crossings(&self, cx: &Cx<'_>, z: &mut [f64]) {

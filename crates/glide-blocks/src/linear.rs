@@ -4,7 +4,7 @@
 
 use glide_core::{
     Block, BlockDoc, BlockError, Check, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
-    Params, PortDecl, PortDoc, SampleTime, StateMut, Width,
+    Params, PortDecl, PortDoc, SampleTime, StateMut, Tangent, Width,
 };
 
 use glide_core::kernel::{Affine, KernelBuilder, Post};
@@ -324,6 +324,22 @@ impl Block for LtiBlock {
     fn derivatives(&self, cx: &Cx<'_>, dx: &mut [f64]) -> Result<(), BlockError> {
         self.sys.step(cx.x(), cx.input(0), dx);
         Ok(())
+    }
+
+    fn tangent(
+        &self,
+        _cx: &Cx<'_>,
+        t: &Tangent<'_>,
+        dy: &mut Outputs<'_>,
+        ddx: &mut [f64],
+    ) -> bool {
+        // Linear: C v + D du and A v + B du.
+        if self.sample_time.is_some() {
+            return false;
+        }
+        self.sys.output(t.x(), t.input(0), dy.port(0));
+        self.sys.step(t.x(), t.input(0), ddx);
+        true
     }
 
     fn update(&self, cx: &Cx<'_>, xd: &mut [f64]) -> Result<(), BlockError> {

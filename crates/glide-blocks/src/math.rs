@@ -2,7 +2,7 @@
 
 use glide_core::{
     Block, BlockDoc, BlockError, Check, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
-    ParamValue, Params, PortDecl, PortDoc, SampleTime, Width,
+    ParamValue, Params, PortDecl, PortDoc, SampleTime, Tangent, Width,
 };
 
 use glide_core::kernel::{Affine, KernelBuilder};
@@ -78,13 +78,25 @@ impl Block for Gain {
 
     #[inline]
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
-        let k = cx.param(0);
-        let u = cx.input(0);
-        let y = y.port(0);
+        self.apply(cx.param(0), cx.input(0), y.port(0));
+        Ok(())
+    }
+
+    fn tangent(&self, cx: &Cx<'_>, t: &Tangent<'_>, dy: &mut Outputs<'_>, _: &mut [f64]) -> bool {
+        // Linear: the tangent is the gain applied to the input's direction.
+        self.apply(cx.param(0), t.input(0), dy.port(0));
+        true
+    }
+}
+
+impl Gain {
+    /// `y = k u` for the gain values `k`.
+    #[inline]
+    fn apply(&self, k: &[f64], u: &[f64], y: &mut [f64]) {
         // Scalar gain on a scalar signal: the common case, without loop set-up.
         if let ([yi], [ui], [ki]) = (&mut *y, u, k) {
             *yi = ki * ui;
-            return Ok(());
+            return;
         }
         match self.matrix {
             Some((_, c)) => {
@@ -108,7 +120,6 @@ impl Block for Gain {
                 }
             }
         }
-        Ok(())
     }
 }
 
@@ -202,6 +213,18 @@ impl Block for Sum {
                 .collect();
             kb.output(0, i, Affine::sum(terms));
         }
+    }
+
+    fn tangent(&self, _cx: &Cx<'_>, t: &Tangent<'_>, dy: &mut Outputs<'_>, _: &mut [f64]) -> bool {
+        let y = dy.port(0);
+        y.fill(0.0);
+        for (i, &s) in self.signs.iter().enumerate() {
+            let u = t.input(i);
+            for (e, yi) in y.iter_mut().enumerate() {
+                *yi += s * u[bcast(u.len(), e)];
+            }
+        }
+        true
     }
 
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {

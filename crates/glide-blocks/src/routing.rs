@@ -2,7 +2,7 @@
 
 use glide_core::{
     Block, BlockDoc, BlockError, Check, Cx, Interface, Layout, Outputs, ParamDoc, ParamError,
-    Params, PortDecl, PortDoc, SampleTime, Width,
+    Params, PortDecl, PortDoc, SampleTime, Tangent, Width,
 };
 
 use glide_core::kernel::KernelBuilder;
@@ -52,6 +52,18 @@ impl Block for Mux {
             }
         }
         Ok(())
+    }
+
+    fn tangent(&self, _cx: &Cx<'_>, t: &Tangent<'_>, dy: &mut Outputs<'_>, _: &mut [f64]) -> bool {
+        let y = dy.port(0);
+        let mut k = 0;
+        for i in 0..self.inputs {
+            for &v in t.input(i) {
+                y[k] = v;
+                k += 1;
+            }
+        }
+        true
     }
 }
 
@@ -157,6 +169,11 @@ impl Block for Demux {
     fn outputs(&self, cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
         y.all().copy_from_slice(cx.input(0));
         Ok(())
+    }
+
+    fn tangent(&self, _cx: &Cx<'_>, t: &Tangent<'_>, dy: &mut Outputs<'_>, _: &mut [f64]) -> bool {
+        dy.all().copy_from_slice(t.input(0));
+        true
     }
 }
 
@@ -272,6 +289,14 @@ impl Block for Selector {
             *yi = u[i];
         }
         Ok(())
+    }
+
+    fn tangent(&self, _cx: &Cx<'_>, t: &Tangent<'_>, dy: &mut Outputs<'_>, _: &mut [f64]) -> bool {
+        let u = t.input(0);
+        for (yi, &i) in dy.port(0).iter_mut().zip(&self.indices) {
+            *yi = u[i];
+        }
+        true
     }
 }
 

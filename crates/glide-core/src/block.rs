@@ -442,6 +442,42 @@ impl<'a> Cx<'a> {
     }
 }
 
+/// The directions a block's tangent ([`Block::tangent`]) is taken along: of its continuous states and of
+/// its inputs.
+#[derive(Debug)]
+pub struct Tangent<'a> {
+    pub(crate) s: &'a Slot,
+    /// The direction of every state of the model.
+    pub(crate) x: &'a [f64],
+    /// Gathered input directions.
+    pub(crate) u: &'a [f64],
+    /// The output directions below and above the block's own.
+    pub(crate) y_lo: &'a [f64],
+    pub(crate) y_hi: &'a [f64],
+    pub(crate) hi_start: usize,
+}
+
+impl<'a> Tangent<'a> {
+    /// The direction of the block's continuous states.
+    #[inline]
+    pub fn x(&self) -> &'a [f64] {
+        &self.x[self.s.x.clone()]
+    }
+
+    /// The direction of input port `i`.
+    #[inline]
+    pub fn input(&self, i: usize) -> &'a [f64] {
+        let p = self.s.pins[i];
+        if !p.direct {
+            &self.u[p.a..p.b]
+        } else if p.b <= self.y_lo.len() {
+            &self.y_lo[p.a..p.b]
+        } else {
+            &self.y_hi[p.a - self.hi_start..p.b - self.hi_start]
+        }
+    }
+}
+
 /// Output ports being written.
 #[derive(Debug)]
 pub struct Outputs<'a> {
@@ -597,6 +633,23 @@ pub trait Block: Send + Sync + fmt::Debug {
     /// matrix when it is one: a block with many sparsely coupled states (a discretised PDE) declares it.
     fn state_sparsity(&self) -> Option<Vec<(usize, usize)>> {
         None
+    }
+
+    /// Forward-mode derivatives, for the implicit solvers' exact Jacobian: with the block's continuous
+    /// states moving along `t.x()` and its inputs along `t.input(i)`, the resulting rates of change of its
+    /// outputs (into `dy`, port by port as `outputs` writes them) and of its state derivatives (into
+    /// `ddx`), at the point `cx` describes. They are linear in the directions: a Jacobian–vector product.
+    /// Return `false` (the default) when the block does not give them: the solver then forms the whole
+    /// Jacobian by finite differences. Called at solver stages only. A block without inputs or continuous
+    /// states (a source) is never asked: its tangent is zero.
+    fn tangent(
+        &self,
+        _cx: &Cx<'_>,
+        _t: &Tangent<'_>,
+        _dy: &mut Outputs<'_>,
+        _ddx: &mut [f64],
+    ) -> bool {
+        false
     }
 
     /// Discrete update at a sample hit: `xd` holds the current discrete states; write the next ones.

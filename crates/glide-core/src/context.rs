@@ -21,6 +21,15 @@ pub(crate) struct Signals {
     pub out_full: Vec<bool>,
     /// The algebraic-loop solver's guesses, residuals, Jacobian and pivots, sized for the widest loop.
     pub loops: LoopBufs,
+    /// The output and gathered-input directions of a tangent pass (`sim::eval::tangents`).
+    pub tan: TangentBufs,
+}
+
+/// Buffers of a tangent pass: a direction for every signal value and every gathered input.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct TangentBufs {
+    pub y: Vec<f64>,
+    pub u: Vec<f64>,
 }
 
 /// Buffers of the algebraic-loop solver (`sim::eval::solve_loops`).
@@ -192,6 +201,10 @@ impl Context {
                 out_t: vec![f64::NAN; model.slots.len()],
                 out_full: vec![false; model.slots.len()],
                 loops: LoopBufs::new(model.loop_width()),
+                tan: TangentBufs {
+                    y: vec![0.0; model.n_y],
+                    u: vec![0.0; model.n_u],
+                },
             },
             w: Work::new(model.n_x),
             ev: Events {

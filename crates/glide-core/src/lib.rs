@@ -24,7 +24,7 @@ pub mod solver;
 
 pub use block::{
     Block, BlockError, BlockNote, Cx, Event, Interface, Layout, Metric, Outputs, ParamDecl,
-    PortDecl, StateMut, VarDecl, Width, ZcDirection,
+    PortDecl, StateMut, Tangent, VarDecl, Width, ZcDirection,
 };
 pub use compile::{CondOutput, Conditional, DiagramBuilder, Edge, Endpoint};
 pub use context::Context;

@@ -117,6 +117,8 @@ pub struct Model {
     pub(crate) stage_plan: Vec<Exec>,
     /// The blocks with continuous states, in order, likewise.
     pub(crate) deriv_plan: Vec<Exec>,
+    /// The blocks of `stage_plan`, one by one in its order (a tangent pass calls each).
+    pub(crate) stage_blocks: Vec<usize>,
     pub(crate) kernels: Kernels,
     pub(crate) const_order: Vec<usize>,
     pub(crate) rates: Vec<(f64, f64)>,

@@ -163,6 +163,7 @@ pub(super) fn assemble(
         cont_plan,
         stage_plan,
         deriv_plan,
+        stage_blocks: stage_order,
         ticks,
         slots: buf.slots,
         offsets: buf.offsets,

@@ -3,7 +3,7 @@
 //! check.
 
 use super::Halt;
-use crate::block::{BlockError, Cx, Outputs, StateMut};
+use crate::block::{BlockError, Cx, Outputs, StateMut, Tangent};
 use crate::context::{Bufs, Scratch, Signals};
 use crate::error::SimError;
 use crate::kernel::{self, Reads};
@@ -536,6 +536,74 @@ fn derivs_plan(
             .map_err(|e| block_err(s, t, e))?;
     }
     Ok(())
+}
+
+/// `out = J v` at `(t, x)`, `J = ∂ẋ/∂x`, through the blocks' tangents ([`crate::Block::tangent`]) in the
+/// stage plan's order, the outputs already evaluated at `(t, x)`; `false` if a block gives none. Blocks
+/// outside the stage plan (discrete, constant, sinks) hold their outputs at a stage: their tangent is zero,
+/// as a source's and a disabled block's are.
+pub(super) fn tangents(
+    m: &Model,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    v: &[f64],
+    out: &mut [f64],
+) -> bool {
+    sig.tan.y.fill(0.0);
+    out.fill(0.0);
+    // The outputs' tangents in order, then the state derivatives' from the final input directions (a
+    // block without feedthrough, an Integrator, may come before what feeds it).
+    for derivatives in [false, true] {
+        for &b in &m.stage_blocks {
+            let s = &m.slots[b];
+            if (derivatives && s.x.is_empty())
+                || idle(s, &sig.b)
+                || (s.pins.is_empty() && s.x.is_empty())
+            {
+                continue;
+            }
+            if !tangent_of(m, s, sig, t, x, v, out) {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+/// Block `s`'s tangent at `(t, x)` along `v`: its output directions into the tangent buffer, its state
+/// derivatives' into `out`.
+fn tangent_of(
+    m: &Model,
+    s: &Slot,
+    sig: &mut Signals,
+    t: f64,
+    x: &[f64],
+    v: &[f64],
+    out: &mut [f64],
+) -> bool {
+    let Signals {
+        y, b: bufs, tan, ..
+    } = sig;
+    gather(m, s, &mut bufs.u, y);
+    gather(m, s, &mut tan.u, &tan.y);
+    let cx = make_cx(s, t, false, bufs, x, y);
+    let (lo, rest) = tan.y.split_at_mut(s.y.start);
+    let (mine, hi) = rest.split_at_mut(s.y.len());
+    let tg = Tangent {
+        s,
+        x: v,
+        u: &tan.u,
+        y_lo: lo,
+        y_hi: hi,
+        hi_start: s.y.end,
+    };
+    let mut dy = Outputs {
+        y: mine,
+        r: &s.out_ports,
+        need: None,
+    };
+    s.block.tangent(&cx, &tg, &mut dy, &mut out[s.x.clone()])
 }
 
 pub(super) fn zcs(m: &Model, sig: &mut Signals, t: f64, x: &[f64], z: &mut [f64]) {

@@ -63,10 +63,11 @@ pub struct RunStats {
     pub t_end: f64,
     /// Fixed step used, or the last step of a variable-step method.
     pub step: f64,
-    /// Jacobians formed by an implicit method (each costs one derivative evaluation per state, counted
-    /// in `rhs_evals`).
+    /// Jacobians formed by an implicit method.
     pub jacobians: u64,
-    /// The derivative evaluations those Jacobians took (one per group of columns that share no row).
+    /// The derivative evaluations those Jacobians took, counted in `rhs_evals` too: by finite differences
+    /// one per group of columns that share no row; from the blocks' exact tangents none (ode23s: one, for
+    /// ∂f/∂t).
     pub jacobian_evals: u64,
     /// LU factorisations of an implicit method's iteration matrix.
     pub lu_factorizations: u64,
@@ -280,6 +281,9 @@ fn run(
     };
     if p.method.is_implicit() {
         b.w.stiff.ensure(m);
+        if !o.solver.analytic_jacobian {
+            b.w.stiff.finite_differences_only();
+        }
     }
     if p.method == solver::Method::Ode15s {
         b.w.bdf.ensure(m.n_x);

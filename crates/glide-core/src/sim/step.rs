@@ -249,8 +249,7 @@ fn implicit_attempt(
 ) -> (Result<(f64, usize), Halt>, u64) {
     let variable = p.method.is_variable();
     let tol = (p.rtol, p.atol);
-    let sig = &mut *b.sig;
-    let mut f = |tt: f64, xx: &[f64], dx: &mut [f64]| stage_derivs(m, sig, tt, xx, dx);
+    let mut f = ModelRhs { m, sig: b.sig };
     let made = if p.method == Method::Ode23s {
         stiff::ode23s_step(&mut f, t, h_step, b.x, b.w, tol)
     } else {
@@ -287,6 +286,31 @@ fn implicit_attempt(
     (r, evals)
 }
 
+/// The model as the implicit solvers see it: its derivatives at a stage, and the Jacobian–vector products
+/// of its blocks' tangents where every block gives them (a solved algebraic loop does not).
+struct ModelRhs<'a> {
+    m: &'a Model,
+    sig: &'a mut super::Signals,
+}
+
+impl solver::Rhs<Halt> for ModelRhs<'_> {
+    fn f(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), Halt> {
+        stage_derivs(self.m, self.sig, t, x, dx)
+    }
+
+    fn tangents_at(&mut self, t: f64, x: &[f64]) -> Result<bool, Halt> {
+        if !self.m.loops.is_empty() {
+            return Ok(false);
+        }
+        outputs_stage(self.m, self.sig, t, x)?;
+        Ok(true)
+    }
+
+    fn jv(&mut self, t: f64, x: &[f64], v: &[f64], out: &mut [f64]) -> Result<bool, Halt> {
+        Ok(super::eval::tangents(self.m, self.sig, t, x, v, out))
+    }
+}
+
 /// The derivatives at a solver stage `(t, x)` for the implicit methods (the outputs they need, then the
 /// derivatives), out of line: called from there too, `outputs_stage` was no longer inlined into the
 /// explicit methods' stages, which cost the Isoglide3's motion 2 % (measured).
@@ -316,8 +340,7 @@ fn multistep_step(
     stats: &mut RunStats,
 ) -> (Result<(f64, f64), Halt>, u64) {
     let min_step = p.min_step.unwrap_or(16.0 * f64::EPSILON * t.abs().max(1.0));
-    let sig = &mut *b.sig;
-    let mut f = |tt: f64, xx: &[f64], dx: &mut [f64]| stage_derivs(m, sig, tt, xx, dx);
+    let mut f = ModelRhs { m, sig: b.sig };
     let solver::Work {
         k, x1, stiff, bdf, ..
     } = &mut *b.w;

@@ -190,7 +190,7 @@ impl Bdf {
         x1: &mut [f64],
     ) -> Result<(BdfStep, u64, u64), E>
     where
-        F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+        F: super::Rhs<E>,
     {
         let n = self.n;
         let (mut evals, mut rejected) = (0u64, 0u64);
@@ -384,7 +384,7 @@ impl Bdf {
         tol: f64,
     ) -> Result<(bool, usize, u64), E>
     where
-        F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+        F: super::Rhs<E>,
     {
         let n = self.n;
         self.y.copy_from_slice(&self.predict);
@@ -395,7 +395,7 @@ impl Bdf {
             match first {
                 Some(f0) if it == 0 => self.fy.copy_from_slice(f0),
                 _ => {
-                    f(t_new, &self.y, &mut self.fy)?;
+                    f.f(t_new, &self.y, &mut self.fy)?;
                     evals += 1;
                 }
             }

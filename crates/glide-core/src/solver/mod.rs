@@ -164,6 +164,32 @@ pub struct SolverOptions {
     pub min_step: Option<f64>,
     /// Zero crossings are located to within this time (seconds).
     pub zc_tol: f64,
+    /// How the implicit methods form their Jacobian: from the blocks' exact directional derivatives
+    /// ([`crate::Block::tangent`]) when every block the derivatives depend on provides them (the
+    /// default), else, or when `false`, by finite differences.
+    pub analytic_jacobian: bool,
+}
+
+/// What the implicit solvers evaluate: the derivatives `f(t, x)` and, where the model provides them, exact
+/// Jacobian–vector products for the Jacobian. A closure is the derivatives alone.
+pub(crate) trait Rhs<E> {
+    /// `dx = f(t, x)`.
+    fn f(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), E>;
+    /// Prepares Jacobian–vector products at `(t, x)`; `false` if there are none (finite differences then).
+    fn tangents_at(&mut self, _t: f64, _x: &[f64]) -> Result<bool, E> {
+        Ok(false)
+    }
+    /// `out = J v` at the point prepared; `false` if a block cannot give its part (finite differences
+    /// then).
+    fn jv(&mut self, _t: f64, _x: &[f64], _v: &[f64], _out: &mut [f64]) -> Result<bool, E> {
+        Ok(false)
+    }
+}
+
+impl<E, F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>> Rhs<E> for F {
+    fn f(&mut self, t: f64, x: &[f64], dx: &mut [f64]) -> Result<(), E> {
+        self(t, x, dx)
+    }
 }
 
 impl Default for SolverOptions {
@@ -177,6 +203,7 @@ impl Default for SolverOptions {
             max_step: None,
             min_step: None,
             zc_tol: 1e-12,
+            analytic_jacobian: true,
         }
     }
 }

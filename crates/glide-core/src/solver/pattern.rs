@@ -310,7 +310,13 @@ mod tests {
     fn reverse_cuthill_mckee_recovers_a_scrambled_path() {
         let n = 100;
         // Path order: state s(k) is the k-th along the path.
-        let s = |k: usize| if k.is_multiple_of(2) { k / 2 } else { 50 + k / 2 };
+        let s = |k: usize| {
+            if k.is_multiple_of(2) {
+                k / 2
+            } else {
+                50 + k / 2
+            }
+        };
         let mut rows: Vec<Vec<u32>> = vec![Vec::new(); n];
         for k in 0..n {
             rows[s(k)].push(s(k) as u32);

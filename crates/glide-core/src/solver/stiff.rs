@@ -60,6 +60,9 @@ pub(crate) struct StiffWork {
     xp: Vec<f64>,
     fp: Vec<f64>,
     f_at: Vec<f64>,
+    /// Whether the Jacobian comes from the model's Jacobian–vector products: untried (`None`), yes, or no
+    /// (a block gives none, or the run asked for finite differences).
+    analytic: Option<bool>,
     /// Counters for the run's statistics: Jacobians formed, the evaluations they took, and matrices
     /// factored.
     pub jacobians: u64,
@@ -110,9 +113,16 @@ impl StiffWork {
         self.lu_for = f64::NAN;
         self.jac_current = false;
         self.jac_valid = false;
+        self.analytic = None;
         self.jacobians = 0;
         self.jacobian_evals = 0;
         self.factorizations = 0;
+    }
+
+    /// Forms every Jacobian of this run by finite differences, even where the model gives exact
+    /// Jacobian–vector products.
+    pub fn finite_differences_only(&mut self) {
+        self.analytic = Some(false);
     }
 
     /// Marks the Jacobian as belonging to an earlier step (a new step starts, or `ode15s` accepted
@@ -145,18 +155,20 @@ impl StiffWork {
     /// evaluations made.
     pub fn jacobian_at<E, F>(&mut self, f: &mut F, t: f64, x: &[f64], floor: f64) -> Result<u64, E>
     where
-        F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+        F: super::Rhs<E>,
     {
         let mut f_at = std::mem::take(&mut self.f_at);
-        let r =
-            f(t, x, &mut f_at).and_then(|()| self.jacobian(f, (t, 0.0), x, &f_at, floor, false));
+        let r = f
+            .f(t, x, &mut f_at)
+            .and_then(|()| self.jacobian(f, (t, 0.0), x, &f_at, floor, false));
         self.f_at = f_at;
         Ok(r? + 1)
     }
 
-    /// Forms `J = ∂f/∂x` at `(t, x)` by forward differences from `f0 = f(t, x)`, one evaluation per group
-    /// of columns of the pattern; with `time`, also `∂f/∂t` from one more, over a time step no longer than `h`. Each state is moved
-    /// by √ε times its size or `floor`, whichever is larger. Gives the evaluations made.
+    /// Forms `J = ∂f/∂x` at `(t, x)`: from the model's exact Jacobian–vector products where it gives them,
+    /// else by forward differences from `f0 = f(t, x)`, one evaluation per group of columns of the
+    /// pattern, each state moved by √ε times its size or `floor`, whichever is larger; with `time`, also
+    /// `∂f/∂t` from one more evaluation, over a time step no longer than `h`. Gives the evaluations made.
     fn jacobian<E, F>(
         &mut self,
         f: &mut F,
@@ -167,40 +179,19 @@ impl StiffWork {
         time: bool,
     ) -> Result<u64, E>
     where
-        F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+        F: super::Rhs<E>,
     {
         let n = self.n;
-        self.xp.copy_from_slice(x);
-        // One evaluation per group of columns that share no row, each column moved by its own step.
-        for g in 0..self.pattern.groups.len() {
-            for &j in &self.pattern.groups[g] {
-                let j = j as usize;
-                let moved = x[j] + SQRT_EPS * x[j].abs().max(floor);
-                // The step actually taken, after rounding.
-                self.del[j] = moved - x[j];
-                self.xp[j] = moved;
-            }
-            f(t, &self.xp, &mut self.fp)?;
-            for &j in &self.pattern.groups[g] {
-                let j = j as usize;
-                self.xp[j] = x[j];
-                for &i in &self.pattern.rows[j] {
-                    let i = i as usize;
-                    let v = (self.fp[i] - f0[i]) / self.del[j];
-                    match (self.band, &self.pos) {
-                        (Some(b), Some(p)) => {
-                            self.jac[band_at(b, p[i] as usize, p[j] as usize)] = v;
-                        }
-                        (Some(b), None) => self.jac[band_at(b, i, j)] = v,
-                        (None, _) => self.jac[i * n + j] = v,
-                    }
-                }
-            }
+        let mut evals = 0;
+        if self.analytic != Some(false) && self.exact(f, t, x)? {
+            self.analytic = Some(true);
+        } else {
+            self.analytic = Some(false);
+            evals += self.differences(f, t, x, f0, floor)?;
         }
-        let mut evals = self.pattern.groups.len() as u64;
         if time {
             let dt = (t + (SQRT_EPS * t.abs().max((t + h).abs())).min(h)) - t;
-            f(t + dt, x, &mut self.fp)?;
+            f.f(t + dt, x, &mut self.fp)?;
             for i in 0..n {
                 self.dfdt[i] = (self.fp[i] - f0[i]) / dt;
             }
@@ -212,6 +203,81 @@ impl StiffWork {
         self.jac_valid = true;
         self.lu_for = f64::NAN;
         Ok(evals)
+    }
+
+    /// Stores `J[i][j]` in the storage chosen.
+    #[inline]
+    fn store(&mut self, i: usize, j: usize, v: f64) {
+        let n = self.n;
+        match (self.band, &self.pos) {
+            (Some(b), Some(p)) => self.jac[band_at(b, p[i] as usize, p[j] as usize)] = v,
+            (Some(b), None) => self.jac[band_at(b, i, j)] = v,
+            (None, _) => self.jac[i * n + j] = v,
+        }
+    }
+
+    /// Forms `J` from the model's Jacobian–vector products, one per group of columns (the sum of the
+    /// group's unit vectors: its columns share no row); `false`, with nothing formed, if the model gives
+    /// none.
+    fn exact<E, F: super::Rhs<E>>(&mut self, f: &mut F, t: f64, x: &[f64]) -> Result<bool, E> {
+        if !f.tangents_at(t, x)? {
+            return Ok(false);
+        }
+        self.xp.fill(0.0);
+        for g in 0..self.pattern.groups.len() {
+            for &j in &self.pattern.groups[g] {
+                self.xp[j as usize] = 1.0;
+            }
+            let ok = f.jv(t, x, &self.xp, &mut self.fp)?;
+            for &j in &self.pattern.groups[g] {
+                self.xp[j as usize] = 0.0;
+            }
+            if !ok {
+                return Ok(false);
+            }
+            for k in 0..self.pattern.groups[g].len() {
+                let j = self.pattern.groups[g][k] as usize;
+                for r in 0..self.pattern.rows[j].len() {
+                    let i = self.pattern.rows[j][r] as usize;
+                    let v = self.fp[i];
+                    self.store(i, j, v);
+                }
+            }
+        }
+        Ok(true)
+    }
+
+    /// Forms `J` by forward differences from `f0 = f(t, x)`; gives the evaluations made.
+    fn differences<E, F: super::Rhs<E>>(
+        &mut self,
+        f: &mut F,
+        t: f64,
+        x: &[f64],
+        f0: &[f64],
+        floor: f64,
+    ) -> Result<u64, E> {
+        self.xp.copy_from_slice(x);
+        // One evaluation per group of columns that share no row, each column moved by its own step.
+        for g in 0..self.pattern.groups.len() {
+            for &j in &self.pattern.groups[g] {
+                let j = j as usize;
+                let moved = x[j] + SQRT_EPS * x[j].abs().max(floor);
+                // The step actually taken, after rounding.
+                self.del[j] = moved - x[j];
+                self.xp[j] = moved;
+            }
+            f.f(t, &self.xp, &mut self.fp)?;
+            for k in 0..self.pattern.groups[g].len() {
+                let j = self.pattern.groups[g][k] as usize;
+                self.xp[j] = x[j];
+                for r in 0..self.pattern.rows[j].len() {
+                    let i = self.pattern.rows[j][r] as usize;
+                    let v = (self.fp[i] - f0[i]) / self.del[j];
+                    self.store(i, j, v);
+                }
+            }
+        }
+        Ok(self.pattern.groups.len() as u64)
     }
 
     /// Factors `I − gh J` unless the factors for this `gh` and Jacobian are there; `false` if the
@@ -392,7 +458,7 @@ pub(crate) fn ode23s_step<E, F>(
     (rel_tol, abs_tol): (f64, f64),
 ) -> Result<(Attempt, u64), E>
 where
-    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    F: super::Rhs<E>,
 {
     let n = x0.len();
     let super::Work {
@@ -416,7 +482,7 @@ where
     for i in 0..n {
         xs[i] = x0[i] + 0.5 * h * k1[i];
     }
-    f(t + 0.5 * h, xs, f1)?;
+    f.f(t + 0.5 * h, xs, f1)?;
     for i in 0..n {
         k2[i] = f1[i] - k1[i];
     }
@@ -425,7 +491,7 @@ where
         k2[i] += k1[i];
         x1[i] = x0[i] + h * k2[i];
     }
-    f(t + h, x1, f2)?;
+    f.f(t + h, x1, f2)?;
     evals += 2;
     for i in 0..n {
         k3[i] = f2[i] - E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + hd * stiff.dfdt[i];
@@ -469,7 +535,7 @@ pub(crate) fn backward_euler_step<E, F>(
     (rel_tol, abs_tol): (f64, f64),
 ) -> Result<(Attempt, u64), E>
 where
-    F: FnMut(f64, &[f64], &mut [f64]) -> Result<(), E>,
+    F: super::Rhs<E>,
 {
     let n = x0.len();
     let super::Work { k, x1, stiff, .. } = w;
@@ -493,7 +559,7 @@ where
             x1[i] = x0[i] + h * f0[i];
         }
         for _ in 0..NEWTON_ITERATIONS {
-            f(t + h, x1, fx)?;
+            f.f(t + h, x1, fx)?;
             evals += 1;
             for i in 0..n {
                 delta[i] = -(x1[i] - x0[i] - h * fx[i]);

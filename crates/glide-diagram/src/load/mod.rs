@@ -753,9 +753,19 @@ fn sim_options(ctx: &mut Ctx<'_>, file: usize, top: &Node) -> SimOptions {
                         "max_step",
                         "min_step",
                         "zc_tol",
+                        "analytic_jacobian",
                     ],
                 );
                 let mut so = SolverOptions::default();
+                match s.field("analytic_jacobian").map(|n| (&n.kind, n.span)) {
+                    None => {}
+                    Some((Kind::Bool(b), _)) => so.analytic_jacobian = *b,
+                    Some((_, span)) => ctx.diags.push(Diagnostic::new(
+                        file,
+                        span,
+                        "`analytic_jacobian` must be true or false",
+                    )),
+                }
                 if let Some(m) = s.field("method") {
                     match &m.kind {
                         Kind::Str(name) | Kind::Ident(name) => match name.parse::<Method>() {

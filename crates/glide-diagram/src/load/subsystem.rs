@@ -315,6 +315,17 @@ impl Block for PortBlock {
         y.port(0).copy_from_slice(cx.input(0));
         Ok(())
     }
+
+    fn tangent(
+        &self,
+        _cx: &Cx<'_>,
+        t: &glide_core::Tangent<'_>,
+        dy: &mut Outputs<'_>,
+        _: &mut [f64],
+    ) -> bool {
+        dy.port(0).copy_from_slice(t.input(0));
+        true
+    }
 }
 
 pub(super) fn port_block(
