@@ -1,6 +1,6 @@
 //! Lookup tables as Simulink's 1-D and 2-D Lookup Table blocks: `Lookup1D` (linear, nearest, previous
 //! or natural cubic spline interpolation; inline or from two columns of a CSV file) and `Lookup2D`
-//! (bilinear or nearest), each clipping at the table's ends or extrapolating linearly; and
+//! (bilinear, nearest, or the bicubic spline of `LookupND`), each clipping at the table's ends or extrapolating linearly; and
 //! `RepeatingSequence`, a table over time repeated. (`LookupND` is in `lookup_nd`.)
 //! Breakpoints are checked strictly increasing when the block is built.
 
@@ -416,7 +416,8 @@ pub(crate) fn lookup_2d_doc() -> BlockDoc {
     BlockDoc {
         category: "Lookup Tables",
         summary: "A 2-D lookup table, element-wise: y = table(u1, u2), rows by `u1` and columns by `u2` between strictly \
-                  increasing breakpoints, bilinear or nearest, clipping or extrapolating linearly beyond them.",
+                  increasing breakpoints, bilinear, nearest or bicubic (tensor-product natural) spline, clipping \
+                  or extrapolating linearly beyond them.",
         params: vec![
             ParamDoc {
                 name: "row_breakpoints",
@@ -450,7 +451,7 @@ pub(crate) fn lookup_2d_doc() -> BlockDoc {
                 kind: "string",
                 default: "\"linear\"",
                 units: "",
-                meaning: "linear (bilinear) or nearest",
+                meaning: "linear (bilinear), nearest or spline (bicubic natural spline)",
                 tunable: false,
                 check: Check::Any,
             },
@@ -497,7 +498,22 @@ pub(crate) fn build_lookup_2d(p: &Params) -> Result<Box<dyn Block>, ParamError> 
             ),
         ));
     }
-    let linear = p.choice_default("method", &["linear", "nearest"])? == "linear";
+    let method = p.choice_default("method", &["linear", "nearest", "spline"])?;
+    if method == "spline" {
+        // The bicubic (tensor-product natural) spline: LookupND's, in two dimensions.
+        let axes = [rows, cols].map(|x| crate::lookup_nd::Axis {
+            g: crate::lookup_nd::cardinal_moments(&x),
+            x,
+        });
+        return Ok(Box::new(crate::lookup_nd::LookupND {
+            axes: axes.into(),
+            table,
+            interp: Interp::Spline,
+            extrapolate: extrapolation(p)?,
+            sample_time: sample_time(p, SampleTime::Inherited)?,
+        }));
+    }
+    let linear = method == "linear";
     Ok(Box::new(Lookup2D {
         rows,
         cols,

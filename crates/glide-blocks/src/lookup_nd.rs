@@ -356,7 +356,7 @@ fn axis_breakpoints(v: &Spanned<ParamValue>, d: usize) -> Result<Vec<f64>, Strin
 }
 
 /// The cardinal splines' moments on breakpoints `x`: column `k` is the moments of the data `e_k`.
-fn cardinal_moments(x: &[f64]) -> Vec<f64> {
+pub(crate) fn cardinal_moments(x: &[f64]) -> Vec<f64> {
     let n = x.len();
     let mut g = vec![0.0; n * n];
     let mut e = vec![0.0; n];

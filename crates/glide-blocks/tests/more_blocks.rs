@@ -415,3 +415,47 @@ fn lookup_nd_checks_its_breakpoints_and_table() {
     );
     assert!(e.contains("1 to 10 dimensions"), "{e}");
 }
+
+/// Lookup2D's spline is the bicubic natural spline: on separable data g(x) h(y) the product of Lookup1D's
+/// splines of g and h (computed by Lookup1D's own tridiagonal solve).
+#[test]
+fn lookup_2d_spline_is_the_product_of_1d_splines_on_separable_data() {
+    let xs = [0.0, 0.7, 2.0, 2.5];
+    let ys = [1.0, 2.0, 4.0];
+    let g = |x: f64| x.cos() + x;
+    let h = |y: f64| 1.0 / y;
+    let gx: Vec<f64> = xs.iter().map(|&x| g(x)).collect();
+    let hy: Vec<f64> = ys.iter().map(|&y| h(y)).collect();
+    let spline_1d = |bp: &[f64], vals: &[f64], u: f64| {
+        let mut hh = harness(
+            "Lookup1D",
+            vec![
+                ("breakpoints", row(bp)),
+                ("table", row(vals)),
+                ("method", s("spline")),
+            ],
+            Inputs::constant(&[&[u]]),
+        );
+        hh.run_fixed(Method::Euler, 0.1, 0.1).unwrap().last("y", 0)
+    };
+    let table = list(
+        gx.iter()
+            .map(|&a| row(&hy.iter().map(|&b| a * b).collect::<Vec<_>>()))
+            .collect(),
+    );
+    for u in [[0.3, 1.5], [2.2, 3.9], [1.0, 2.0]] {
+        let mut hh = harness(
+            "Lookup2D",
+            vec![
+                ("row_breakpoints", row(&xs)),
+                ("column_breakpoints", row(&ys)),
+                ("table", table.clone()),
+                ("method", s("spline")),
+            ],
+            Inputs::constant(&[&[u[0]], &[u[1]]]),
+        );
+        let got = hh.run_fixed(Method::Euler, 0.1, 0.1).unwrap().last("y", 0);
+        let want = spline_1d(&xs, &gx, u[0]) * spline_1d(&ys, &hy, u[1]);
+        assert!((got - want).abs() < 1e-12, "{u:?}: {got} vs {want}");
+    }
+}
