@@ -1,4 +1,4 @@
-"""The stiff test set (HIRES, ROBER, VDPOL, OREGO, as crates/glide-bench/src/stiff.rs states them) under
+"""The stiff test set (HIRES, ROBER, VDPOL, VDPOL6, OREGO, as crates/glide-bench/src/stiff.rs states them) under
 SciPy's BDF and Radau and SUNDIALS CVODE (BDF, through scikit-sundae): for each problem, solver and
 relative tolerance, the significant correct digits against the published solution, the work and the
 fastest wall time of five runs, as CSV with the columns of Glide's `stiff_set` example.
@@ -39,6 +39,10 @@ def vdpol(t, y):
     return np.array([y[1], ((1.0 - y[0] * y[0]) * y[1] - y[0]) / 1e-6])
 
 
+def vdpol6(t, y):
+    return np.array([y[1], ((1.0 - y[0] * y[0]) * y[1] - y[0]) / 1e-12])
+
+
 def orego(t, y):
     return np.array([
         77.27 * (y[1] + y[0] * (1.0 - 8.375e-6 * y[0] - y[1])),
@@ -55,6 +59,8 @@ PROBLEMS = [
     ("ROBER", rober, [1.0, 0.0, 0.0], 40.0,
      [0.7158270687193941, 0.9185534764557338e-5, 0.2841637457458413], 1e-6),
     ("VDPOL", vdpol, [2.0, 0.0], 2.0, [0.1706167732170483e1, -0.8928097010247975], 1.0),
+    # No published solution: SciPy Radau with the analytic Jacobian at rtol = atol = 1e-11 (stiff.rs says so).
+    ("VDPOL6", vdpol6, [2.0, -2.0 / 3.0 + 10.0 / 81.0 * 1e-12], 2.0, [1.7055462175352019, -0.8934763625467175], 1.0),
     ("OREGO", orego, [1.0, 2.0, 3.0], 360.0,
      [0.1000814870318523e1, 0.1228178521549917e4, 0.1320554942846706e3], 1.0),
 ]

@@ -1,5 +1,5 @@
-//! Stiff-solver benchmarks (divan): each problem of the stiff test set (HIRES, ROBER, VDPOL, OREGO) under
-//! ode15s at rtol 1e-6, the run alone (the model compiled once).
+//! Stiff-solver benchmarks (divan): each problem of the stiff test set (HIRES, ROBER, VDPOL, VDPOL6,
+//! OREGO) under ode15s at rtol 1e-6, the run alone (the model compiled once).
 //!
 //! Run with `cargo bench -p glide-bench --bench stiff`; the work and accuracy behind these times, next
 //! to SciPy's and CVODE's, come from `scripts/stiff-reference.sh` (docs/PERFORMANCE.md).
@@ -13,7 +13,7 @@ fn main() {
     divan::main();
 }
 
-#[divan::bench(args = ["HIRES", "ROBER", "VDPOL", "OREGO"])]
+#[divan::bench(args = ["HIRES", "ROBER", "VDPOL", "VDPOL6", "OREGO"])]
 fn ode15s_rtol_1e_6(bencher: Bencher, name: &str) {
     let p = PROBLEMS
         .iter()

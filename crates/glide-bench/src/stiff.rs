@@ -1,6 +1,7 @@
 //! The stiff test problems the implicit solvers are measured on, with their published reference
-//! solutions: HIRES, ROBER, VDPOL and OREGO as the IVP test set (Mazzia & Magherini, "Test Set for Initial
-//! Value Problem Solvers", release 2.4) and Hairer & Wanner ("Solving ODEs II") state them.
+//! solutions: HIRES, ROBER, VDPOL and OREGO as the IVP test set (Mazzia & Magherini, "Test Set for
+//! Initial Value Problem Solvers", release 2.4) and Hairer & Wanner ("Solving ODEs II") state them, and
+//! VDPOL6, Van der Pol at μ = 10⁶, with a computed reference.
 //! `scripts/stiff-reference.py` states the same problems for SciPy and CVODE.
 
 use std::time::Instant;
@@ -51,6 +52,12 @@ fn vdpol(_t: f64, y: &[f64], f: &mut [f64]) {
     f[1] = ((1.0 - y[0] * y[0]) * y[1] - y[0]) / 1e-6;
 }
 
+/// VDPOL6: the same with ε = 10⁻¹² (μ = 10⁶), started on the slow manifold.
+fn vdpol6(_t: f64, y: &[f64], f: &mut [f64]) {
+    f[0] = y[1];
+    f[1] = ((1.0 - y[0] * y[0]) * y[1] - y[0]) / 1e-12;
+}
+
 /// OREGO: the Oregonator, Field and Noyes' model of the Belousov–Zhabotinsky reaction.
 fn orego(_t: f64, y: &[f64], f: &mut [f64]) {
     f[0] = 77.27 * (y[1] + y[0] * (1.0 - 8.375e-6 * y[0] - y[1]));
@@ -58,9 +65,11 @@ fn orego(_t: f64, y: &[f64], f: &mut [f64]) {
     f[2] = 0.161 * (y[0] - y[2]);
 }
 
-/// The four problems with their reference solutions, written with the digits the sources publish.
+/// The problems with their reference solutions, written with the digits the sources publish. VDPOL6
+/// (Van der Pol at μ = 10⁶) has no published solution: its reference is SciPy's Radau with the analytic
+/// Jacobian at rtol = atol = 10⁻¹¹, which agrees with the same at 10⁻¹⁰ to 4·10⁻¹⁴.
 #[allow(clippy::excessive_precision)]
-pub const PROBLEMS: [Problem; 4] = [
+pub const PROBLEMS: [Problem; 5] = [
     Problem {
         name: "HIRES",
         y0: &[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0057],
@@ -96,6 +105,14 @@ pub const PROBLEMS: [Problem; 4] = [
         t_end: 2.0,
         f: vdpol,
         reference: &[0.170_616_773_217_048_3e1, -0.892_809_701_024_797_5],
+        atol_per_rtol: 1.0,
+    },
+    Problem {
+        name: "VDPOL6",
+        y0: &[2.0, -2.0 / 3.0 + 10.0 / 81.0 * 1e-12],
+        t_end: 2.0,
+        f: vdpol6,
+        reference: &[1.705_546_217_535_201_9, -0.893_476_362_546_717_5],
         atol_per_rtol: 1.0,
     },
     Problem {
