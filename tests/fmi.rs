@@ -664,3 +664,57 @@ fn a_stiff_fmu_runs_under_ode15s() {
         assert!(explicit["steps"].as_u64().unwrap() > steps, "{explicit}");
     }
 }
+
+/// An FMU that asks to terminate (`terminate_at: 1`: FMI 3's `terminateSimulation` from `fmi3DoStep` and
+/// `fmi3CompletedIntegratorStep`, FMI 2's discarded `fmi2DoStep` with `fmi2Terminated`, and FMI 2's
+/// `fmi2CompletedIntegratorStep`) ends the run there successfully, as FMPy does: exit 0, status
+/// `terminated` in summary.json naming the FMU, and the rows up to the request kept.
+#[test]
+fn an_fmu_that_asks_to_terminate_ends_the_run_successfully() {
+    for v in [2, 3] {
+        for interface in ["CoSimulation", "ModelExchange"] {
+            let d = format!(
+                r#"Diagram(stop_time: 3.0, output: (interval: 0.01),
+                blocks: {{ "u": Constant(value: 1.0),
+                          "plant": Fmu(path: {:?}, interface: "{interface}", step: 0.01, parameters: {{"terminate_at": 1.0}}),
+                          "scope": Scope() }},
+                connections: [("u", "plant.u"), ("plant.y", "scope")])"#,
+                p(&fmu("linear", v))
+            );
+            let dir = tmp(&format!("term{v}{interface}"));
+            std::fs::write(dir.join("d.ron"), d).unwrap();
+            let out = dir.join("out");
+            let o = glide(&["run", "-q", &p(&dir.join("d.ron")), "--out", &p(&out)]);
+            assert!(o.status.success(), "FMI {v} {interface}: {}", text(&o));
+            let summary: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                    .unwrap();
+            assert_eq!(
+                summary["status"], "terminated",
+                "FMI {v} {interface}: {summary}"
+            );
+            let why = summary["stopped"].as_str().unwrap();
+            assert!(why.contains("asked to terminate the simulation"), "{why}");
+            let (_, rows) = csv(&out.join("scope.csv"));
+            let last = rows.last().unwrap()[0];
+            // Co-simulation: the step that reaches t = 1 is the one refused, so the rows end at the
+            // communication point before it; model exchange: at the first accepted step ending at or
+            // after t = 1, at most a maximum step (3 s / 50) later.
+            let latest = if interface == "CoSimulation" {
+                1.0
+            } else {
+                1.06
+            };
+            assert!(
+                (0.98..=latest).contains(&last),
+                "FMI {v} {interface}: last row at {last}"
+            );
+            // Up to there, the first-order response x = 1 − e^(−t/0.5).
+            let y = rows.last().unwrap()[1];
+            assert!(
+                (y - (1.0 - (-last / 0.5).exp())).abs() < 1e-3,
+                "y({last}) = {y}"
+            );
+        }
+    }
+}

@@ -295,6 +295,10 @@ fn simulate_fmu(
     }
     let mut o = std::io::stdout().lock();
     let _ = writeln!(o, "wrote {} ({} rows)", path.display(), rec.len());
+    if let Some(why) = &outcome.stopped {
+        // The FMU asked to terminate: a successful end, as FMPy's.
+        let _ = writeln!(o, "stopped early at t = {}: {why}", outcome.stats.t_end);
+    }
     match outcome.error {
         None => Exit::Ok,
         Some(e) => {

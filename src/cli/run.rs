@@ -336,7 +336,17 @@ pub(crate) fn summary_json(
         "rows": s.rows,
         "wall_time_s": wall,
         "real_time_factor": if wall > 0.0 { simulated / wall } else { f64::INFINITY },
-        "status": if r.error.is_some() { "failed" } else if r.stopped.is_some() { "stopped" } else { "ok" },
+        // "terminated": a block ended the run at its request (a Stop block, an FMU that asked to
+        // terminate); "stopped": interrupted.
+        "status": if r.error.is_some() {
+            "failed"
+        } else if r.stopped_by.is_some() {
+            "terminated"
+        } else if r.stopped.is_some() {
+            "stopped"
+        } else {
+            "ok"
+        },
         "error": r.error.as_ref().map(|e| e.to_string()),
         "stopped": r.stopped,
         "files": files.iter().map(|p| p.display().to_string()).collect::<Vec<_>>(),

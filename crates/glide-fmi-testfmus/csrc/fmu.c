@@ -11,6 +11,9 @@
 #include <stdint.h>
 #include "model.h"
 #include MODEL_FILE
+#ifndef MODEL_HAS_TERMINATE
+static int model_terminate(Model *m) { (void)m; return 0; }
+#endif
 
 #define EXPORT __attribute__((visibility("default")))
 
@@ -19,6 +22,7 @@ typedef struct Instance {
     int me;                 /* model exchange (else co-simulation) */
     int in_event_mode;
     int initialized;
+    int terminated;         /* co-simulation: the last step was discarded to terminate */
     char name[128];
     void *env;
 #if FMI_VERSION == 2
@@ -252,7 +256,7 @@ EXPORT int fmi2NewDiscreteStates(void *c, EventInfo2 *e) {
 }
 EXPORT int fmi2EnterContinuousTimeMode(void *c) { ((Instance *)c)->in_event_mode = 0; return 0; }
 EXPORT int fmi2CompletedIntegratorStep(void *c, int noSet, int *enter, int *term) {
-    (void)noSet; *enter = model_step_event(&((Instance *)c)->m); *term = 0; return 0;
+    (void)noSet; *enter = model_step_event(&((Instance *)c)->m); *term = model_terminate(&((Instance *)c)->m); return 0;
 }
 EXPORT int fmi2SetTime(void *c, double t) { ((Instance *)c)->m.time = t; return 0; }
 EXPORT int fmi2SetContinuousStates(void *c, const double *x, size_t n) {
@@ -293,10 +297,19 @@ EXPORT int fmi2DoStep(void *c, double t, double h, int noSet) {
         logf_(i, 3, "doStep from t = %g, but the FMU is at t = %g", t, i->m.time);
         return 3;
     }
-    return cs_step(i, t + h);
+    int s = cs_step(i, t + h);
+    /* A termination request: the step is discarded, and fmi2GetBooleanStatus(fmi2Terminated) says why. */
+    if (s <= 1 && model_terminate(&i->m)) { i->terminated = 1; return 2; }
+    return s;
 }
 #endif
 EXPORT int fmi2CancelStep(void *c) { (void)c; return 3; }
+EXPORT int fmi2GetBooleanStatus(void *c, int kind, int *value) {
+    Instance *i = c;
+    if (kind != 3) return 2;
+    *value = i->terminated;
+    return 0;
+}
 
 #else
 /* ------------------------------------------------------------------ FMI 3.0 */
@@ -388,7 +401,7 @@ EXPORT int fmi3UpdateDiscreteStates(void *c, bool *need, bool *term, bool *nom, 
 }
 EXPORT int fmi3EnterContinuousTimeMode(void *c) { ((Instance *)c)->in_event_mode = 0; return 0; }
 EXPORT int fmi3CompletedIntegratorStep(void *c, bool noSet, bool *enter, bool *term) {
-    (void)noSet; *enter = model_step_event(&((Instance *)c)->m); *term = false; return 0;
+    (void)noSet; *enter = model_step_event(&((Instance *)c)->m); *term = model_terminate(&((Instance *)c)->m); return 0;
 }
 EXPORT int fmi3SetTime(void *c, double t) { ((Instance *)c)->m.time = t; return 0; }
 EXPORT int fmi3SetContinuousStates(void *c, const double *x, size_t n) {
@@ -431,6 +444,7 @@ EXPORT int fmi3DoStep(void *c, double t, double h, bool noSet, bool *ev, bool *t
     }
     int s = cs_step(i, t + h);
     *last = i->m.time;
+    *term = s <= 1 && model_terminate(&i->m);
     return s;
 }
 #endif

@@ -374,7 +374,19 @@ impl FmuBlock {
         if let Some(e) = g.pending.take() {
             return Err(BlockError::new(e.to_string()));
         }
-        f(g).map_err(|e| BlockError::new(e.to_string()))
+        f(g).map_err(|e| {
+            if e.terminated {
+                // The FMU's own request: the run ends here, successfully.
+                BlockError::stop(format!(
+                    "FMU `{}` asked to terminate the simulation at t = {} ({})",
+                    self.name,
+                    cx.t(),
+                    e.function
+                ))
+            } else {
+                BlockError::new(e.to_string())
+            }
+        })
     }
 
     fn set_inputs(&self, cx: &Cx<'_>, g: &mut Inst) -> Result<(), FmiError> {

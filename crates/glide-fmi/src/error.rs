@@ -15,6 +15,9 @@ pub struct FmiError {
     pub status: Option<i32>,
     /// The FMU's last log messages.
     pub log: Vec<String>,
+    /// Not a failure: the FMU asked to terminate the simulation (`terminateSimulation`, or FMI 2's
+    /// `fmi2Terminated` status after a discarded step); the run ends there, successfully.
+    pub terminated: bool,
 }
 
 fn log_suffix(log: &[String]) -> String {
@@ -37,6 +40,19 @@ impl FmiError {
             message,
             status: None,
             log: Vec::new(),
+            terminated: false,
+        }
+    }
+
+    /// The FMU's request, from `function`, to terminate the simulation.
+    pub fn terminate_request(fmu: &str, function: &str) -> FmiError {
+        FmiError {
+            terminated: true,
+            ..FmiError::new(
+                fmu,
+                function,
+                "the FMU asked to terminate the simulation".into(),
+            )
         }
     }
 

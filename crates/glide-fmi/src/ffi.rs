@@ -179,6 +179,12 @@ table!(Fmi2 {
 table!(Fmi2Cs {
     do_step: "fmi2DoStep" => unsafe extern "C" fn(Comp, f64, f64, c_int) -> c_int,
 });
+/// `fmi2GetBooleanStatus`.
+type Fmi2BoolStatus = unsafe extern "C" fn(Comp, c_int, *mut c_int) -> c_int;
+
+/// `fmi2StatusKind` `fmi2Terminated`.
+const FMI2_TERMINATED: c_int = 3;
+
 table!(Fmi2Me {
     enter_event_mode: "fmi2EnterEventMode" => unsafe extern "C" fn(Comp) -> c_int,
     new_discrete_states: "fmi2NewDiscreteStates" => unsafe extern "C" fn(Comp, *mut F2EventInfo) -> c_int,
@@ -228,6 +234,9 @@ enum Api {
         c: Fmi2,
         cs: Option<Fmi2Cs>,
         me: Option<Fmi2Me>,
+        /// `fmi2GetBooleanStatus`, where the library has it: asked after a discarded step whether the FMU
+        /// terminated.
+        bool_status: Option<Fmi2BoolStatus>,
         _callbacks: Box<F2Callbacks>,
     },
     V3 {
@@ -439,11 +448,17 @@ impl Instance {
                         1,
                     )
                 };
+                let bool_status = if cs.is_some() {
+                    sym::<Fmi2BoolStatus>(&lib, &fmu, "fmi2GetBooleanStatus").ok()
+                } else {
+                    None
+                };
                 (
                     Api::V2 {
                         c,
                         cs,
                         me,
+                        bool_status,
                         _callbacks: callbacks,
                     },
                     comp,
@@ -823,9 +838,24 @@ impl Instance {
     pub fn do_step(&mut self, t: f64, h: f64) -> Result<(), FmiError> {
         let c = self.comp;
         match &self.api {
-            Api::V2 { cs: Some(f), .. } => {
+            Api::V2 {
+                cs: Some(f),
+                bool_status,
+                ..
+            } => {
                 // SAFETY: live, initialised co-simulation instance.
                 let s = unsafe { (f.do_step)(c, t, h, 1) };
+                if s == 2
+                    && let Some(get) = bool_status
+                {
+                    // Discard: the FMU may have terminated (fmi2Terminated), which ends the run there.
+                    let mut term: c_int = 0;
+                    // SAFETY: live instance; the out-pointer is a valid local.
+                    let q = unsafe { get(c, FMI2_TERMINATED, &mut term) };
+                    if q <= 1 && term != 0 {
+                        return Err(FmiError::terminate_request(&self.fmu, "fmi2DoStep"));
+                    }
+                }
                 self.check("fmi2DoStep", s)
             }
             Api::V3 { cs: Some(f), .. } => {
@@ -836,11 +866,7 @@ impl Instance {
                 };
                 self.check("fmi3DoStep", s)?;
                 if term {
-                    return Err(FmiError::new(
-                        &self.fmu,
-                        "fmi3DoStep",
-                        "asked to terminate the simulation".into(),
-                    ));
+                    return Err(FmiError::terminate_request(&self.fmu, "fmi3DoStep"));
                 }
                 Ok(())
             }
@@ -983,11 +1009,7 @@ impl Instance {
                 _ => return Err(self.not_me()),
             };
             if term {
-                return Err(FmiError::new(
-                    &self.fmu,
-                    "event iteration",
-                    "the FMU asked to terminate the simulation".into(),
-                ));
+                return Err(FmiError::terminate_request(&self.fmu, "event iteration"));
             }
             out.states_changed |= changed;
             out.next_time = next;
@@ -1037,10 +1059,9 @@ impl Instance {
             _ => return Err(self.not_me()),
         };
         if term {
-            return Err(FmiError::new(
+            return Err(FmiError::terminate_request(
                 &self.fmu,
                 "completedIntegratorStep",
-                "the FMU asked to terminate the simulation".into(),
             ));
         }
         Ok(enter)

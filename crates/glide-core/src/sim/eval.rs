@@ -13,7 +13,7 @@ use crate::record::Recording;
 /// The halt a block's error makes: a stop it asked for, or a failure naming it.
 pub(super) fn block_err(s: &Slot, t: f64, e: BlockError) -> Halt {
     if e.stop {
-        Halt::Stop(format!("{}: {}", s.name, e.message))
+        Halt::Stop(format!("{}: {}", s.name, e.message), Some(s.name.clone()))
     } else {
         Halt::Fail(SimError::Block {
             block: s.name.clone(),

@@ -83,6 +83,9 @@ pub struct RunOutcome {
     pub error: Option<SimError>,
     /// A normal early end: a block asked to stop (`block: message`) or the observer cancelled.
     pub stopped: Option<String>,
+    /// The block that asked the run to end (a Stop block, an FMU that asked to terminate), when one did;
+    /// `None` when the run was cancelled or did not end early.
+    pub stopped_by: Option<String>,
 }
 
 impl RunOutcome {
@@ -107,7 +110,8 @@ impl Observer for () {
 /// Why a run ended before its stop time: a failure, or a normal early end (a block's stop, a cancel).
 enum Halt {
     Fail(SimError),
-    Stop(String),
+    /// An early end: a block's request (its name), or the observer's cancellation (`None`).
+    Stop(String, Option<String>),
 }
 
 impl From<SimError> for Halt {
@@ -209,16 +213,19 @@ pub fn simulate(
             stats,
             error: None,
             stopped: None,
+            stopped_by: None,
         },
-        Err(Halt::Stop(msg)) => RunOutcome {
+        Err(Halt::Stop(msg, by)) => RunOutcome {
             stats,
             error: None,
             stopped: Some(msg),
+            stopped_by: by,
         },
         Err(Halt::Fail(e)) => RunOutcome {
             stats,
             error: Some(e),
             stopped: None,
+            stopped_by: None,
         },
     }
 }
@@ -268,7 +275,7 @@ fn run(
     };
     major.run(t, true, x, sig, ev, scr, rec, stats)?;
     if !obs.on_step(t) {
-        return Err(Halt::Stop("cancelled".into()));
+        return Err(Halt::Stop("cancelled".into(), None));
     }
     let mut b = RunBufs {
         t: ctx_t,

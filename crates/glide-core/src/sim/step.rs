@@ -80,7 +80,7 @@ pub(super) fn step_loop(
         *b.t = t;
         major.run(t, false, b.x, b.sig, b.ev, b.scr, b.rec, stats)?;
         if !obs.on_step(t) {
-            return Err(Halt::Stop("cancelled".into()));
+            return Err(Halt::Stop("cancelled".into(), None));
         }
     }
     if !variable {
@@ -526,7 +526,7 @@ pub(super) fn run_inline_fixed(
             major.run(t, false, x, sig, ev, scr, rec, stats)?;
         }
         if !obs.on_step(t) {
-            return Err(Halt::Stop("cancelled".into()));
+            return Err(Halt::Stop("cancelled".into(), None));
         }
     }
     Ok(())
