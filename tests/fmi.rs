@@ -718,3 +718,79 @@ fn an_fmu_that_asks_to_terminate_ends_the_run_successfully() {
         }
     }
 }
+
+/// What the importer writes, counted by the `probe` FMU itself: nothing it is not asked to (no parameter at
+/// its start value, no input still at its start value: FMPy writes neither), one parameter write for one
+/// `--set`, and no call that repeats the time, states or input values the FMU already holds; with a
+/// varying input in a diagram, one write per new value and still no repeats. The response is unchanged:
+/// y = k (1 − e^(−t/0.5)) at t = 3.
+#[test]
+fn an_fmu_is_written_only_what_it_is_asked_and_never_the_same_twice() {
+    let last = |path: &Path| {
+        let (head, rows) = csv(path);
+        let r = rows.last().unwrap().clone();
+        (head, r)
+    };
+    for v in [2, 3] {
+        for interface in ["cs", "me"] {
+            let dir = tmp(&format!("probe{v}{interface}"));
+            let out = dir.join("p.csv");
+            let probe = p(&fmu("probe", v));
+            let o = glide(&[
+                "fmu",
+                "simulate",
+                &probe,
+                "--interface",
+                interface,
+                "--out",
+                &p(&out),
+            ]);
+            assert!(o.status.success(), "{}", text(&o));
+            let (head, r) = last(&out);
+            assert_eq!(
+                head,
+                ["time", "y", "param_writes", "input_writes", "repeats"]
+            );
+            assert_eq!(&r[2..], &[0.0, 0.0, 0.0], "FMI {v} {interface}: {r:?}");
+            assert!(
+                (r[1] - (1.0 - (-3.0f64 / 0.5).exp())).abs() < 1e-6,
+                "y = {}",
+                r[1]
+            );
+            let o = glide(&[
+                "fmu",
+                "simulate",
+                &probe,
+                "--interface",
+                interface,
+                "--set",
+                "k=2",
+                "--out",
+                &p(&out),
+            ]);
+            assert!(o.status.success(), "{}", text(&o));
+            let (_, r) = last(&out);
+            assert_eq!(
+                &r[2..],
+                &[1.0, 0.0, 0.0],
+                "FMI {v} {interface} --set: {r:?}"
+            );
+            assert!((r[1] - 2.0 * (1.0 - (-3.0f64 / 0.5).exp())).abs() < 1e-6);
+        }
+        // A varying input in a diagram: the clock held every 0.5 s, 0, 0.5, ..., 2.5 (the first differs
+        // from the start value 1): six writes, none repeated. (The hold's value 3 at t = 3 is not read:
+        // no output depends on u, and the run ends there.)
+        let d = format!(
+            r#"Diagram(stop_time: 3.0, solver: (method: "ode45", rel_tol: 1e-8, abs_tol: 1e-10), output: (interval: 0.01),
+            blocks: {{ "c": Clock(), "u": ZeroOrderHold(sample_time: 0.5),
+                      "p": Fmu(path: {:?}, interface: "ModelExchange") }},
+            connections: [("c", "u"), ("u", "p.u")],
+            log: ["p.input_writes", "p.repeats", "p.y"])"#,
+            p(&fmu("probe", v))
+        );
+        let (o, log) = run_diagram(&format!("probe-d{v}"), &d);
+        assert!(o.status.success(), "{}", text(&o));
+        let (_, r) = last(&log);
+        assert_eq!(&r[1..3], &[6.0, 0.0], "FMI {v} diagram: {r:?}");
+    }
+}

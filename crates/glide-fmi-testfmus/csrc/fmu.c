@@ -14,6 +14,10 @@
 #ifndef MODEL_HAS_TERMINATE
 static int model_terminate(Model *m) { (void)m; return 0; }
 #endif
+#ifndef MODEL_HAS_PROBE
+static void model_on_set(Model *m, unsigned vr, double old, double v) { (void)m; (void)vr; (void)old; (void)v; }
+static void model_on_repeat(Model *m) { (void)m; }
+#endif
 
 #define EXPORT __attribute__((visibility("default")))
 
@@ -23,6 +27,8 @@ typedef struct Instance {
     int in_event_mode;
     int initialized;
     int terminated;         /* co-simulation: the last step was discarded to terminate */
+    int time_set, states_set; /* the last SetTime and SetContinuousStates values, for the probe */
+    double last_time, last_x[NX + 1];
     char name[128];
     void *env;
 #if FMI_VERSION == 2
@@ -156,8 +162,28 @@ static int get_real(Instance *c, const unsigned *vr, size_t n, double *v) {
 static int set_real(Instance *c, const unsigned *vr, size_t n, const double *v) {
     for (size_t i = 0; i < n; i++) {
         if (!check_vr(c, vr[i], 0, NR)) return 3;
+        double old = c->m.r[vr[i]];
         c->m.r[vr[i]] = v[i];
+        model_on_set(&c->m, vr[i], old, v[i]);
     }
+    return 0;
+}
+
+/* SetTime: a repeat of the last SetTime's value is reported to the model (the probe counts them). */
+static int set_time(Instance *c, double t) {
+    if (c->time_set && c->last_time == t) model_on_repeat(&c->m);
+    c->time_set = 1; c->last_time = t;
+    c->m.time = t;
+    return 0;
+}
+
+/* SetContinuousStates, likewise. */
+static int set_states(Instance *i, const double *x, size_t n) {
+    if (n != NX) { logf_(i, 3, "expected %d states, got %zu", NX, n); return 3; }
+    int same = i->states_set;
+    for (int k = 0; k < NX; k++) { if (i->last_x[k] != x[k]) same = 0; i->last_x[k] = x[k]; i->m.r[SX[k]] = x[k]; }
+    if (same) model_on_repeat(&i->m);
+    i->states_set = 1;
     return 0;
 }
 
@@ -258,13 +284,8 @@ EXPORT int fmi2EnterContinuousTimeMode(void *c) { ((Instance *)c)->in_event_mode
 EXPORT int fmi2CompletedIntegratorStep(void *c, int noSet, int *enter, int *term) {
     (void)noSet; *enter = model_step_event(&((Instance *)c)->m); *term = model_terminate(&((Instance *)c)->m); return 0;
 }
-EXPORT int fmi2SetTime(void *c, double t) { ((Instance *)c)->m.time = t; return 0; }
-EXPORT int fmi2SetContinuousStates(void *c, const double *x, size_t n) {
-    Instance *i = c;
-    if (n != NX) { logf_(i, 3, "expected %d states, got %zu", NX, n); return 3; }
-    for (int k = 0; k < NX; k++) i->m.r[SX[k]] = x[k];
-    return 0;
-}
+EXPORT int fmi2SetTime(void *c, double t) { return set_time(c, t); }
+EXPORT int fmi2SetContinuousStates(void *c, const double *x, size_t n) { return set_states(c, x, n); }
 EXPORT int fmi2GetDerivatives(void *c, double *dx, size_t n) {
     Instance *i = c;
     if (n != NX) { logf_(i, 3, "expected %d derivatives, got %zu", NX, n); return 3; }
@@ -403,13 +424,8 @@ EXPORT int fmi3EnterContinuousTimeMode(void *c) { ((Instance *)c)->in_event_mode
 EXPORT int fmi3CompletedIntegratorStep(void *c, bool noSet, bool *enter, bool *term) {
     (void)noSet; *enter = model_step_event(&((Instance *)c)->m); *term = model_terminate(&((Instance *)c)->m); return 0;
 }
-EXPORT int fmi3SetTime(void *c, double t) { ((Instance *)c)->m.time = t; return 0; }
-EXPORT int fmi3SetContinuousStates(void *c, const double *x, size_t n) {
-    Instance *i = c;
-    if (n != NX) { logf_(i, 3, "expected %d states, got %zu", NX, n); return 3; }
-    for (int k = 0; k < NX; k++) i->m.r[SX[k]] = x[k];
-    return 0;
-}
+EXPORT int fmi3SetTime(void *c, double t) { return set_time(c, t); }
+EXPORT int fmi3SetContinuousStates(void *c, const double *x, size_t n) { return set_states(c, x, n); }
 EXPORT int fmi3GetContinuousStateDerivatives(void *c, double *dx, size_t n) {
     Instance *i = c;
     if (n != NX) { logf_(i, 3, "expected %d derivatives, got %zu", NX, n); return 3; }

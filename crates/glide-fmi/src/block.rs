@@ -126,6 +126,14 @@ fn doc() -> BlockDoc {
 struct Inst {
     inst: Instance,
     u: Vec<f64>,
+    /// What each input holds in the FMU: its start value until written, then the last value written.
+    /// An input is written only when its value changes.
+    u_set: Vec<f64>,
+    /// The time and states last handed to the FMU (model exchange; NaN time, `x_known` false: none), so a
+    /// call repeating them is left out.
+    t_set: f64,
+    x_set: Vec<f64>,
+    x_known: bool,
     next_time: Option<f64>,
     /// The FMU asked for event mode after an accepted step (a step event): signalled to the engine by the
     /// block's extra zero-crossing function, so the event is handled at once, states included.
@@ -138,15 +146,20 @@ struct Inst {
 pub struct FmuBlock {
     name: String,
     fmu: Arc<Fmu>,
+    /// Per input, a set of that input alone (written one by one, only when it changes).
+    in_one: Vec<VarSet>,
+    /// Per input, its start value (what the FMU holds before any write).
+    in_start: Vec<f64>,
+    /// Per tunable parameter, its start value and whether the diagram gave it.
+    param_start: Vec<f64>,
+    param_given: Vec<bool>,
     kind: Kind,
     step: f64,
     inputs: Vec<usize>,
     outputs: Vec<usize>,
-    in_set: VarSet,
     out_set: VarSet,
     feedthrough: Vec<bool>,
     params: Vec<(usize, f64)>,
-    param_set: VarSet,
     /// Start values given in `parameters` for non-parameter variables (inputs, states): set before
     /// initialisation.
     starts: Vec<(usize, f64)>,
@@ -274,6 +287,8 @@ impl FmuBlock {
                 params.push((i, start));
             }
         }
+        let param_start: Vec<f64> = params.iter().map(|p| p.1).collect();
+        let mut param_given = vec![false; params.len()];
         let mut starts = Vec::new();
         for (name, x, span) in given {
             let Some(i) = md.variable(name) else {
@@ -309,8 +324,11 @@ impl FmuBlock {
                     *span,
                 ));
             }
-            match params.iter_mut().find(|(k, _)| *k == i) {
-                Some(p) => p.1 = *x,
+            match params.iter().position(|(k, _)| *k == i) {
+                Some(k) => {
+                    params[k].1 = *x;
+                    param_given[k] = true;
+                }
                 None => starts.push((i, *x)),
             }
         }
@@ -322,7 +340,6 @@ impl FmuBlock {
                 None,
             ));
         }
-        let pidx: Vec<usize> = params.iter().map(|p| p.0).collect();
         let sidx: Vec<usize> = starts.iter().map(|p| p.0).collect();
         let nx = if kind == Kind::ModelExchange {
             md.derivatives.len()
@@ -334,11 +351,24 @@ impl FmuBlock {
         } else {
             0
         };
+        let in_one = inputs.iter().map(|&i| VarSet::new(md, &[i])).collect();
+        let in_start = inputs
+            .iter()
+            .map(|&i| {
+                md.variables[i]
+                    .start
+                    .as_deref()
+                    .and_then(parse_start)
+                    .unwrap_or(f64::NAN)
+            })
+            .collect();
         Ok(FmuBlock {
             name: md.model_name.clone(),
-            in_set: VarSet::new(md, &inputs),
+            in_one,
+            in_start,
+            param_start,
+            param_given,
             out_set: VarSet::new(md, &outputs),
-            param_set: VarSet::new(md, &pidx),
             start_set: VarSet::new(md, &sidx),
             inputs,
             outputs,
@@ -389,22 +419,35 @@ impl FmuBlock {
         })
     }
 
+    /// Writes the inputs whose values changed since they were last written (or, before any write, differ
+    /// from their start values): FMPy writes nothing it is not given, and some FMUs react to every write.
     fn set_inputs(&self, cx: &Cx<'_>, g: &mut Inst) -> Result<(), FmiError> {
-        if self.inputs.is_empty() {
-            return Ok(());
-        }
         for k in 0..self.inputs.len() {
-            g.u[k] = cx.input(k)[0];
+            let v = cx.input(k)[0];
+            if v.to_bits() != g.u_set[k].to_bits() {
+                g.u[0] = v;
+                g.inst.set(&self.in_one[k], &g.u[..1])?;
+                g.u_set[k] = v;
+            }
         }
-        let Inst { inst, u, .. } = g;
-        inst.set(&self.in_set, u)
+        Ok(())
     }
 
-    /// Model exchange: time, states and inputs into the FMU.
+    /// Model exchange: time, states and inputs into the FMU, each only if it differs from what the FMU
+    /// was last given.
     fn set_continuous(&self, cx: &Cx<'_>, g: &mut Inst) -> Result<(), FmiError> {
-        g.inst.set_time(cx.t())?;
+        let t = cx.t();
+        if t.to_bits() != g.t_set.to_bits() {
+            g.inst.set_time(t)?;
+            g.t_set = t;
+        }
         if self.nx > 0 {
-            g.inst.set_states(cx.x())?;
+            let x = cx.x();
+            if !g.x_known || x != &g.x_set[..] {
+                g.inst.set_states(x)?;
+                g.x_set.copy_from_slice(x);
+                g.x_known = true;
+            }
         }
         self.set_inputs(cx, g)
     }
@@ -511,9 +554,16 @@ impl Block for FmuBlock {
             let v: Vec<f64> = self.starts.iter().map(|p| p.1).collect();
             inst.set(&self.start_set, &v).map_err(err)?;
         }
-        if !self.params.is_empty() {
-            let v: Vec<f64> = (0..self.params.len()).map(|k| cx.scalar(k)).collect();
-            inst.set(&self.param_set, &v).map_err(err)?;
+        // Parameters: only those the diagram gave or a run changed (FMPy writes nothing unless asked).
+        let asked: Vec<usize> = (0..self.params.len())
+            .filter(|&k| {
+                self.param_given[k] || cx.scalar(k).to_bits() != self.param_start[k].to_bits()
+            })
+            .collect();
+        if !asked.is_empty() {
+            let idx: Vec<usize> = asked.iter().map(|&k| self.params[k].0).collect();
+            let v: Vec<f64> = asked.iter().map(|&k| cx.scalar(k)).collect();
+            inst.set(&VarSet::new(md, &idx), &v).map_err(err)?;
         }
         inst.enter_initialization(cx.t(), None, None).map_err(err)?;
         inst.exit_initialization().map_err(err)?;
@@ -527,7 +577,12 @@ impl Block for FmuBlock {
         }
         let g = Inst {
             inst,
-            u: vec![0.0; self.inputs.len()],
+            u: vec![0.0; self.inputs.len().max(1)],
+            u_set: self.in_start.clone(),
+            t_set: f64::NAN,
+            // The states the FMU was initialised to are the states it holds.
+            x_set: s.x.to_vec(),
+            x_known: self.kind == Kind::ModelExchange && self.nx > 0,
             next_time,
             step_event: false,
             pending: None,
@@ -598,9 +653,15 @@ impl Block for FmuBlock {
             return Ok(());
         }
         self.with(cx, |g| {
-            g.inst.set_time(cx.t())?;
-            if self.nx > 0 {
+            let t = cx.t();
+            if t.to_bits() != g.t_set.to_bits() {
+                g.inst.set_time(t)?;
+                g.t_set = t;
+            }
+            if self.nx > 0 && (!g.x_known || s.x != &g.x_set[..]) {
                 g.inst.set_states(s.x)?;
+                g.x_set.copy_from_slice(s.x);
+                g.x_known = true;
             }
             self.set_inputs(cx, g)?;
             g.inst.enter_event_mode()?;
@@ -608,7 +669,9 @@ impl Block for FmuBlock {
             g.next_time = r.next_time;
             g.step_event = false;
             if r.states_changed && self.nx > 0 {
+                // The FMU's new states: what it holds now.
                 g.inst.states(s.x)?;
+                g.x_set.copy_from_slice(s.x);
             }
             Ok(())
         })
