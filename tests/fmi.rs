@@ -722,8 +722,8 @@ fn an_fmu_that_asks_to_terminate_ends_the_run_successfully() {
 /// What the importer writes, counted by the `probe` FMU itself: nothing it is not asked to (no parameter at
 /// its start value, no input still at its start value: FMPy writes neither), one parameter write for one
 /// `--set`, and no call that repeats the time, states or input values the FMU already holds; with a
-/// varying input in a diagram, one write per new value and still no repeats. The response is unchanged:
-/// y = k (1 − e^(−t/0.5)) at t = 3.
+/// varying input in a diagram, one write per new value and still no repeats. The FMU is told the stop time
+/// and, in co-simulation, a tolerance. The response is unchanged: y = k (1 − e^(−t/0.5)) at t = 3.
 #[test]
 fn an_fmu_is_written_only_what_it_is_asked_and_never_the_same_twice() {
     let last = |path: &Path| {
@@ -749,9 +749,24 @@ fn an_fmu_is_written_only_what_it_is_asked_and_never_the_same_twice() {
             let (head, r) = last(&out);
             assert_eq!(
                 head,
-                ["time", "y", "param_writes", "input_writes", "repeats"]
+                [
+                    "time",
+                    "y",
+                    "param_writes",
+                    "input_writes",
+                    "repeats",
+                    "stop_time",
+                    "tolerance"
+                ]
             );
-            assert_eq!(&r[2..], &[0.0, 0.0, 0.0], "FMI {v} {interface}: {r:?}");
+            // The stop time is given; a co-simulation FMU also gets its DefaultExperiment's tolerance,
+            // 1e-5 (−1: none given), as FMPy passes them.
+            let tol = if interface == "cs" { 1e-5 } else { -1.0 };
+            assert_eq!(
+                &r[2..],
+                &[0.0, 0.0, 0.0, 3.0, tol],
+                "FMI {v} {interface}: {r:?}"
+            );
             assert!(
                 (r[1] - (1.0 - (-3.0f64 / 0.5).exp())).abs() < 1e-6,
                 "y = {}",
@@ -765,14 +780,17 @@ fn an_fmu_is_written_only_what_it_is_asked_and_never_the_same_twice() {
                 interface,
                 "--set",
                 "k=2",
+                "--tolerance",
+                "1e-7",
                 "--out",
                 &p(&out),
             ]);
             assert!(o.status.success(), "{}", text(&o));
             let (_, r) = last(&out);
+            let tol = if interface == "cs" { 1e-7 } else { -1.0 };
             assert_eq!(
                 &r[2..],
-                &[1.0, 0.0, 0.0],
+                &[1.0, 0.0, 0.0, 3.0, tol],
                 "FMI {v} {interface} --set: {r:?}"
             );
             assert!((r[1] - 2.0 * (1.0 - (-3.0f64 / 0.5).exp())).abs() < 1e-6);

@@ -150,12 +150,16 @@ fn models() -> Vec<M> {
                     None,
                 ),
                 v("repeats", 8, "Real", "output", "continuous", None, None),
+                v("stop_time", 9, "Real", "output", "continuous", None, None),
+                v("tolerance", 10, "Real", "output", "continuous", None, None),
             ],
             outputs: vec![
                 (5, Some(vec![0])),
                 (6, Some(vec![])),
                 (7, Some(vec![])),
                 (8, Some(vec![])),
+                (9, Some(vec![])),
+                (10, Some(vec![])),
             ],
             nz: 0,
             once: false,
@@ -393,11 +397,19 @@ fn main() {
             };
             for &variant in variants {
                 let lib = compile(&csrc, &out, &m, version, variant == "-nodostep");
-                let (md, mut plat) = if version == 2 {
+                let (mut md, mut plat) = if version == 2 {
                     (md2(&m), "linux64")
                 } else {
                     (md3(&m), "x86_64-linux")
                 };
+                if m.id == "probe" {
+                    // The probe's DefaultExperiment states a tolerance, which a co-simulation importer
+                    // passes on (as FMPy does).
+                    md = md.replace(
+                        "<DefaultExperiment startTime=\"0\"",
+                        "<DefaultExperiment startTime=\"0\" tolerance=\"1e-5\"",
+                    );
+                }
                 if variant == "-win64only" {
                     plat = if version == 2 {
                         "win64"

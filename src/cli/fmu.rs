@@ -49,7 +49,7 @@ pub enum FmuCmd {
         /// Start value or parameter `name=value` (a number, true or false), repeatable.
         #[arg(long = "set", value_name = "NAME=VALUE")]
         set: Vec<String>,
-        /// Relative tolerance of the model-exchange solver (ode45) [default: DefaultExperiment, else 1e-6].
+        /// Relative tolerance of the model-exchange solver (ode45), and the tolerance a co-simulation FMU is given [default: DefaultExperiment, else 1e-6].
         #[arg(long)]
         tolerance: Option<f64>,
         /// Output CSV [default: <model name>_out.csv next to the FMU].
@@ -207,7 +207,7 @@ fn simulate_fmu(
         return bad(format!("--step must be a positive number, got {h}"));
     }
     let block = match FmuBlock::open_with(&file, kind, &given, step, limits.limits()) {
-        Ok(b) => b,
+        Ok(b) => b.with_tolerance(tolerance),
         Err((_, m, _)) => return bad(m),
     };
     let md = block.model_description().clone();

@@ -335,6 +335,12 @@ impl<'a> Cx<'a> {
         self.t
     }
 
+    /// The run's stop time (an FMU is told it when it is initialised).
+    #[inline]
+    pub fn stop_time(&self) -> f64 {
+        self.b.stop_time
+    }
+
     /// Whether this is a major time step (a step end the solver accepted, or an event), not a solver stage or
     /// an interpolated point.
     #[inline(always)]

@@ -84,6 +84,8 @@ pub(crate) struct Bufs {
     pub run: Vec<Option<RunState>>,
     /// The conditional groups' state in this run.
     pub cond: CondRun,
+    /// The run's stop time (set when it starts).
+    pub stop_time: f64,
 }
 
 /// The conditional groups' state during a run (`sim::major::Major::conditions`).
@@ -197,6 +199,7 @@ impl Context {
                         .map(|s| s.block.new_run_state().map(RefCell::new))
                         .collect(),
                     cond: CondRun::new(model),
+                    stop_time: f64::INFINITY,
                 },
                 out_t: vec![f64::NAN; model.slots.len()],
                 out_full: vec![false; model.slots.len()],

@@ -229,8 +229,10 @@ EXPORT void *fmi2Instantiate(const char *name, int type, const char *guid, const
 }
 EXPORT void fmi2FreeInstance(void *c) { destroy((Instance *)c); }
 EXPORT int fmi2SetupExperiment(void *c, int tolDef, double tol, double t0, int stopDef, double stop) {
-    (void)tolDef; (void)tol; (void)stopDef; (void)stop;
-    ((Instance *)c)->m.time = t0;
+    Instance *i = c;
+    i->m.time = t0;
+    i->m.stop_time = stopDef ? stop : NAN;
+    i->m.tolerance = tolDef ? tol : NAN;
     return 0;
 }
 EXPORT int fmi2EnterInitializationMode(void *c) { (void)c; return 0; }
@@ -362,8 +364,10 @@ EXPORT void *fmi3InstantiateCoSimulation(const char *name, const char *token, co
 }
 EXPORT void fmi3FreeInstance(void *c) { destroy((Instance *)c); }
 EXPORT int fmi3EnterInitializationMode(void *c, bool tolDef, double tol, double t0, bool stopDef, double stop) {
-    (void)tolDef; (void)tol; (void)stopDef; (void)stop;
-    ((Instance *)c)->m.time = t0;
+    Instance *i = c;
+    i->m.time = t0;
+    i->m.stop_time = stopDef ? stop : NAN;
+    i->m.tolerance = tolDef ? tol : NAN;
     return 0;
 }
 EXPORT int fmi3ExitInitializationMode(void *c) {

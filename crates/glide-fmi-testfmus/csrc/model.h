@@ -17,6 +17,8 @@ typedef struct Model {
     int states_changed;
     int failed;
     char msg[256];
+    /* What the importer passed at initialisation: the stop time and the tolerance (NaN: not defined). */
+    double stop_time, tolerance;
 } Model;
 
 #endif

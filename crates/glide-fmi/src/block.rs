@@ -88,6 +88,15 @@ fn doc() -> BlockDoc {
                 check: Check::Any,
             },
             ParamDoc {
+                name: "tolerance",
+                kind: "number",
+                default: "the FMU's DefaultExperiment tolerance, else none",
+                units: "",
+                meaning: "CoSimulation: the relative tolerance the FMU's own solver is given at initialisation (the run's stop time is always given)",
+                tunable: false,
+                check: Check::Any,
+            },
+            ParamDoc {
                 name: "max_unpacked",
                 kind: "number",
                 default: "2147483648 (2 GiB)",
@@ -146,6 +155,8 @@ struct Inst {
 pub struct FmuBlock {
     name: String,
     fmu: Arc<Fmu>,
+    /// The tolerance a co-simulation FMU is given (else its DefaultExperiment's, if any).
+    tolerance: Option<f64>,
     /// Per input, a set of that input alone (written one by one, only when it changes).
     in_one: Vec<VarSet>,
     /// Per input, its start value (what the FMU holds before any write).
@@ -232,8 +243,18 @@ fn build(p: &Params) -> Result<Box<dyn Block>, ParamError> {
         max_unpacked: p.count_or("max_unpacked", d.max_unpacked as usize)? as u64,
         max_entries: p.count_default("max_entries")?,
     };
+    let tolerance = p.number("tolerance")?;
+    if let Some(t) = tolerance
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(ParamError::param(
+            "tolerance",
+            p.span("tolerance"),
+            format!("must be a positive number, got {t}"),
+        ));
+    }
     FmuBlock::open_with(&path, kind, &given, step, limits)
-        .map(|b| Box::new(b) as Box<dyn Block>)
+        .map(|b| Box::new(b.with_tolerance(tolerance)) as Box<dyn Block>)
         .map_err(|e| ParamError::param(e.0, p.span(e.0).or(e.2), e.1))
 }
 
@@ -364,6 +385,7 @@ impl FmuBlock {
             .collect();
         Ok(FmuBlock {
             name: md.model_name.clone(),
+            tolerance: None,
             in_one,
             in_start,
             param_start,
@@ -381,6 +403,14 @@ impl FmuBlock {
             nz,
             fmu: Arc::new(fmu),
         })
+    }
+
+    /// Gives a co-simulation FMU this tolerance at initialisation (instead of its DefaultExperiment's).
+    pub fn with_tolerance(mut self, tol: Option<f64>) -> FmuBlock {
+        if tol.is_some() {
+            self.tolerance = tol;
+        }
+        self
     }
 
     /// The model description.
@@ -565,7 +595,14 @@ impl Block for FmuBlock {
             let v: Vec<f64> = asked.iter().map(|&k| cx.scalar(k)).collect();
             inst.set(&VarSet::new(md, &idx), &v).map_err(err)?;
         }
-        inst.enter_initialization(cx.t(), None, None).map_err(err)?;
+        // The run's stop time, and for co-simulation the tolerance (the block's, else the
+        // DefaultExperiment's), as FMPy passes them.
+        let tol = match self.kind {
+            Kind::CoSimulation => self.tolerance.or(md.experiment.tolerance),
+            Kind::ModelExchange => None,
+        };
+        let stop = Some(cx.stop_time()).filter(|s| s.is_finite());
+        inst.enter_initialization(cx.t(), stop, tol).map_err(err)?;
         inst.exit_initialization().map_err(err)?;
         let mut next_time = None;
         if self.kind == Kind::ModelExchange {

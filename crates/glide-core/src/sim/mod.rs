@@ -329,6 +329,7 @@ fn reset(
     sig.b.xd.fill(0.0);
     sig.b.work.fill(0.0);
     sig.b.cond.reset();
+    sig.b.stop_time = p.stop;
     for c in &m.conds {
         for (b, init, _) in &c.outputs {
             major::write_initial(m, *b, init, &mut sig.y);

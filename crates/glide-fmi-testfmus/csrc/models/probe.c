@@ -1,12 +1,14 @@
 /* A probe of how an importer drives an FMU: the first-order system T x' = k u - x, y = x, whose outputs
    count the calls it received: param_writes (values written to its parameters k and T), input_writes
    (values written to its input u) and repeats (SetTime or SetContinuousStates repeating the values the
-   last such call set, or SetReal writing u its own value again). */
+   last such call set, or SetReal writing u its own value again), and stop_time and tolerance are what the
+   importer passed at initialisation (-1: not given). */
 #define NX 1
 #define NZ 0
 static const int SX[] = {0};
 static const int DX[] = {1};
-enum { X = 0, DER_X = 1, U = 2, K = 3, T = 4, Y = 5, PARAM_WRITES = 6, INPUT_WRITES = 7, REPEATS = 8 };
+enum { X = 0, DER_X = 1, U = 2, K = 3, T = 4, Y = 5, PARAM_WRITES = 6, INPUT_WRITES = 7, REPEATS = 8,
+       STOP_TIME = 9, TOLERANCE = 10 };
 #define MODEL_HAS_PROBE
 static void model_start(Model *m) {
     m->r[X] = 0.0; m->r[U] = 1.0; m->r[K] = 1.0; m->r[T] = 0.5;
@@ -15,6 +17,8 @@ static void model_start(Model *m) {
 static void model_eval(Model *m) {
     m->r[DER_X] = (m->r[K] * m->r[U] - m->r[X]) / m->r[T];
     m->r[Y] = m->r[X];
+    m->r[STOP_TIME] = isnan(m->stop_time) ? -1.0 : m->stop_time;
+    m->r[TOLERANCE] = isnan(m->tolerance) ? -1.0 : m->tolerance;
 }
 static void model_z(Model *m, double *z) { (void)m; (void)z; }
 static void model_event(Model *m) { (void)m; }
