@@ -812,3 +812,27 @@ fn an_fmu_is_written_only_what_it_is_asked_and_never_the_same_twice() {
         assert_eq!(&r[1..3], &[6.0, 0.0], "FMI {v} diagram: {r:?}");
     }
 }
+
+/// Options `glide fmu simulate` cannot run with are bad input, exit 2, with nothing written: a zero
+/// tolerance, a step that would log an absurd number of rows, a stop time before the start, a
+/// non-numeric `--set`.
+#[test]
+fn invalid_fmu_simulate_options_exit_2_and_write_nothing() {
+    let dir = tmp("badopts");
+    let out = dir.join("x.csv");
+    let probe = p(&fmu("probe", 2));
+    for args in [
+        vec!["--tolerance", "0"],
+        vec!["--step", "1e-300"],
+        vec!["--stop-time=-1"],
+        vec!["--set", "k=abc"],
+    ] {
+        let mut a = vec!["fmu", "simulate", probe.as_str(), "--out"];
+        let o = p(&out);
+        a.push(&o);
+        a.extend(args.iter().copied());
+        let r = glide(&a);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {}", text(&r));
+        assert!(!out.exists(), "{args:?}: wrote {}", out.display());
+    }
+}

@@ -287,6 +287,11 @@ fn simulate_fmu(
     };
     let mut ctx = glide_core::Context::new(&model);
     let outcome = simulate(&model, &mut ctx, &opts, &mut ());
+    // Options the run refuses (a zero tolerance, a step that makes too many rows) are bad input: exit 2,
+    // nothing written, as `glide run` does.
+    if let Some(glide_core::SimError::Options(m)) = &outcome.error {
+        return bad(format!("invalid simulation options: {m}"));
+    }
     let path = out.unwrap_or_else(|| file.with_file_name(format!("{}_out.csv", md.model_name)));
     let rec = ctx.recording();
     let names: Vec<String> = outs.iter().map(|&o| md.variables[o].name.clone()).collect();
