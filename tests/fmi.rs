@@ -815,7 +815,7 @@ fn an_fmu_is_written_only_what_it_is_asked_and_never_the_same_twice() {
 
 /// Options `glide fmu simulate` cannot run with are bad input, exit 2, with nothing written: a zero
 /// tolerance, a step that would log an absurd number of rows, a stop time before the start, a
-/// non-numeric `--set`.
+/// non-numeric `--set`, a fraction for an integer variable.
 #[test]
 fn invalid_fmu_simulate_options_exit_2_and_write_nothing() {
     let dir = tmp("badopts");
@@ -826,6 +826,7 @@ fn invalid_fmu_simulate_options_exit_2_and_write_nothing() {
         vec!["--step", "1e-300"],
         vec!["--stop-time=-1"],
         vec!["--set", "k=abc"],
+        vec!["--set", "mode=2.5"],
     ] {
         let mut a = vec!["fmu", "simulate", probe.as_str(), "--out"];
         let o = p(&out);
@@ -834,5 +835,75 @@ fn invalid_fmu_simulate_options_exit_2_and_write_nothing() {
         let r = glide(&a);
         assert_eq!(r.status.code(), Some(2), "{args:?}: {}", text(&r));
         assert!(!out.exists(), "{args:?}: wrote {}", out.display());
+    }
+}
+
+/// A discrete input of a model-exchange FMU (the probe's integer `mode`, which it accepts only in event
+/// mode or initialisation, as strict FMUs do) is handed over in an event, never in continuous-time mode:
+/// `mode` steps from 1 to 2 at t = 1, so T x' = mode u − x gives x = 1 − e^(−t/0.5) before and
+/// x = 2 − (2 − x(1)) e^(−(t−1)/0.5) after. In co-simulation it is set before each step.
+#[test]
+fn a_discrete_input_of_a_model_exchange_fmu_is_set_in_event_mode() {
+    let exact = |t: f64| {
+        let x1 = 1.0 - (-1.0f64 / 0.5).exp();
+        if t < 1.0 {
+            1.0 - (-t / 0.5).exp()
+        } else {
+            2.0 - (2.0 - x1) * (-(t - 1.0) / 0.5).exp()
+        }
+    };
+    for v in [2, 3] {
+        for interface in ["ModelExchange", "CoSimulation"] {
+            let d = format!(
+                r#"Diagram(stop_time: 3.0, solver: (method: "ode45", rel_tol: 1e-9, abs_tol: 1e-12), output: (interval: 0.01),
+                blocks: {{ "u": Constant(value: 1.0), "mode": Step(time: 1.0, before: 1.0, after: 2.0),
+                          "p": Fmu(path: {:?}, interface: "{interface}", step: 0.01) }},
+                connections: [("u", "p.u"), ("mode", "p.mode")],
+                log: ["p.y"])"#,
+                p(&fmu("probe", v))
+            );
+            let (o, log) = run_diagram(&format!("mode{v}{interface}"), &d);
+            assert!(o.status.success(), "FMI {v} {interface}: {}", text(&o));
+            let (_, rows) = csv(&log);
+            let worst = rows
+                .iter()
+                .filter(|r| (r[0] - 1.0).abs() > 1e-9)
+                .map(|r| (r[1] - exact(r[0])).abs())
+                .fold(0.0, f64::max);
+            // Co-simulation: the FMU's own fixed-step integrator (1 ms RK4 steps).
+            let tol = if interface == "ModelExchange" {
+                1e-6
+            } else {
+                1e-9
+            };
+            assert!(worst < tol, "FMI {v} {interface}: largest error {worst}");
+        }
+    }
+}
+
+/// An FMU input with a start value may be left unconnected: it keeps its start value (u = 1, so the
+/// linear FMU's y = 1 − e^(−t/0.5)) and is never written; an input without one must still be connected.
+#[test]
+fn an_unconnected_fmu_input_keeps_its_start_value() {
+    for v in [2, 3] {
+        let d = format!(
+            r#"Diagram(stop_time: 2.0, solver: (method: "ode45", rel_tol: 1e-9, abs_tol: 1e-12), output: (interval: 0.5),
+            blocks: {{ "p": Fmu(path: {:?}, interface: "ModelExchange") }},
+            connections: [],
+            log: ["p.y", "p.input_writes"])"#,
+            p(&fmu("probe", v))
+        );
+        let (o, log) = run_diagram(&format!("unconnected{v}"), &d);
+        assert!(o.status.success(), "FMI {v}: {}", text(&o));
+        let (_, rows) = csv(&log);
+        for r in &rows {
+            assert!(
+                (r[1] - (1.0 - (-r[0] / 0.5).exp())).abs() < 1e-7,
+                "t = {}: {}",
+                r[0],
+                r[1]
+            );
+            assert_eq!(r[2], 0.0, "no input written");
+        }
     }
 }

@@ -152,6 +152,7 @@ fn models() -> Vec<M> {
                 v("repeats", 8, "Real", "output", "continuous", None, None),
                 v("stop_time", 9, "Real", "output", "continuous", None, None),
                 v("tolerance", 10, "Real", "output", "continuous", None, None),
+                v("mode", 100, "Integer", "input", "discrete", Some("1"), None),
             ],
             outputs: vec![
                 (5, Some(vec![0])),

@@ -36,6 +36,9 @@ pub struct PortDecl {
     /// diagram that loops through the block without looping through a dependency (it then evaluates the
     /// block's outputs more than once per pass). Ignored for inputs.
     pub depends_on: Option<Vec<usize>>,
+    /// For inputs: the value the input reads when nothing is connected to it (an FMU input keeps its start
+    /// value); `None`: it must be connected. Ignored for outputs.
+    pub default: Option<Vec<f64>>,
 }
 
 impl PortDecl {
@@ -46,6 +49,7 @@ impl PortDecl {
             width,
             feedthrough,
             depends_on: None,
+            default: None,
         }
     }
 
@@ -56,7 +60,14 @@ impl PortDecl {
             width,
             feedthrough: false,
             depends_on: None,
+            default: None,
         }
+    }
+
+    /// An input that may be left unconnected, reading `value` then (see [`PortDecl::default`]).
+    pub fn optional(mut self, value: Vec<f64>) -> Self {
+        self.default = Some(value);
+        self
     }
 
     /// An output that depends directly only on the given inputs (see [`PortDecl::depends_on`]).

@@ -254,6 +254,10 @@ EXPORT int fmi2GetInteger(void *c, const unsigned *vr, size_t n, int *v) {
 }
 EXPORT int fmi2SetInteger(void *c, const unsigned *vr, size_t n, const int *v) {
     Instance *i = c;
+    if (i->me && i->initialized && !i->in_event_mode) {
+        logf_(i, 3, "a discrete input may be set only in event mode or initialisation, not in continuous-time mode");
+        return 3;
+    }
     for (size_t k = 0; k < n; k++) { if (!check_vr(i, vr[k], 100, 104)) return 3; i->m.iv[vr[k] - 100] = v[k]; }
     return 0;
 }
@@ -405,6 +409,10 @@ EXPORT int fmi3GetInt32(void *c, const unsigned *vr, size_t n, int32_t *v, size_
 }
 EXPORT int fmi3SetInt32(void *c, const unsigned *vr, size_t n, const int32_t *v, size_t nv) {
     Instance *i = c; (void)nv;
+    if (i->me && i->initialized && !i->in_event_mode) {
+        logf_(i, 3, "a discrete input may be set only in event mode or initialisation, not in continuous-time mode");
+        return 3;
+    }
     for (size_t k = 0; k < n; k++) { if (!check_vr(i, vr[k], 100, 104)) return 3; i->m.iv[vr[k] - 100] = v[k]; }
     return 0;
 }

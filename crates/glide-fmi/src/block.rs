@@ -161,6 +161,9 @@ pub struct FmuBlock {
     in_one: Vec<VarSet>,
     /// Per input, its start value (what the FMU holds before any write).
     in_start: Vec<f64>,
+    /// Per input, whether it is discrete (an integer, Boolean or enumeration, or variability discrete):
+    /// model exchange sets those only in event mode.
+    in_discrete: Vec<bool>,
     /// Per tunable parameter, its start value and whether the diagram gave it.
     param_start: Vec<f64>,
     param_given: Vec<bool>,
@@ -338,6 +341,26 @@ impl FmuBlock {
                     *span,
                 ));
             }
+            let whole = x.is_finite() && x.fract() == 0.0;
+            match v.ty {
+                crate::md::VarType::Int32 if !whole => {
+                    return Err((
+                        "parameters",
+                        format!("`{name}` is an integer variable; {x} is not a whole number"),
+                        *span,
+                    ));
+                }
+                crate::md::VarType::Boolean if *x != 0.0 && *x != 1.0 => {
+                    return Err((
+                        "parameters",
+                        format!(
+                            "`{name}` is a Boolean variable; give true, false, 1 or 0, not {x}"
+                        ),
+                        *span,
+                    ));
+                }
+                _ => {}
+            }
             if v.variability == "constant" || v.causality == "output" && v.start.is_none() {
                 return Err((
                     "parameters",
@@ -383,9 +406,21 @@ impl FmuBlock {
                     .unwrap_or(f64::NAN)
             })
             .collect();
+        let in_discrete = inputs
+            .iter()
+            .map(|&i| {
+                let v = &md.variables[i];
+                v.variability == "discrete"
+                    || !matches!(
+                        v.ty,
+                        crate::md::VarType::Float64 | crate::md::VarType::Float32
+                    )
+            })
+            .collect();
         Ok(FmuBlock {
             name: md.model_name.clone(),
             tolerance: None,
+            in_discrete,
             in_one,
             in_start,
             param_start,
@@ -451,8 +486,12 @@ impl FmuBlock {
 
     /// Writes the inputs whose values changed since they were last written (or, before any write, differ
     /// from their start values): FMPy writes nothing it is not given, and some FMUs react to every write.
-    fn set_inputs(&self, cx: &Cx<'_>, g: &mut Inst) -> Result<(), FmiError> {
+    /// In model exchange outside event mode (`discrete` false), the discrete inputs wait for an event.
+    fn set_inputs(&self, cx: &Cx<'_>, g: &mut Inst, discrete: bool) -> Result<(), FmiError> {
         for k in 0..self.inputs.len() {
+            if self.in_discrete[k] && !discrete {
+                continue;
+            }
             let v = cx.input(k)[0];
             if v.to_bits() != g.u_set[k].to_bits() {
                 g.u[0] = v;
@@ -479,7 +518,14 @@ impl FmuBlock {
                 g.x_known = true;
             }
         }
-        self.set_inputs(cx, g)
+        self.set_inputs(cx, g, false)
+    }
+
+    /// Whether a discrete input's value differs from what the FMU holds (model exchange: it is handed over
+    /// in an event).
+    fn discrete_inputs_changed(&self, cx: &Cx<'_>, g: &Inst) -> bool {
+        (0..self.inputs.len())
+            .any(|k| self.in_discrete[k] && cx.input(k)[0].to_bits() != g.u_set[k].to_bits())
     }
 }
 
@@ -502,8 +548,16 @@ impl Block for FmuBlock {
             .inputs
             .iter()
             .zip(&self.feedthrough)
-            .map(|(&i, &ft)| {
-                PortDecl::input(&port_name(&md.variables[i].name), Width::Fixed(1), ft)
+            .zip(&self.in_start)
+            .map(|((&i, &ft), &start)| {
+                let p = PortDecl::input(&port_name(&md.variables[i].name), Width::Fixed(1), ft);
+                // An input with a start value may be left unconnected: it keeps that value (and the FMU
+                // is never written it).
+                if start.is_nan() {
+                    p
+                } else {
+                    p.optional(vec![start])
+                }
             })
             .collect();
         let outs = self
@@ -644,7 +698,7 @@ impl Block for FmuBlock {
                 Kind::ModelExchange => self.set_continuous(cx, g)?,
                 Kind::CoSimulation => {
                     if self.feedthrough.iter().any(|&f| f) {
-                        self.set_inputs(cx, g)?;
+                        self.set_inputs(cx, g, true)?;
                     }
                 }
             }
@@ -700,8 +754,10 @@ impl Block for FmuBlock {
                 g.x_set.copy_from_slice(s.x);
                 g.x_known = true;
             }
-            self.set_inputs(cx, g)?;
+            self.set_inputs(cx, g, false)?;
             g.inst.enter_event_mode()?;
+            // Discrete inputs go in now, in event mode, as the standard allows.
+            self.set_inputs(cx, g, true)?;
             let r = g.inst.event_iteration()?;
             g.next_time = r.next_time;
             g.step_event = false;
@@ -720,10 +776,10 @@ impl Block for FmuBlock {
         }
         self.with(cx, |g| {
             self.set_continuous(cx, g)?;
-            if g.inst.completed_step()? {
-                // A step event: the extra zero-crossing function falls, and the engine handles the event at
-                // the start of the next step (within its zero-crossing tolerance of now), where the states
-                // may be reinitialised.
+            // A step event, or a discrete input that changed (it may be set only in event mode): the extra
+            // zero-crossing function falls, and the engine handles the event at the start of the next step
+            // (within its zero-crossing tolerance of now), where the states may be reinitialised.
+            if g.inst.completed_step()? || self.discrete_inputs_changed(cx, g) {
                 g.step_event = true;
             }
             Ok(())
@@ -732,7 +788,7 @@ impl Block for FmuBlock {
 
     fn update(&self, cx: &Cx<'_>, xd: &mut [f64]) -> Result<(), BlockError> {
         self.with(cx, |g| {
-            self.set_inputs(cx, g)?;
+            self.set_inputs(cx, g, true)?;
             g.inst.do_step(cx.t(), self.step)
         })?;
         xd[0] += 1.0;

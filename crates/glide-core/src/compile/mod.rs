@@ -229,6 +229,7 @@ impl DiagramBuilder {
     /// Compiles the diagram, reporting every problem found: names and endpoints, then widths, sample
     /// times, execution order, buffer layout, logging plan, inline kernels and evaluation plans.
     pub fn compile(mut self) -> Result<Model, Vec<CompileError>> {
+        self.default_inputs();
         let torn = if self.solve_loops {
             self.tear_loops()
         } else {

@@ -30,6 +30,86 @@ impl Block for Tear {
     }
 }
 
+/// Stands in for an unconnected optional input ([`crate::PortDecl::optional`]): a constant, its default.
+#[derive(Debug)]
+pub(crate) struct Fixed(pub Vec<f64>);
+
+impl Block for Fixed {
+    fn interface(&self) -> Interface {
+        Interface::new(
+            vec![],
+            vec![PortDecl::output("y", Width::Fixed(self.0.len()))],
+        )
+        .sample_time(SampleTime::Constant)
+    }
+
+    fn outputs(&self, _cx: &Cx<'_>, y: &mut Outputs<'_>) -> Result<(), BlockError> {
+        y.port(0).copy_from_slice(&self.0);
+        Ok(())
+    }
+}
+
+impl DiagramBuilder {
+    /// Connects every unconnected input that has a default ([`crate::PortDecl::optional`]) to a constant
+    /// block holding it, named `block:port` (a name no diagram can give a block).
+    pub(super) fn default_inputs(&mut self) {
+        let ifaces: Vec<Interface> = self.blocks.iter().map(|(_, b)| b.interface()).collect();
+        let index: std::collections::HashMap<&str, usize> = self
+            .blocks
+            .iter()
+            .enumerate()
+            .map(|(i, (n, _))| (n.as_str(), i))
+            .collect();
+        let mut connected = std::collections::HashSet::new();
+        for (_, d) in &self.links {
+            let Some(&b) = index.get(d.block.as_str()) else {
+                continue;
+            };
+            let ins = &ifaces[b].inputs;
+            let p = match &d.port {
+                None if ins.len() == 1 => Some(0),
+                None => None,
+                Some(p) => ins.iter().position(|q| &q.name == p).or_else(|| {
+                    p.parse::<usize>()
+                        .ok()
+                        .filter(|k| *k >= 1 && *k <= ins.len())
+                        .map(|k| k - 1)
+                }),
+            };
+            if let Some(p) = p {
+                connected.insert((b, p));
+            }
+        }
+        let mut add = Vec::new();
+        for (b, f) in ifaces.iter().enumerate() {
+            for (p, port) in f.inputs.iter().enumerate() {
+                if let Some(v) = &port.default
+                    && !connected.contains(&(b, p))
+                {
+                    add.push((b, port.name.clone(), v.clone()));
+                }
+            }
+        }
+        for (b, port, v) in add {
+            let name = format!("{}:{port}", self.blocks[b].0);
+            let dst = Endpoint {
+                block: self.blocks[b].0.clone(),
+                port: Some(port),
+                range: None,
+            };
+            self.add(name.clone(), Box::new(Fixed(v)));
+            self.connect(
+                Endpoint {
+                    block: name,
+                    port: Some("y".into()),
+                    range: None,
+                },
+                dst,
+            );
+        }
+    }
+}
+
 /// One torn loop, by block index: its tears and the blocks on it.
 #[derive(Debug, Clone)]
 pub(crate) struct TornLoop {

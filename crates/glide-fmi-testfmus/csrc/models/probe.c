@@ -1,4 +1,6 @@
-/* A probe of how an importer drives an FMU: the first-order system T x' = k u - x, y = x, whose outputs
+/* A probe of how an importer drives an FMU: the first-order system T x' = k mode u - x, y = x, with an
+   integer input mode (value reference 100, start 1) that a model-exchange FMU accepts only in event mode
+   or initialisation (as the standard says and strict FMUs enforce), and whose outputs
    count the calls it received: param_writes (values written to its parameters k and T), input_writes
    (values written to its input u) and repeats (SetTime or SetContinuousStates repeating the values the
    last such call set, or SetReal writing u its own value again), and stop_time and tolerance are what the
@@ -12,10 +14,10 @@ enum { X = 0, DER_X = 1, U = 2, K = 3, T = 4, Y = 5, PARAM_WRITES = 6, INPUT_WRI
 #define MODEL_HAS_PROBE
 static void model_start(Model *m) {
     m->r[X] = 0.0; m->r[U] = 1.0; m->r[K] = 1.0; m->r[T] = 0.5;
-    m->r[PARAM_WRITES] = 0.0; m->r[INPUT_WRITES] = 0.0; m->r[REPEATS] = 0.0;
+    m->r[PARAM_WRITES] = 0.0; m->r[INPUT_WRITES] = 0.0; m->r[REPEATS] = 0.0; m->iv[0] = 1;
 }
 static void model_eval(Model *m) {
-    m->r[DER_X] = (m->r[K] * m->r[U] - m->r[X]) / m->r[T];
+    m->r[DER_X] = (m->r[K] * m->iv[0] * m->r[U] - m->r[X]) / m->r[T];
     m->r[Y] = m->r[X];
     m->r[STOP_TIME] = isnan(m->stop_time) ? -1.0 : m->stop_time;
     m->r[TOLERANCE] = isnan(m->tolerance) ? -1.0 : m->tolerance;
