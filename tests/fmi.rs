@@ -907,3 +907,30 @@ fn an_unconnected_fmu_input_keeps_its_start_value() {
         }
     }
 }
+
+/// A co-simulation FMU is never stepped past the stop time it was given (the test FMUs refuse such a
+/// step): with a stop time of 0.95 s and steps of 0.1 s, the last step is shortened and none is taken at
+/// the stop time.
+#[test]
+fn a_co_simulation_fmu_is_never_stepped_past_the_stop_time() {
+    for v in [2, 3] {
+        let dir = tmp(&format!("paststop{v}"));
+        let out = dir.join("x.csv");
+        let o = glide(&[
+            "fmu",
+            "simulate",
+            &p(&fmu("probe", v)),
+            "--interface",
+            "cs",
+            "--stop-time",
+            "0.95",
+            "--step",
+            "0.1",
+            "--out",
+            &p(&out),
+        ]);
+        assert!(o.status.success(), "FMI {v}: {}", text(&o));
+        let (_, rows) = csv(&out);
+        assert_eq!(rows.last().unwrap()[0], 0.9);
+    }
+}

@@ -324,6 +324,10 @@ EXPORT int fmi2DoStep(void *c, double t, double h, int noSet) {
         logf_(i, 3, "doStep from t = %g, but the FMU is at t = %g", t, i->m.time);
         return 3;
     }
+    if (!isnan(i->m.stop_time) && t + h > i->m.stop_time + 1e-9 * fmax(1.0, fabs(i->m.stop_time))) {
+        logf_(i, 3, "doStep to t = %g, past the stop time %g given at initialisation", t + h, i->m.stop_time);
+        return 3;
+    }
     int s = cs_step(i, t + h);
     /* A termination request: the step is discarded, and fmi2GetBooleanStatus(fmi2Terminated) says why. */
     if (s <= 1 && model_terminate(&i->m)) { i->terminated = 1; return 2; }
@@ -468,6 +472,10 @@ EXPORT int fmi3DoStep(void *c, double t, double h, bool noSet, bool *ev, bool *t
     *ev = false; *term = false; *early = false;
     if (fabs(i->m.time - t) > 1e-9 * fmax(1.0, fabs(t))) {
         logf_(i, 3, "doStep from t = %g, but the FMU is at t = %g", t, i->m.time);
+        return 3;
+    }
+    if (!isnan(i->m.stop_time) && t + h > i->m.stop_time + 1e-9 * fmax(1.0, fabs(i->m.stop_time))) {
+        logf_(i, 3, "doStep to t = %g, past the stop time %g given at initialisation", t + h, i->m.stop_time);
         return 3;
     }
     int s = cs_step(i, t + h);

@@ -787,9 +787,16 @@ impl Block for FmuBlock {
     }
 
     fn update(&self, cx: &Cx<'_>, xd: &mut [f64]) -> Result<(), BlockError> {
+        // Never past the stop time, which the FMU was given: the last step is shortened to end there, and
+        // at the stop time itself there is none to take (nothing reads its outputs).
+        let t = cx.t();
+        let h = self.step.min(cx.stop_time() - t);
+        if h <= 16.0 * f64::EPSILON * t.abs().max(1.0) {
+            return Ok(());
+        }
         self.with(cx, |g| {
             self.set_inputs(cx, g, true)?;
-            g.inst.do_step(cx.t(), self.step)
+            g.inst.do_step(t, h)
         })?;
         xd[0] += 1.0;
         Ok(())
