@@ -2,56 +2,9 @@
 //! `algebraic_loops: "solve"`, run by the real CLI, against their closed-form solutions; and the errors
 //! when they are not opted in or cannot be solved.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
-
-fn scratch(tag: &str) -> PathBuf {
-    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("glide-loops-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Runs diagram `text`; gives the process output and the output directory.
-fn run(tag: &str, text: &str) -> (Output, PathBuf) {
-    let dir = scratch(tag);
-    let file = dir.join("d.ron");
-    std::fs::write(&file, text).unwrap();
-    let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_glide"))
-        .args([
-            "run",
-            "-q",
-            file.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    (o, out)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-/// The columns of a CSV, header skipped.
-fn columns(path: &std::path::Path) -> Vec<Vec<f64>> {
-    let t = std::fs::read_to_string(path).unwrap();
-    let rows: Vec<Vec<f64>> = t
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
-    (0..rows[0].len())
-        .map(|c| rows.iter().map(|r| r[c]).collect())
-        .collect()
-}
+#[path = "common/diagrams.rs"]
+mod diagrams;
+use diagrams::{columns, run_text as run, text};
 
 /// y = u − k y closes a loop through Sum and Gain; its solution is y = u / (1 + k), here sin t / 4.
 #[test]

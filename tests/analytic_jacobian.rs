@@ -3,30 +3,14 @@
 //! ode1be with the analytic Jacobian (the default) and with finite differences, against the closed form.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
+#[path = "common/diagrams.rs"]
+mod diagrams;
+
+/// Runs diagram `text`; gives its output directory and `summary.json`.
 fn run(tag: &str, text: &str) -> (PathBuf, serde_json::Value) {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("glide-jac-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("d.ron"), text).unwrap();
-    let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_glide"))
-        .args([
-            "run",
-            "-q",
-            dir.join("d.ron").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        o.status.success(),
-        "{tag}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let (o, out) = diagrams::run_text(&format!("jac-{tag}"), text);
+    assert!(o.status.success(), "{tag}: {}", diagrams::text(&o));
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     (out, serde_json::from_str(&summary).unwrap())
 }

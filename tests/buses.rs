@@ -2,44 +2,9 @@
 //! through one Inport, and a BusSelector taking elements back out, run by the real CLI; the values out
 //! must be the values in. And the errors a wrong layout, selection or width gets.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn scratch(tag: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("glide-bus-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Writes `files` and runs `d.ron`; gives the process output and the output directory.
-fn run(tag: &str, files: &[(&str, &str)]) -> (Output, PathBuf) {
-    let dir = scratch(tag);
-    for (name, text) in files {
-        std::fs::write(dir.join(name), text).unwrap();
-    }
-    let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_glide"))
-        .args([
-            "run",
-            "-q",
-            dir.join("d.ron").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    (o, out)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+#[path = "common/diagrams.rs"]
+mod diagrams;
+use diagrams::{run_files as run, text};
 
 const SELECT: &str = r#"Diagram(
     variables: { "bus": { "x": 1 } },

@@ -3,57 +3,10 @@
 //! of edges), and the errors a malformed conditional subsystem gets.
 
 use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn scratch(tag: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("glide-cond-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-/// Writes `files` (name, text) and runs `d.ron`; gives the process output and the output directory.
-fn run(tag: &str, files: &[(&str, &str)]) -> (Output, PathBuf) {
-    let dir = scratch(tag);
-    for (name, text) in files {
-        std::fs::write(dir.join(name), text).unwrap();
-    }
-    let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_glide"))
-        .args([
-            "run",
-            "-q",
-            dir.join("d.ron").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    (o, out)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
-
-/// The columns of a CSV, header skipped.
-fn columns(path: &Path) -> Vec<Vec<f64>> {
-    let t = std::fs::read_to_string(path).unwrap();
-    let rows: Vec<Vec<f64>> = t
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
-    (0..rows[0].len())
-        .map(|c| rows.iter().map(|r| r[c]).collect())
-        .collect()
-}
+#[path = "common/diagrams.rs"]
+mod diagrams;
+use diagrams::{columns, run_files as run, text};
 
 /// The largest |y(t) − f(t)| over the logged rows, skipping rows within `gap` of a switching time in
 /// `switches` (where either side is right).

@@ -1,38 +1,9 @@
 //! Goto and From tags, run by the real CLI: a local tag within one file, a global tag reaching into a
 //! subsystem, and the errors for a tag not visible, a tag sent twice and a missing tag.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn run(tag: &str, files: &[(&str, &str)]) -> (Output, PathBuf) {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("glide-goto-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    for (name, text) in files {
-        std::fs::write(dir.join(name), text).unwrap();
-    }
-    let out = dir.join("out");
-    let o = Command::new(env!("CARGO_BIN_EXE_glide"))
-        .args([
-            "run",
-            "-q",
-            dir.join("d.ron").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
-    (o, out)
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+#[path = "common/diagrams.rs"]
+mod diagrams;
+use diagrams::{run_files as run, text};
 
 /// Inside the subsystem a From reads the global tag `t` (the clock) and doubles it.
 const SUB: &str = r#"Diagram(blocks: { "f": From(tag: "t"), "k": Gain(k: 2.0), "y": Outport() },

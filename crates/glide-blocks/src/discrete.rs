@@ -9,6 +9,14 @@ use glide_core::kernel::KernelBuilder;
 
 use crate::{copy_of, expand_width, sample_time, sample_time_doc};
 
+/// The discrete states from parameter 0, `initial` (one value for all, or one per state).
+fn initial_states(cx: &Cx<'_>, s: &mut StateMut<'_>) {
+    let x0 = cx.param(0);
+    for (i, x) in s.xd.iter_mut().enumerate() {
+        *x = crate::at(x0, i);
+    }
+}
+
 /// `y[k] = x[k]`, `x[k+1] = u[k]`: delays its input by one sample.
 #[derive(Debug, Clone)]
 pub struct UnitDelay {
@@ -35,10 +43,7 @@ impl Block for UnitDelay {
     }
 
     fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
-        let x0 = cx.param(0);
-        for (i, x) in s.xd.iter_mut().enumerate() {
-            *x = crate::at(x0, i);
-        }
+        initial_states(cx, s);
         Ok(())
     }
 
@@ -457,10 +462,7 @@ impl Block for RateTransition {
     }
 
     fn initialize(&self, cx: &Cx<'_>, s: &mut StateMut<'_>) -> Result<(), BlockError> {
-        let x0 = cx.param(0);
-        for (i, x) in s.xd.iter_mut().enumerate() {
-            *x = crate::at(x0, i);
-        }
+        initial_states(cx, s);
         Ok(())
     }
 

@@ -269,6 +269,21 @@ fn row(x: &[f64]) -> ParamValue {
     list(x.iter().map(|&v| n(v)).collect())
 }
 
+/// Lookup1D's natural spline through `(bp, vals)` at `u`, through the harness (its own tridiagonal solve:
+/// the second method the tensor-product splines are checked against).
+fn spline_1d(bp: &[f64], vals: &[f64], u: f64) -> f64 {
+    let mut hh = harness(
+        "Lookup1D",
+        vec![
+            ("breakpoints", row(bp)),
+            ("table", row(vals)),
+            ("method", s("spline")),
+        ],
+        Inputs::constant(&[&[u]]),
+    );
+    hh.run_fixed(Method::Euler, 0.1, 0.1).unwrap().last("y", 0)
+}
+
 /// LookupND's value at one point, through the harness.
 fn nd(params: Vec<(&str, ParamValue)>, u: &[f64]) -> f64 {
     let ins: Vec<Vec<f64>> = u.iter().map(|&v| vec![v]).collect();
@@ -333,18 +348,6 @@ fn lookup_nd_spline_matches_lookup_1d_s_splines() {
     let h = |y: f64| (0.5 * y).exp();
     let gx: Vec<f64> = xs.iter().map(|&x| g(x)).collect();
     let hy: Vec<f64> = ys.iter().map(|&y| h(y)).collect();
-    let spline_1d = |bp: &[f64], vals: &[f64], u: f64| {
-        let mut hh = harness(
-            "Lookup1D",
-            vec![
-                ("breakpoints", row(bp)),
-                ("table", row(vals)),
-                ("method", s("spline")),
-            ],
-            Inputs::constant(&[&[u]]),
-        );
-        hh.run_fixed(Method::Euler, 0.1, 0.1).unwrap().last("y", 0)
-    };
     let table = list(
         gx.iter()
             .map(|&a| row(&hy.iter().map(|&b| a * b).collect::<Vec<_>>()))
@@ -426,18 +429,6 @@ fn lookup_2d_spline_is_the_product_of_1d_splines_on_separable_data() {
     let h = |y: f64| 1.0 / y;
     let gx: Vec<f64> = xs.iter().map(|&x| g(x)).collect();
     let hy: Vec<f64> = ys.iter().map(|&y| h(y)).collect();
-    let spline_1d = |bp: &[f64], vals: &[f64], u: f64| {
-        let mut hh = harness(
-            "Lookup1D",
-            vec![
-                ("breakpoints", row(bp)),
-                ("table", row(vals)),
-                ("method", s("spline")),
-            ],
-            Inputs::constant(&[&[u]]),
-        );
-        hh.run_fixed(Method::Euler, 0.1, 0.1).unwrap().last("y", 0)
-    };
     let table = list(
         gx.iter()
             .map(|&a| row(&hy.iter().map(|&b| a * b).collect::<Vec<_>>()))

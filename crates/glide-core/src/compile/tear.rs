@@ -49,34 +49,40 @@ impl Block for Fixed {
     }
 }
 
+/// The index of the port endpoint `e` names among `ports`, as the compiler resolves it: by name, by
+/// 1-based number, or the only port when none is named; `None` if it names none.
+fn port_index(ports: &[PortDecl], e: &Endpoint) -> Option<usize> {
+    match &e.port {
+        None => (ports.len() == 1).then_some(0),
+        Some(p) => ports.iter().position(|q| &q.name == p).or_else(|| {
+            p.parse::<usize>()
+                .ok()
+                .filter(|k| *k >= 1 && *k <= ports.len())
+                .map(|k| k - 1)
+        }),
+    }
+}
+
 impl DiagramBuilder {
+    /// Each block's index by name (the first of a duplicated name: compiling reports the duplicate).
+    fn name_index(&self) -> std::collections::HashMap<&str, usize> {
+        let mut index = std::collections::HashMap::with_capacity(self.blocks.len());
+        for (i, (n, _)) in self.blocks.iter().enumerate() {
+            index.entry(n.as_str()).or_insert(i);
+        }
+        index
+    }
+
     /// Connects every unconnected input that has a default ([`crate::PortDecl::optional`]) to a constant
     /// block holding it, named `block:port` (a name no diagram can give a block).
     pub(super) fn default_inputs(&mut self) {
         let ifaces: Vec<Interface> = self.blocks.iter().map(|(_, b)| b.interface()).collect();
-        let index: std::collections::HashMap<&str, usize> = self
-            .blocks
-            .iter()
-            .enumerate()
-            .map(|(i, (n, _))| (n.as_str(), i))
-            .collect();
+        let index = self.name_index();
         let mut connected = std::collections::HashSet::new();
         for (_, d) in &self.links {
-            let Some(&b) = index.get(d.block.as_str()) else {
-                continue;
-            };
-            let ins = &ifaces[b].inputs;
-            let p = match &d.port {
-                None if ins.len() == 1 => Some(0),
-                None => None,
-                Some(p) => ins.iter().position(|q| &q.name == p).or_else(|| {
-                    p.parse::<usize>()
-                        .ok()
-                        .filter(|k| *k >= 1 && *k <= ins.len())
-                        .map(|k| k - 1)
-                }),
-            };
-            if let Some(p) = p {
+            if let Some(&b) = index.get(d.block.as_str())
+                && let Some(p) = port_index(&ifaces[b].inputs, d)
+            {
                 connected.insert((b, p));
             }
         }
@@ -125,22 +131,10 @@ impl DiagramBuilder {
         let mut torn = Vec::new();
         for _round in 0..64 {
             let ifaces: Vec<Interface> = self.blocks.iter().map(|(_, b)| b.interface()).collect();
-            let index: std::collections::HashMap<&str, usize> = self
-                .blocks
-                .iter()
-                .enumerate()
-                .map(|(i, (n, _))| (n.as_str(), i))
-                .collect();
+            let index = self.name_index();
             let port_of = |e: &Endpoint, outputs: bool, b: usize| -> Option<usize> {
-                let ports = if outputs {
-                    &ifaces[b].outputs
-                } else {
-                    &ifaces[b].inputs
-                };
-                match &e.port {
-                    None => (!ports.is_empty()).then_some(0),
-                    Some(p) => ports.iter().position(|d| &d.name == p),
-                }
+                let f = &ifaces[b];
+                port_index(if outputs { &f.outputs } else { &f.inputs }, e)
             };
             // Feedthrough edges (source block, destination block, link index).
             let mut g: DiGraph<usize, usize> = DiGraph::new();
