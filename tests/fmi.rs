@@ -226,6 +226,14 @@ fn a_bouncing_ball_fmu_bounces_at_the_analytic_times_through_state_events() {
         let after = rows.iter().find(|r| r[0] > impacts[0] + 1e-9).unwrap();
         let want = 0.7 * g * t1 - g * (after[0] - impacts[0]);
         assert!((after[2] - want).abs() < 1e-6, "{} vs {want}", after[2]);
+        // Each impact is one event: the height, located a hair below zero, rising again at once is not
+        // a second one (the indicator's baseline is taken just after the event, as CVODE's).
+        let summary: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(log.with_file_name("summary.json")).unwrap(),
+        )
+        .unwrap();
+        let n = impacts.iter().filter(|&&t| t <= 2.0).count() as u64;
+        assert_eq!(summary["zero_crossings"].as_u64(), Some(n), "FMI {v}");
     }
 }
 

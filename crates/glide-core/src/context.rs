@@ -150,6 +150,11 @@ pub(crate) struct Events {
     pub te_handled: Vec<bool>,
     pub hits: Vec<bool>,
     pub next_k: Vec<u64>,
+    /// The functions whose crossing was handled at this major time.
+    pub handled: Vec<bool>,
+    /// A state and its derivative a moment after an event (`sim::major::Major::settle`).
+    pub x_after: Vec<f64>,
+    pub dx_after: Vec<f64>,
 }
 
 /// Copies of one block's states handed to `initialize`, `update`, `event` and `major_step`.
@@ -218,6 +223,9 @@ impl Context {
                 z_right: vec![0.0; nz],
                 sign_left: vec![0; nz],
                 fired: vec![None; nz],
+                handled: vec![false; nz],
+                x_after: vec![0.0; model.n_x],
+                dx_after: vec![0.0; model.n_x],
                 te: vec![f64::INFINITY; n_te],
                 te_handled: vec![false; n_te],
                 hits: vec![false; model.n_hits],

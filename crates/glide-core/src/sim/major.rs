@@ -2,7 +2,8 @@
 //! check, logging on the output grid, discrete updates, major-step hooks and the next time events.
 
 use super::eval::{
-    check_finite, gather, idle, log_row, make_cx, outputs_cont, outputs_major, with_states, zcs,
+    check_finite, derivs, gather, idle, log_row, make_cx, outputs_cont, outputs_major,
+    outputs_stage, with_states, zcs,
 };
 use super::{Halt, Plan, RunStats};
 use crate::block::{Event, ZcDirection};
@@ -215,6 +216,7 @@ impl Major<'_> {
             }
             // The crossings just handled now have the sign they crossed to.
             for i in 0..m.n_zc {
+                ev.handled[i] |= ev.fired[i].is_some();
                 match ev.fired[i].take() {
                     Some(ZcDirection::Rising) => ev.sign[i] = JUST_ROSE,
                     Some(ZcDirection::Falling) => ev.sign[i] = JUST_FELL,
@@ -288,6 +290,47 @@ impl Major<'_> {
         Ok(())
     }
 
+    /// After handled crossings at `t`: each handled function's baseline sign is the one it has a moment
+    /// later, `t + δ` along the derivative (δ four zero-crossing tolerances), as CVODE's root finding
+    /// takes it after a restart. An event that reverses a function's motion (a bounce: the height, located
+    /// a hair below zero, rises again at once) so does not count the way back through zero as a second
+    /// event. Costs one derivative evaluation and one of the outputs, at events only.
+    #[cold]
+    #[inline(never)]
+    fn settle(
+        &mut self,
+        t: f64,
+        x: &[f64],
+        sig: &mut Signals,
+        ev: &mut Events,
+        stats: &mut RunStats,
+    ) -> Result<(), Halt> {
+        let m = self.m;
+        let delta = (4.0 * self.p.zc_tol).max(16.0 * f64::EPSILON * t.abs().max(1.0));
+        let mut dx = std::mem::take(&mut ev.dx_after);
+        let mut xa = std::mem::take(&mut ev.x_after);
+        let r = (|| -> Result<(), Halt> {
+            stats.rhs_evals += 1;
+            derivs(m, sig, t, x, &mut dx)?;
+            for i in 0..xa.len() {
+                xa[i] = x[i] + delta * dx[i];
+            }
+            outputs_stage(m, sig, t + delta, &xa)?;
+            zcs(m, sig, t + delta, &xa, &mut ev.z_right);
+            for i in 0..m.n_zc {
+                let s = sgn(ev.z_right[i]);
+                if std::mem::take(&mut ev.handled[i]) && s != 0 {
+                    ev.sign[i] = s;
+                }
+            }
+            // The outputs at (t, x) again, for the checks and the log.
+            outputs_major(m, sig, t, x, &ev.hits)
+        })();
+        ev.dx_after = dx;
+        ev.x_after = xa;
+        r
+    }
+
     /// Everything that happens at a major time `t` with states `x`: sample hits, time and state events,
     /// logging, discrete updates, major-step hooks.
     #[allow(clippy::too_many_arguments)]
@@ -333,6 +376,9 @@ impl Major<'_> {
                 ev.sign[i] = s;
             }
             ev.z_start[i] = ev.z[i];
+        }
+        if ev.handled.iter().any(|&h| h) {
+            self.settle(t, x, sig, ev, stats)?;
         }
         check_finite(m, t, x, sig)?;
         self.log_grid(t, snap, &sig.y, rec);
