@@ -942,3 +942,52 @@ fn a_co_simulation_fmu_is_never_stepped_past_the_stop_time() {
         assert_eq!(rows.last().unwrap()[0], 0.9);
     }
 }
+
+/// Ctrl-C during `glide fmu simulate` ends the run at the next major step with the rows so far written,
+/// exit 130, as `glide run` does (a Van der Pol FMU over 10⁷ s, minutes of work, interrupted after 1.5 s).
+#[test]
+fn ctrl_c_during_fmu_simulate_exits_130_with_the_rows_so_far() {
+    let dir = tmp("ctrlc");
+    let out = dir.join("vdp.csv");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_glide"))
+        .args([
+            "fmu",
+            "simulate",
+            &p(&fmu("vanderpol", 2)),
+            "--interface",
+            "me",
+            "--stop-time",
+            "1e7",
+            "--step",
+            "1000",
+            "--out",
+            &p(&out),
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    assert!(
+        Command::new("kill")
+            .args(["-INT", &child.id().to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    // The run stops at its next major step; give up (and fail) after 30 s.
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > std::time::Duration::from_secs(30) {
+            let _ = child.kill();
+            panic!("fmu simulate did not stop on SIGINT");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(130), "{}", text(&o));
+    assert!(text(&o).contains("interrupted at t = "), "{}", text(&o));
+    let (_, rows) = csv(&out);
+    assert!(!rows.is_empty());
+    assert!(rows.last().unwrap()[0] < 1e7, "ran to the end");
+}

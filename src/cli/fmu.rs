@@ -286,7 +286,11 @@ fn simulate_fmu(
         output_interval: Some(interval),
     };
     let mut ctx = glide_core::Context::new(&model);
-    let outcome = simulate(&model, &mut ctx, &opts, &mut ());
+    // Ctrl-C (SIGINT, SIGTERM) ends the run at the next major step, its rows kept: exit 130, as `glide run`.
+    let interrupt = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    crate::cli::install_interrupt(&interrupt);
+    let mut watch = Interruptible(interrupt.clone());
+    let outcome = simulate(&model, &mut ctx, &opts, &mut watch);
     // Options the run refuses (a zero tolerance, a step that makes too many rows) are bad input: exit 2,
     // nothing written, as `glide run` does.
     if let Some(glide_core::SimError::Options(m)) = &outcome.error {
@@ -300,6 +304,14 @@ fn simulate_fmu(
     }
     let mut o = std::io::stdout().lock();
     let _ = writeln!(o, "wrote {} ({} rows)", path.display(), rec.len());
+    if interrupt.load(std::sync::atomic::Ordering::Relaxed) && outcome.error.is_none() {
+        eprintln!(
+            "interrupted at t = {}; results so far are in {}",
+            outcome.stats.t_end,
+            path.display()
+        );
+        return Exit::Interrupted;
+    }
     if let Some(why) = &outcome.stopped {
         // The FMU asked to terminate: a successful end, as FMPy's.
         let _ = writeln!(o, "stopped early at t = {}: {why}", outcome.stats.t_end);
@@ -315,5 +327,14 @@ fn simulate_fmu(
             );
             Exit::SimFailed
         }
+    }
+}
+
+/// Ends a run at the next major step once its flag is set (by Ctrl-C).
+struct Interruptible(std::sync::Arc<std::sync::atomic::AtomicBool>);
+
+impl glide_core::Observer for Interruptible {
+    fn on_step(&mut self, _t: f64) -> bool {
+        !self.0.load(std::sync::atomic::Ordering::Relaxed)
     }
 }
