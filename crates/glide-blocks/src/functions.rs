@@ -62,6 +62,21 @@ fn function_doc(default: &'static str, meaning: &'static str) -> ParamDoc {
     }
 }
 
+/// The entry of `table` that parameter `key` names (its documented default when absent).
+fn named<F: Copy>(
+    p: &Params,
+    key: &str,
+    table: &[(&'static str, F)],
+) -> Result<(&'static str, F), ParamError> {
+    let names: Vec<&'static str> = table.iter().map(|(n, _)| *n).collect();
+    let name = p.choice_default(key, &names)?;
+    table
+        .iter()
+        .find(|(n, _)| *n == name)
+        .copied()
+        .ok_or_else(|| ParamError::param(key, p.span(key), format!("unknown {key} `{name}`")))
+}
+
 /// A one-operand function by its name in a diagram.
 type Unary = (&'static str, fn(f64) -> f64);
 /// A two-operand function by its name in a diagram.
@@ -248,12 +263,7 @@ pub(crate) fn rounding_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_rounding(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let names: Vec<&str> = ROUNDING.iter().map(|(n, _)| *n).collect();
-    let name = p.choice_default("function", &names)?;
-    let f = ROUNDING
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map_or(ROUNDING[2].1, |(_, f)| *f);
+    let (name, f) = named(p, "function", &ROUNDING)?;
     Ok(Box::new(Elementwise {
         name,
         f,
@@ -451,12 +461,7 @@ pub(crate) fn relational_doc() -> BlockDoc {
 }
 
 pub(crate) fn build_relational(p: &Params) -> Result<Box<dyn Block>, ParamError> {
-    let names: Vec<&str> = RELATIONS.iter().map(|(n, _)| *n).collect();
-    let name = p.choice_default("operator", &names)?;
-    let f = RELATIONS
-        .iter()
-        .find(|(n, _)| *n == name)
-        .map_or(RELATIONS[3].1, |(_, f)| *f);
+    let (name, f) = named(p, "operator", &RELATIONS)?;
     Ok(Box::new(Binary {
         name,
         f,

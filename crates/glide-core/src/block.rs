@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 
 use crate::context::Bufs;
 use crate::kernel::KernelBuilder;
-use crate::model::Slot;
+use crate::model::{Pin, Slot};
 use crate::params::Check;
 use crate::record::BlockLog;
 use crate::sample::SampleTime;
@@ -321,6 +321,25 @@ impl BlockError {
     }
 }
 
+/// The values of input pin `p`: gathered into `u`, or in place in the signal buffer split around a block's
+/// own outputs (`lo` below them, `hi` from `hi_start` on).
+#[inline(always)]
+fn pin_values<'a>(
+    p: Pin,
+    u: &'a [f64],
+    lo: &'a [f64],
+    hi: &'a [f64],
+    hi_start: usize,
+) -> &'a [f64] {
+    if !p.direct {
+        &u[p.a..p.b]
+    } else if p.b <= lo.len() {
+        &lo[p.a..p.b]
+    } else {
+        &hi[p.a - hi_start..p.b - hi_start]
+    }
+}
+
 /// What a block can read while computing: time, its inputs, states, work memory and parameters.
 ///
 /// Accessors slice the run's buffers on demand, so a block pays only for what it reads.
@@ -376,14 +395,13 @@ impl<'a> Cx<'a> {
     /// Input port `i`.
     #[inline(always)]
     pub fn input(&self, i: usize) -> &'a [f64] {
-        let p = self.s.pins[i];
-        if !p.direct {
-            &self.b.u[p.a..p.b]
-        } else if p.b <= self.y_lo.len() {
-            &self.y_lo[p.a..p.b]
-        } else {
-            &self.y_hi[p.a - self.hi_start..p.b - self.hi_start]
-        }
+        pin_values(
+            self.s.pins[i],
+            &self.b.u,
+            self.y_lo,
+            self.y_hi,
+            self.hi_start,
+        )
     }
 
     /// Number of input ports.
@@ -484,14 +502,7 @@ impl<'a> Tangent<'a> {
     /// The direction of input port `i`.
     #[inline]
     pub fn input(&self, i: usize) -> &'a [f64] {
-        let p = self.s.pins[i];
-        if !p.direct {
-            &self.u[p.a..p.b]
-        } else if p.b <= self.y_lo.len() {
-            &self.y_lo[p.a..p.b]
-        } else {
-            &self.y_hi[p.a - self.hi_start..p.b - self.hi_start]
-        }
+        pin_values(self.s.pins[i], self.u, self.y_lo, self.y_hi, self.hi_start)
     }
 }
 

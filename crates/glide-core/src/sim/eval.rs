@@ -23,6 +23,19 @@ pub(super) fn block_err(s: &Slot, t: f64, e: BlockError) -> Halt {
     }
 }
 
+/// The values at block `b`'s first input (gathered first if they are assembled from several sources).
+pub(super) fn first_input<'a>(m: &Model, b: usize, sig: &'a mut Signals) -> &'a [f64] {
+    let s = &m.slots[b];
+    let Signals { y, b: bufs, .. } = sig;
+    gather(m, s, &mut bufs.u, y);
+    let p = s.pins[0];
+    if p.direct {
+        &y[p.a..p.b]
+    } else {
+        &bufs.u[p.a..p.b]
+    }
+}
+
 /// Whether block `s` is in a conditional group that is not executing now (disabled, or its parent is).
 #[inline(always)]
 pub(super) fn idle(s: &Slot, b: &Bufs) -> bool {
@@ -434,15 +447,7 @@ fn residual(
     let mut k = 0;
     let mut worst: f64 = 0.0;
     for &t in &l.tears {
-        let s = &m.slots[t];
-        let Signals { y, b: bufs, .. } = &mut *sig;
-        gather(m, s, &mut bufs.u, y);
-        let p = s.pins[0];
-        let v = if p.direct {
-            &y[p.a..p.b]
-        } else {
-            &bufs.u[p.a..p.b]
-        };
+        let v = first_input(m, t, sig);
         for (i, &vi) in v.iter().enumerate() {
             r[k + i] = vi - z[k + i];
             let rel = r[k + i].abs() / z[k + i].abs().max(1.0);

@@ -2,7 +2,7 @@
 //! check, logging on the output grid, discrete updates, major-step hooks and the next time events.
 
 use super::eval::{
-    check_finite, derivs, gather, idle, log_row, make_cx, outputs_cont, outputs_major,
+    check_finite, derivs, first_input, idle, log_row, make_cx, outputs_cont, outputs_major,
     outputs_stage, with_states, zcs,
 };
 use super::{Halt, Plan, RunStats};
@@ -253,7 +253,7 @@ impl Major<'_> {
                 let parent = c.parent.is_none_or(|p| sig.b.cond.active[p]);
                 let own = c
                     .enable
-                    .is_none_or(|b| control(m, b, sig).iter().any(|&v| v > 0.0));
+                    .is_none_or(|b| first_input(m, b, sig).iter().any(|&v| v > 0.0));
                 let now = own && parent;
                 if now != sig.b.cond.active[g] {
                     changed = true;
@@ -439,19 +439,6 @@ impl Major<'_> {
 /// outputs, so a change can change another; a cycle of them stops here.
 const COND_ROUNDS: usize = 8;
 
-/// The values at a control block's first input (an enable or trigger signal).
-fn control<'a>(m: &Model, b: usize, sig: &'a mut Signals) -> &'a [f64] {
-    let s = &m.slots[b];
-    let Signals { y, b: bufs, .. } = sig;
-    gather(m, s, &mut bufs.u, y);
-    let p = s.pins[0];
-    if p.direct {
-        &y[p.a..p.b]
-    } else {
-        &bufs.u[p.a..p.b]
-    }
-}
-
 /// Whether the trigger signal at block `b`'s first input has an edge of kind `edge` since the last major
 /// time, in any element (Simulink's rules: a rise from negative to zero or positive, or from zero to
 /// positive unless that zero was reached by a rise; a fall likewise). Keeps the values for the next time.
@@ -459,7 +446,7 @@ fn triggered(m: &Model, b: usize, edge: Edge, at: usize, sig: &mut Signals) -> b
     let n = m.slots[b].input_widths.first().copied().unwrap_or(0);
     let mut fired = false;
     for i in 0..n {
-        let now = control(m, b, sig)[i];
+        let now = first_input(m, b, sig)[i];
         let c = &mut sig.b.cond;
         let (prev, z) = (c.prev[at + i], &mut c.at_zero[at + i]);
         c.prev[at + i] = now;
